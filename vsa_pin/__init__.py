@@ -1,0 +1,48 @@
+"""vsa_pin: robot arms with variable stiffness and series elastic actuators, on Pinocchio.
+
+URDF + YAML spec → :class:`VSARobot` (model (53)–(55)), the link-side equivalent
+position q̄ (61) with :func:`solve_qbar`, and the flexible-joint :class:`Plant`.
+"""
+
+from .conditions import ConditionReport, JointCondition, check_conditions
+from .equilibrium import QbarResult, qbar_jacobian, solve_qbar
+from .exceptions import (
+    ConvergenceError,
+    NonFiniteStateError,
+    SimulationError,
+    SpecError,
+    UnknownJointError,
+    UnknownNameError,
+    UrdfError,
+    VsaPinError,
+)
+from .plant import Plant, PlantEvent, State
+from .robot import VSARobot, load_robot
+from .spec import JointSpec, VSASpec, load_spec
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ConditionReport",
+    "ConvergenceError",
+    "JointCondition",
+    "JointSpec",
+    "NonFiniteStateError",
+    "Plant",
+    "PlantEvent",
+    "QbarResult",
+    "SimulationError",
+    "SpecError",
+    "State",
+    "UnknownJointError",
+    "UnknownNameError",
+    "UrdfError",
+    "VSARobot",
+    "VSASpec",
+    "VsaPinError",
+    "check_conditions",
+    "load_robot",
+    "load_spec",
+    "qbar_jacobian",
+    "solve_qbar",
+]

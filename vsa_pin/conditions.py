@@ -1,0 +1,218 @@
+"""Conditions (7), (8) of the paper for a VSA robot, and the gain bound of footnote 6.
+
+For the model (53)–(55) the potential is U(θ, q) = V_ψ(θ − q, σ) + V_g(q) (59), so
+
+* ∂²U/∂q² = K(φ) + ∂g/∂q (62), with K = diag(∂ψ/∂φ): condition (7) asks
+  α₂ > λ(K + ∂g/∂q) > α₁ > 0 everywhere — the springs must hold the arm in gravity;
+* ∂²U/∂q∂θ = −K (63): condition (8) asks α₃ > ‖K‖ and K nonsingular (smallest
+  stiffness α₄ > 0), which bounded, strictly increasing springs give.
+
+Because K is diagonal and λ_min(K + G) grows with every entry of K, the extreme values
+over the admissible deflections |φ| ≤ max_deflection are reached with each spring at its
+own minimum (for α₁) or maximum (for α₂) stiffness. The configuration dependence is
+estimated by sampling the joint range (seeded) and refining the worst samples locally, so
+α₁ and α₂ are estimates, accurate for the sampled range.
+
+Footnote 6: controller (10)/(65) is stable for gains with ‖K_p + ∂²U/∂θ²‖ > α₃²/α₁; with
+∂²U/∂θ² = K ⪰ α₄ I this holds for a scalar gain k_p > α₃²/α₁ − α₄ [N m/rad].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+from scipy.optimize import minimize
+
+if TYPE_CHECKING:
+    from .robot import VSARobot
+
+__all__ = ["ConditionReport", "JointCondition", "check_conditions"]
+
+FloatArray = NDArray[np.float64]
+
+
+def _unit(kind: str) -> str:
+    return "N/m" if kind == "prismatic" else "N m/rad"
+
+
+@dataclass(frozen=True)
+class JointCondition:
+    """One joint's part of condition (7).
+
+    Attributes:
+        name: Joint name.
+        stiffness_min: Smallest spring stiffness over |φ| ≤ max_deflection [N m/rad].
+        stiffness_max: Largest spring stiffness over that range [N m/rad].
+        gravity_stiffness: Largest destabilising gravity stiffness −(∂g/∂q)_ii over the
+            joint range [N m/rad] (0 if gravity never destabilises the joint).
+        unit: ``"N m/rad"`` (``"N/m"`` for a prismatic joint).
+    """
+
+    name: str
+    stiffness_min: float
+    stiffness_max: float
+    gravity_stiffness: float
+    unit: str = "N m/rad"
+
+    @property
+    def ok(self) -> bool:
+        """Whether the spring alone can hold this joint against gravity."""
+        return self.stiffness_min > self.gravity_stiffness
+
+    def message(self) -> str:
+        """One line about this joint."""
+        u = self.unit
+        if self.ok:
+            return (
+                f"{self.name}: minimum stiffness {self.stiffness_min:.4g} {u} holds the gravity "
+                f"stiffness {self.gravity_stiffness:.4g} {u}"
+            )
+        return (
+            f"{self.name}: minimum stiffness {self.stiffness_min:.4g} {u} is below the gravity "
+            f"stiffness {self.gravity_stiffness:.4g} {u}"
+        )
+
+
+@dataclass(frozen=True)
+class ConditionReport:
+    """The estimated constants of (7), (8), per-joint findings and the gain bound of footnote 6.
+
+    Attributes:
+        alpha1: Estimated min of λ_min(∂²U/∂q²) [N m/rad]; (7) needs it > 0.
+        alpha2: Estimated max of λ_max(∂²U/∂q²) [N m/rad] (the contraction constant of (45)).
+        alpha3: Max spring stiffness, bound of ‖∂²U/∂q∂θ‖ [N m/rad].
+        alpha4: Min spring stiffness, the smallest singular value of ∂²U/∂q∂θ [N m/rad].
+        joints: Per-joint findings.
+        worst_q: The configuration [rad] where λ_min(∂²U/∂q²) was smallest.
+        worst_direction: Its eigenvector (which joints the weakest mode moves).
+        gain_bound: Scalar K_P [N m/rad] above which the motor PD (65) is stable by
+            footnote 6 (inf when (7) fails).
+        samples: Number of configurations evaluated.
+    """
+
+    alpha1: float
+    alpha2: float
+    alpha3: float
+    alpha4: float
+    joints: tuple[JointCondition, ...]
+    worst_q: FloatArray
+    worst_direction: FloatArray
+    gain_bound: float
+    samples: int
+
+    @property
+    def condition7(self) -> bool:
+        """(7): the springs hold the arm: ∂²U/∂q² positive definite over the range (α₁ > 0)."""
+        return self.alpha1 > 0.0 and all(j.ok for j in self.joints)
+
+    @property
+    def condition8(self) -> bool:
+        """(8): ∂²U/∂q∂θ bounded and nonsingular (α₃ < ∞, α₄ > 0)."""
+        return self.alpha4 > 0.0 and math.isfinite(self.alpha3)
+
+    @property
+    def ok(self) -> bool:
+        """Both conditions hold: q̄(θ) is a global diffeomorphism and (66) stabilises any q_d."""
+        return self.condition7 and self.condition8
+
+    def messages(self) -> list[str]:
+        """The findings, one line each, failures first."""
+        out = [j.message() for j in self.joints if not j.ok]
+        if all(j.ok for j in self.joints) and self.alpha1 <= 0.0:
+            d = np.abs(self.worst_direction)
+            names = [self.joints[i].name for i in np.argsort(-d)[:3] if d[i] > 0.2]
+            q = ", ".join(f"{x:.3g}" for x in self.worst_q)
+            out.append(
+                f"coupled gravity stiffness beats the springs at q = [{q}] rad: the smallest "
+                f"eigenvalue of K + dg/dq is {self.alpha1:.4g} N m/rad (mode moving {', '.join(names)})"
+            )
+        if not self.condition8:
+            out.append(f"condition (8) fails: the smallest spring stiffness is {self.alpha4:.4g} N m/rad")
+        out.extend(j.message() for j in self.joints if j.ok)
+        return out
+
+    def __str__(self) -> str:
+        verdict = "hold" if self.ok else "FAIL"
+        lines = [
+            f"conditions (7), (8): {verdict} ({self.samples} configurations sampled)",
+            f"  alpha1 = {self.alpha1:.4g} N m/rad  (7): min eigenvalue of K + dg/dq, needs > 0",
+            f"  alpha2 = {self.alpha2:.4g} N m/rad  (7): max eigenvalue of K + dg/dq",
+            f"  alpha3 = {self.alpha3:.4g} N m/rad  (8): max spring stiffness",
+            f"  alpha4 = {self.alpha4:.4g} N m/rad  (8): min spring stiffness, needs > 0",
+            f"  motor PD (65) gain bound, footnote 6: K_P > {self.gain_bound:.4g} N m/rad",
+        ]
+        lines += [f"  {m}" for m in self.messages()]
+        return "\n".join(lines)
+
+
+def check_conditions(
+    robot: VSARobot,
+    samples: int = 400,
+    refine: int = 4,
+    seed: int = 0,
+) -> ConditionReport:
+    """Estimate α₁…α₄ of (7), (8) at ``robot.sigma`` and report per joint (see the module doc).
+
+    Args:
+        robot: The robot, at its current σ.
+        samples: Random configurations sampled over the joint range.
+        refine: Number of worst samples refined by a local minimisation.
+        seed: Seed of the sampling.
+    """
+    kmin, kmax = robot.spring_bank().stiffness_bounds(np.asarray(robot.max_deflection))
+    lo, hi = robot.sampling_range()
+    Q = np.vstack([0.5 * (lo + hi), robot.sample_configurations(samples, np.random.default_rng(seed))])
+    model, data = robot.model, robot.data
+
+    def hessian_g(q: FloatArray) -> FloatArray:
+        G = pin.computeGeneralizedGravityDerivatives(model, data, robot.configuration(q))
+        return 0.5 * (G + G.T)
+
+    Gs = np.stack([hessian_g(q) for q in Q])
+    Kmin, Kmax = np.diag(kmin), np.diag(kmax)
+    lam_min = np.linalg.eigvalsh(Gs + Kmin)[:, 0]
+    lam_max = np.linalg.eigvalsh(Gs + Kmax)[:, -1]
+    grav = np.max(-np.diagonal(Gs, axis1=1, axis2=2), axis=0)
+
+    def weakest(q: FloatArray) -> float:
+        return float(np.linalg.eigvalsh(hessian_g(np.clip(q, lo, hi)) + Kmin)[0])
+
+    def strongest(q: FloatArray) -> float:
+        return -float(np.linalg.eigvalsh(hessian_g(np.clip(q, lo, hi)) + Kmax)[-1])
+
+    bounds = list(zip(lo, hi))
+    opts = {"maxiter": 50}
+    best_q, alpha1 = Q[int(np.argmin(lam_min))], float(lam_min.min())
+    for i in np.argsort(lam_min)[:refine]:
+        r = minimize(weakest, Q[i], method="L-BFGS-B", bounds=bounds, options=opts)
+        if r.fun < alpha1:
+            best_q, alpha1 = np.clip(r.x, lo, hi), float(r.fun)
+    alpha2 = float(lam_max.max())
+    for i in np.argsort(-lam_max)[:refine]:
+        r = minimize(strongest, Q[i], method="L-BFGS-B", bounds=bounds, options=opts)
+        alpha2 = max(alpha2, -float(r.fun))
+    G_worst = hessian_g(best_q)
+    grav = np.maximum(grav, -np.diagonal(G_worst))
+    direction = np.linalg.eigh(G_worst + Kmin)[1][:, 0]
+    joints = tuple(
+        JointCondition(name, float(a), float(b), float(max(0.0, g)), _unit(kind))
+        for name, a, b, g, kind in zip(robot.joint_names, kmin, kmax, grav, robot.joint_kinds)
+    )
+    alpha3, alpha4 = float(kmax.max()), float(kmin.min())
+    gain = alpha3**2 / alpha1 - alpha4 if alpha1 > 0 else math.inf
+    return ConditionReport(
+        alpha1=alpha1,
+        alpha2=alpha2,
+        alpha3=alpha3,
+        alpha4=alpha4,
+        joints=joints,
+        worst_q=best_q,
+        worst_direction=direction,
+        gain_bound=float(max(gain, 0.0)),
+        samples=len(Q),
+    )

@@ -1,0 +1,165 @@
+"""Exceptions of vsa_pin: one root, :class:`VsaPinError`, and subclasses that keep context.
+
+Every exception raised because of user input is a :class:`VsaPinError`, so a program
+(or the command line) can catch them all at once and print one clear line.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from pathlib import Path
+
+__all__ = [
+    "ConvergenceError",
+    "NonFiniteStateError",
+    "SimulationError",
+    "SpecError",
+    "UnknownJointError",
+    "UnknownNameError",
+    "UrdfError",
+    "VsaPinError",
+]
+
+
+class VsaPinError(Exception):
+    """Root of every error raised by vsa_pin."""
+
+
+class SpecError(VsaPinError, ValueError):
+    """A VSA spec (YAML file or dict) breaks a rule.
+
+    The message reads ``FILE: joint 'NAME': KEY: RULE``, leaving out what is unknown.
+
+    Attributes:
+        file: The spec file, or None for a spec given as a dict.
+        joint: The joint the rule concerns, or None for a file-level rule.
+        key: The offending key, dotted (``spring.stiffness``), or None.
+        rule: The rule that is broken, in words.
+    """
+
+    def __init__(
+        self,
+        rule: str,
+        *,
+        file: str | Path | None = None,
+        joint: str | None = None,
+        key: str | None = None,
+    ) -> None:
+        self.file = None if file is None else str(file)
+        self.joint = joint
+        self.key = key
+        self.rule = rule
+        super().__init__(self._message())
+
+    def _message(self) -> str:
+        where = [self.file or "<spec>"]
+        if self.joint is not None:
+            where.append(f"joint '{self.joint}'")
+        if self.key is not None:
+            where.append(self.key)
+        return f"{': '.join(where)}: {self.rule}"
+
+    def located(
+        self, file: str | Path | None = None, joint: str | None = None, section: str | None = None
+    ) -> SpecError:
+        """A copy with ``file`` and ``joint`` filled in where unknown, and ``section.`` before the key."""
+        new = type(self).__new__(type(self))
+        new.__dict__.update(self.__dict__)
+        if new.file is None and file is not None:
+            new.file = str(file)
+        if new.joint is None and joint is not None:
+            new.joint = joint
+        if section is not None:
+            new.key = section if new.key is None else f"{section}.{new.key}"
+        new.args = (new._message(),)
+        return new
+
+    def __str__(self) -> str:  # KeyError (a base of UnknownNameError) would quote it
+        return str(self.args[0]) if self.args else ""
+
+
+class UnknownNameError(SpecError, KeyError):
+    """A name (of a joint, a robot, a key, a spring type) that is not one of the valid ones.
+
+    Attributes:
+        name: The unknown name.
+        valid: The names that would have been accepted.
+        what: What kind of name it is (``"joint"``, ``"robot"``, ...).
+    """
+
+    def __init__(
+        self,
+        name: str,
+        valid: Iterable[str],
+        *,
+        what: str = "name",
+        file: str | Path | None = None,
+        joint: str | None = None,
+        key: str | None = None,
+    ) -> None:
+        self.name = name
+        self.valid = tuple(valid)
+        self.what = what
+        choices = ", ".join(str(v) for v in self.valid) or "(none)"
+        super().__init__(
+            f"unknown {what} '{name}'; {what}s are: {choices}", file=file, joint=joint, key=key
+        )
+
+
+class UnknownJointError(UnknownNameError):
+    """A joint name that the robot does not have (``valid`` lists the joints it has)."""
+
+    def __init__(
+        self,
+        name: str,
+        valid: Iterable[str],
+        *,
+        file: str | Path | None = None,
+        key: str | None = None,
+    ) -> None:
+        super().__init__(name, valid, what="joint", file=file, key=key)
+
+
+class UrdfError(VsaPinError):
+    """The robot description cannot be found or loaded.
+
+    Attributes:
+        source: The URDF path or ``example-robot-data:NAME`` reference.
+        rule: What went wrong.
+        file: The spec file that named it, if any.
+    """
+
+    def __init__(self, source: str | Path, rule: str, *, file: str | Path | None = None) -> None:
+        self.source = str(source)
+        self.rule = rule
+        self.file = None if file is None else str(file)
+        prefix = f"{self.file}: " if self.file else ""
+        super().__init__(f"{prefix}urdf '{self.source}': {rule}")
+
+
+class ConvergenceError(VsaPinError, RuntimeError):
+    """An iterative solve (the equilibrium q̄ of (61)) did not converge.
+
+    Attributes:
+        result: The unconverged result, with its last iterate and residual.
+    """
+
+    def __init__(self, message: str, result: object = None) -> None:
+        self.result = result
+        super().__init__(message)
+
+
+class SimulationError(VsaPinError, RuntimeError):
+    """The simulation cannot continue."""
+
+
+class NonFiniteStateError(SimulationError):
+    """The plant state stopped being finite.
+
+    Attributes:
+        t: Simulated time [s] of the last finite state.
+    """
+
+    def __init__(self, message: str, t: float) -> None:
+        self.t = t
+        super().__init__(message)

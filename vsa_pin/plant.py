@@ -1,0 +1,273 @@
+"""The flexible-joint plant (53)–(55) with damping and external torques.
+
+    M(q) q̈ + C(q, q̇) q̇ + g(q) = τ + τ_ext − D_q q̇        (53)
+    B θ̈ + τ = τ_m − D_θ θ̇                                 (54)
+    τ = ψ(θ − q, σ)                                         (55)
+
+Integrated with the classical 4th-order Runge–Kutta method, the inputs held over each
+step (zero-order hold). ``Plant.step`` advances by ``dt``; it takes as many equal
+sub-steps as the stiffest mode needs (ω_max h ≤ 0.3 by default, ω_max from the stiffest
+spring over the admissible deflections and the lightest joint inertia), so the
+integration stays accurate with all damping at zero.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from .exceptions import NonFiniteStateError, SimulationError, VsaPinError
+from .robot import VSARobot, VectorLike
+
+__all__ = ["DeflectionLimitError", "DeflectionLimitWarning", "Plant", "PlantEvent", "State"]
+
+FloatArray = NDArray[np.float64]
+
+ON_DEFLECTION = ("ignore", "raise", "record", "warn")
+
+
+@dataclass(frozen=True)
+class State:
+    """A plant state: time t [s], link q [rad], q̇ [rad/s], motor θ [rad], θ̇ [rad/s]."""
+
+    t: float
+    q: FloatArray
+    dq: FloatArray
+    theta: FloatArray
+    dtheta: FloatArray
+
+
+@dataclass(frozen=True)
+class PlantEvent:
+    """Something the plant noticed during a step.
+
+    Attributes:
+        kind: ``"deflection_limit"`` (|θ − q| passed ``max_deflection``) or ``"non_finite"``.
+        t: Simulated time [s].
+        joint: Joint name (None for ``"non_finite"``).
+        value: The deflection θ − q [rad] (NaN for ``"non_finite"``).
+        limit: The joint's ``max_deflection`` [rad].
+    """
+
+    kind: str
+    t: float
+    joint: str | None
+    value: float
+    limit: float
+
+    def __str__(self) -> str:
+        if self.kind == "deflection_limit":
+            return (
+                f"t = {self.t:.4f} s: {self.joint}: deflection {self.value:+.4g} rad passed "
+                f"max_deflection {self.limit:.4g} rad"
+            )
+        return f"t = {self.t:.4f} s: the state stopped being finite"
+
+
+class DeflectionLimitWarning(UserWarning):
+    """|θ − q| passed ``max_deflection`` on a joint (the spring would hit its end stop)."""
+
+
+class DeflectionLimitError(SimulationError):
+    """|θ − q| passed ``max_deflection`` and the plant was told to stop (``on_deflection="raise"``)."""
+
+    def __init__(self, event: PlantEvent) -> None:
+        self.event = event
+        super().__init__(str(event))
+
+
+class Plant:
+    """Simulates a :class:`VSARobot` by (53)–(55).
+
+    Args:
+        robot: The robot.
+        dt: Step of :meth:`step` [s] (the period inputs are held for).
+        substeps: RK4 sub-steps per step; default from the stiffest mode (see module doc).
+        max_omega_h: Largest ω_max h of a sub-step when ``substeps`` is not given.
+        on_deflection: What to do when |θ − q| passes ``max_deflection``: ``"warn"``
+            (record the event and warn), ``"record"`` (only record), ``"raise"``
+            (:class:`DeflectionLimitError`) or ``"ignore"``.
+
+    Attributes:
+        events: The :class:`PlantEvent` s noticed so far.
+    """
+
+    def __init__(
+        self,
+        robot: VSARobot,
+        dt: float,
+        substeps: int | None = None,
+        *,
+        max_omega_h: float = 0.3,
+        on_deflection: str = "warn",
+    ) -> None:
+        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+            raise VsaPinError(f"dt must be a positive number of seconds (got {dt!r})")
+        if on_deflection not in ON_DEFLECTION:
+            raise VsaPinError(
+                f"unknown on_deflection '{on_deflection}'; choices are: {', '.join(ON_DEFLECTION)}"
+            )
+        self.robot = robot
+        self.dt = float(dt)
+        self.on_deflection = on_deflection
+        self._max_omega_h = max_omega_h
+        self._fixed_substeps = substeps
+        n = robot.nq
+        self.n = n
+        self._inv_b = 1.0 / np.asarray(robot.motor_inertia)
+        self._dq_damp = np.asarray(robot.link_damping)
+        self._dth_damp = np.asarray(robot.motor_damping)
+        self._limit = np.asarray(robot.max_deflection)
+        self._over = np.zeros(n, dtype=bool)
+        self.events: list[PlantEvent] = []
+        self._x = np.zeros(4 * n)
+        self.t = 0.0
+        self.substeps = 1
+        self.reset(np.zeros(n))
+
+    # ------------------------------------------------------------------ set-up
+    def reset(
+        self,
+        q: VectorLike,
+        dq: VectorLike | None = None,
+        theta: VectorLike | None = None,
+        dtheta: VectorLike | None = None,
+        t: float = 0.0,
+    ) -> State:
+        """Set the state; θ defaults to the motor position holding q statically, velocities to 0."""
+        r = self.robot
+        q = r.vector(q, "q")
+        n = self.n
+        x = np.empty(4 * n)
+        x[:n] = q
+        x[n : 2 * n] = 0.0 if dq is None else r.vector(dq, "dq")
+        x[2 * n : 3 * n] = r.motor_position_for(q) if theta is None else r.vector(theta, "theta")
+        x[3 * n :] = 0.0 if dtheta is None else r.vector(dtheta, "dtheta")
+        if not np.all(np.isfinite(x)):
+            raise VsaPinError("the initial state must be finite")
+        self._x = x
+        self.t = float(t)
+        self.events = []
+        self._over[:] = False
+        self._bank = r.spring_bank()
+        self._rhs = self._make_rhs()
+        self.substeps = self._fixed_substeps or self._auto_substeps(q)
+        self._h = self.dt / self.substeps
+        return self.state
+
+    def highest_frequency(self, q: VectorLike | None = None) -> float:
+        """Estimate of the stiffest mode ω_max [rad/s]: max over joints of √(k_max (1/B + (M⁻¹)_ii)).
+
+        k_max is the stiffest the spring gets over |φ| ≤ max_deflection; M⁻¹ is taken at q
+        and at sampled configurations of the joint range (its largest diagonal).
+        """
+        r = self.robot
+        _, kmax = r.spring_bank().stiffness_bounds(np.asarray(r.max_deflection))
+        configs = [self.state.q if q is None else r.vector(q)]
+        configs += list(r.sample_configurations(32, np.random.default_rng(0)))
+        minv = np.zeros(self.n)
+        for qc in configs:
+            pin.computeMinverse(r.model, r.data, r.configuration(qc))
+            Mi = np.triu(r.data.Minv) + np.triu(r.data.Minv, 1).T
+            minv = np.maximum(minv, np.diagonal(Mi))
+        return float(np.sqrt(np.max(kmax * (self._inv_b + minv))))
+
+    def _auto_substeps(self, q: FloatArray) -> int:
+        return max(1, math.ceil(self.dt * self.highest_frequency(q) / self._max_omega_h))
+
+    # ------------------------------------------------------------------ state
+    @property
+    def state(self) -> State:
+        """The current state (copies)."""
+        n, x = self.n, self._x
+        return State(self.t, x[:n].copy(), x[n : 2 * n].copy(), x[2 * n : 3 * n].copy(), x[3 * n :].copy())
+
+    @property
+    def x(self) -> FloatArray:
+        """The state as one vector (q, q̇, θ, θ̇), a copy."""
+        return self._x.copy()
+
+    def spring_torque(self) -> FloatArray:
+        """τ = ψ(θ − q, σ) [N m] at the current state (what a joint torque sensor measures)."""
+        n, x = self.n, self._x
+        return self._bank.torque(x[2 * n : 3 * n] - x[:n])
+
+    def energy(self) -> float:
+        """Total energy [J]: link and motor kinetic energy + gravity + elastic potential (58), (59)."""
+        r, n, x = self.robot, self.n, self._x
+        q, dq, th, dth = x[:n], x[n : 2 * n], x[2 * n : 3 * n], x[3 * n :]
+        kin = r.kinetic_energy(q, dq) + 0.5 * float(dth @ (np.asarray(r.motor_inertia) * dth))
+        return kin + r.gravity_potential(q) + float(np.sum(self._bank.potential(th - q)))
+
+    # ------------------------------------------------------------------ dynamics
+    def _make_rhs(self):  # type: ignore[no-untyped-def]
+        """ẋ(x, τ_m B⁻¹, τ_ext) as a closure over locals: the hot loop of the simulator."""
+        r, n = self.robot, self.n
+        model, data, aba, cat = r.model, r.data, pin.aba, np.concatenate
+        config = r.configuration if r._cont_v.size else None
+        torque = self._bank.torque
+        d_q, d_th, inv_b = self._dq_damp, self._dth_damp, self._inv_b
+        n2, n3 = 2 * n, 3 * n
+
+        def rhs(x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None) -> FloatArray:
+            q, dq, th, dth = x[:n], x[n:n2], x[n2:n3], x[n3:]
+            tau = torque(th - q)
+            link = tau - d_q * dq if tau_ext is None else tau + tau_ext - d_q * dq
+            ddq = aba(model, data, q if config is None else config(q), dq, link)
+            return cat((dq, ddq, dth, tm_b - (tau + d_th * dth) * inv_b))
+
+        return rhs
+
+    def dynamics(self, x: FloatArray, tau_m: FloatArray, tau_ext: FloatArray | None = None) -> FloatArray:
+        """ẋ for the state vector x = (q, q̇, θ, θ̇) under motor torque τ_m and external τ_ext [N m]."""
+        return self._rhs(np.asarray(x, dtype=float), np.asarray(tau_m) * self._inv_b, tau_ext)
+
+    def step(self, tau_m: VectorLike, tau_ext: VectorLike | None = None) -> None:
+        """Advance by ``dt`` with motor torque τ_m [N m] and external link torque τ_ext [N m] held."""
+        r = self.robot
+        if r.spring_bank() is not self._bank:  # σ was changed since the last step
+            self._bank = r.spring_bank()
+            self._rhs = self._make_rhs()
+        tm_b = r.vector(tau_m, "tau_m") * self._inv_b
+        tau_ext = None if tau_ext is None else r.vector(tau_ext, "tau_ext")
+        f, h = self._rhs, self._h
+        h2, h6 = 0.5 * h, h / 6.0
+        x = self._x
+        for _ in range(self.substeps):
+            k1 = f(x, tm_b, tau_ext)
+            k2 = f(x + h2 * k1, tm_b, tau_ext)
+            k3 = f(x + h2 * k2, tm_b, tau_ext)
+            k4 = f(x + h * k3, tm_b, tau_ext)
+            x = x + h6 * (k1 + 2.0 * (k2 + k3) + k4)
+        if not np.isfinite(x).all():
+            self.events.append(PlantEvent("non_finite", self.t, None, math.nan, math.nan))
+            raise NonFiniteStateError(
+                f"the plant state stopped being finite after t = {self.t:.6g} s "
+                "(a spring beyond its range, or a torque too large?)",
+                self.t,
+            )
+        self._x = x
+        self.t += self.dt
+        if self.on_deflection != "ignore":
+            self._check_deflection()
+
+    def _check_deflection(self) -> None:
+        n, x = self.n, self._x
+        phi = x[2 * n : 3 * n] - x[:n]
+        over = np.abs(phi) > self._limit
+        new = over & ~self._over
+        self._over = over
+        if not new.any():
+            return
+        for i in np.flatnonzero(new):
+            event = PlantEvent("deflection_limit", self.t, self.robot.joint_names[i], float(phi[i]), float(self._limit[i]))
+            self.events.append(event)
+            if self.on_deflection == "raise":
+                raise DeflectionLimitError(event)
+            if self.on_deflection == "warn":
+                warnings.warn(str(event), DeflectionLimitWarning, stacklevel=3)

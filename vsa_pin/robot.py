@@ -1,0 +1,280 @@
+"""`VSARobot`: a Pinocchio model of the links plus one elastic actuator per joint.
+
+Every vector here is one entry per elastic joint, in Pinocchio's ``model.names`` order,
+whatever Pinocchio's configuration layout: a continuous joint is an angle [rad] here and a
+(cos, sin) pair only inside Pinocchio. Nothing above this module sees a Pinocchio ``q``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from .exceptions import ConvergenceError, SpecError, UnknownJointError, VsaPinError
+from .spec import JointSpec, VSASpec, load_spec
+from .springs import PreparedBank, SpringBank
+from .urdf import RobotDescription, build_model, joint_kind, resolve_urdf
+
+if TYPE_CHECKING:
+    from .conditions import ConditionReport
+
+__all__ = ["VSARobot", "load_robot"]
+
+FloatArray = NDArray[np.float64]
+VectorLike = ArrayLike | Mapping[str, float]
+
+
+def _frozen(values: Sequence[float]) -> FloatArray:
+    a = np.array(values, dtype=float)
+    a.flags.writeable = False
+    return a
+
+
+class VSARobot:
+    """A robot arm with variable stiffness (or series elastic) actuators, model (53)–(55).
+
+    Build it with :func:`load_robot` (a YAML file) or :meth:`from_dict`.
+
+    Attributes:
+        spec: The validated spec.
+        description: Where the URDF is and how its package paths resolve.
+        model: Pinocchio model of the links, locked joints removed.
+        data: Pinocchio data for ``model`` (used by this object's methods).
+        joints: The :class:`~vsa_pin.spec.JointSpec` of each elastic joint.
+        joint_names: Elastic joints, Pinocchio order.
+        joint_kinds: ``"revolute"``, ``"continuous"`` or ``"prismatic"`` per joint.
+        springs: The springs ψ of the joints.
+        motor_inertia: B [kg m^2] per joint, reflected to the joint side.
+        link_damping: D_q [N m s/rad] per joint.
+        motor_damping: D_θ [N m s/rad] per joint.
+        max_deflection: Mechanical limit of |θ − q| [rad] per joint.
+        lower_limit, upper_limit: Joint position limits [rad or m] (±inf for continuous joints).
+    """
+
+    def __init__(self, spec: VSASpec) -> None:
+        self.spec = spec
+        self.description: RobotDescription = resolve_urdf(spec.urdf, spec.base_dir, file=spec.file)
+        self.model, movable = build_model(self.description, spec.locked_joints, file=spec.file)
+        self.data = self.model.createData()
+        model = self.model
+        self.joint_names: tuple[str, ...] = tuple(model.names[i] for i in range(1, model.njoints))
+        self.joint_kinds: tuple[str, ...] = tuple(
+            joint_kind(model, i) or "" for i in range(1, model.njoints)
+        )
+        self.joints: tuple[JointSpec, ...] = spec.resolve(self.joint_names, movable)
+        self.springs = SpringBank([j.spring for j in self.joints], self.joint_names)
+        self.motor_inertia = _frozen([j.motor_inertia for j in self.joints])
+        self.link_damping = _frozen([j.link_damping for j in self.joints])
+        self.motor_damping = _frozen([j.motor_damping for j in self.joints])
+        self.max_deflection = _frozen([j.max_deflection for j in self.joints])
+        lower, upper = [], []
+        idx_q = [model.joints[i].idx_q for i in range(1, model.njoints)]
+        for kind, iq in zip(self.joint_kinds, idx_q):
+            if kind == "continuous":
+                lower.append(-math.inf)
+                upper.append(math.inf)
+            else:
+                lower.append(float(model.lowerPositionLimit[iq]))
+                upper.append(float(model.upperPositionLimit[iq]))
+        self.lower_limit = _frozen(lower)
+        self.upper_limit = _frozen(upper)
+        cont = [i for i, k in enumerate(self.joint_kinds) if k == "continuous"]
+        self._cont_v = np.array(cont, dtype=np.intp)
+        self._cont_q = np.array([idx_q[i] for i in cont], dtype=np.intp)
+        self._rest_v = np.array([i for i in range(len(idx_q)) if i not in cont], dtype=np.intp)
+        self._rest_q = np.array([idx_q[i] for i in self._rest_v], dtype=np.intp)
+        self._index = {name: i for i, name in enumerate(self.joint_names)}
+        self._cache: dict[Any, Any] = {}
+        self._sigma = _frozen([j.sigma for j in self.joints])
+        self._bank = self.springs.prepare(self._sigma)
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_dict(cls, spec: Mapping[str, Any], base_dir: str | Path | None = None) -> VSARobot:
+        """Build from a spec mapping; relative URDF paths are relative to ``base_dir`` (default: cwd)."""
+        return cls(VSASpec.from_dict(spec, base_dir=base_dir))
+
+    def __repr__(self) -> str:
+        return f"VSARobot({self.spec.urdf!r}, joints={list(self.joint_names)})"
+
+    # ------------------------------------------------------------------ vectors
+    @property
+    def nq(self) -> int:
+        """Number of elastic joints (the length of q, θ, q̄ and every per-joint vector)."""
+        return len(self.joint_names)
+
+    def vector(self, value: VectorLike, name: str = "q", *, fill: ArrayLike | None = None) -> FloatArray:
+        """One entry per joint from a sequence, a scalar (broadcast) or a name-keyed mapping.
+
+        A mapping may leave joints out only when ``fill`` gives their values.
+        """
+        n = self.nq
+        if isinstance(value, Mapping):
+            out = np.array(np.broadcast_to(np.nan if fill is None else fill, (n,)), dtype=float)
+            for key, v in value.items():
+                i = self._index.get(key)
+                if i is None:
+                    raise UnknownJointError(str(key), self.joint_names, key=name)
+                out[i] = float(v)
+            missing = [self.joint_names[i] for i in np.flatnonzero(np.isnan(out))]
+            if missing:
+                raise SpecError(f"gives no value for joints: {', '.join(missing)}", key=name)
+            return out
+        arr = np.asarray(value, dtype=float)
+        if arr.ndim == 0:
+            return np.full(n, float(arr))
+        if arr.shape != (n,):
+            raise VsaPinError(
+                f"{name} needs {n} values, one per joint ({', '.join(self.joint_names)}); got shape {arr.shape}"
+            )
+        return arr
+
+    def configuration(self, q: ArrayLike) -> FloatArray:
+        """Pinocchio configuration for joint angles q [rad] (continuous joints → cos, sin)."""
+        q = np.asarray(q, dtype=float)
+        if self._cont_v.size == 0:
+            return q
+        out = np.empty(self.model.nq)
+        out[self._rest_q] = q[self._rest_v]
+        c = q[self._cont_v]
+        out[self._cont_q] = np.cos(c)
+        out[self._cont_q + 1] = np.sin(c)
+        return out
+
+    # ------------------------------------------------------------------ rigid-body dynamics
+    def gravity(self, q: VectorLike) -> FloatArray:
+        """Gravity torque g(q) [N m] of (53)."""
+        return pin.computeGeneralizedGravity(self.model, self.data, self.configuration(self.vector(q)))
+
+    def gravity_jacobian(self, q: VectorLike) -> FloatArray:
+        """∂g/∂q [N m/rad], symmetric (the Hessian of the gravity potential)."""
+        return pin.computeGeneralizedGravityDerivatives(self.model, self.data, self.configuration(self.vector(q)))
+
+    def gravity_and_jacobian(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """g(q) [N m] and ∂g/∂q [N m/rad] in one pass (q a float array, no checks)."""
+        dg = pin.computeGeneralizedGravityDerivatives(self.model, self.data, self.configuration(q))
+        return self.data.g.copy(), dg
+
+    def gravity_potential(self, q: VectorLike) -> float:
+        """Gravity potential V_g(q) [J], with ∂V_g/∂q = g(q)."""
+        return float(pin.computePotentialEnergy(self.model, self.data, self.configuration(self.vector(q))))
+
+    def mass_matrix(self, q: VectorLike) -> FloatArray:
+        """Link inertia matrix M(q) [kg m^2] of (53), symmetric."""
+        M = pin.crba(self.model, self.data, self.configuration(self.vector(q)))
+        return np.triu(M) + np.triu(M, 1).T
+
+    def nonlinear_effects(self, q: VectorLike, dq: VectorLike) -> FloatArray:
+        """C(q, q̇) q̇ + g(q) [N m] of (53)."""
+        return pin.nonLinearEffects(
+            self.model, self.data, self.configuration(self.vector(q)), self.vector(dq, "dq")
+        )
+
+    def link_acceleration(self, q: FloatArray, dq: FloatArray, tau: FloatArray) -> FloatArray:
+        """q̈ [rad/s^2] solving M q̈ + C q̇ + g = τ (ABA; float arrays, no checks)."""
+        return pin.aba(self.model, self.data, self.configuration(q), dq, tau)
+
+    def kinetic_energy(self, q: VectorLike, dq: VectorLike) -> float:
+        """Link kinetic energy ½ q̇ᵀ M(q) q̇ [J]."""
+        return float(
+            pin.computeKineticEnergy(
+                self.model, self.data, self.configuration(self.vector(q)), self.vector(dq, "dq")
+            )
+        )
+
+    # ------------------------------------------------------------------ springs
+    @property
+    def sigma(self) -> FloatArray:
+        """Stiffness-adjuster positions σ [rad] per joint; set with a vector or a mapping."""
+        return self._sigma
+
+    @sigma.setter
+    def sigma(self, value: VectorLike) -> None:
+        sigma = self.springs.check_sigma(self.vector(value, "sigma", fill=self._sigma))
+        self._bank = self.springs.prepare(sigma)
+        self._sigma = _frozen(sigma)
+
+    def spring_bank(self, sigma: VectorLike | None = None) -> PreparedBank:
+        """The springs prepared at σ (default ``robot.sigma``, prepared once)."""
+        if sigma is None:
+            return self._bank
+        return self.springs.prepare(self.vector(sigma, "sigma"))
+
+    def spring_torque(self, phi: VectorLike, sigma: VectorLike | None = None) -> FloatArray:
+        """τ = ψ(φ, σ) [N m] for deflections φ = θ − q [rad] (55)."""
+        return self.spring_bank(sigma).torque(self.vector(phi, "phi"))
+
+    def spring_stiffness(self, phi: VectorLike, sigma: VectorLike | None = None) -> FloatArray:
+        """∂ψ/∂φ [N m/rad] at deflections φ [rad]."""
+        return self.spring_bank(sigma).stiffness(self.vector(phi, "phi"))
+
+    def spring_potential(self, phi: VectorLike, sigma: VectorLike | None = None) -> FloatArray:
+        """V_ψ(φ, σ) [J] per joint, zero at φ = 0."""
+        return self.spring_bank(sigma).potential(self.vector(phi, "phi"))
+
+    def deflection_for(self, tau: VectorLike, sigma: VectorLike | None = None) -> FloatArray:
+        """The deflection φ [rad] with ψ(φ, σ) = τ [N m], per joint (ψ is strictly increasing)."""
+        bank = self.spring_bank(sigma)
+        tau = self.vector(tau, "tau")
+        lo = -np.asarray(self.max_deflection)
+        hi = np.asarray(self.max_deflection).copy()
+        for _ in range(60):  # widen the bracket until it holds the root
+            t_lo, t_hi = bank.torque(lo), bank.torque(hi)
+            out = (t_lo > tau) | (t_hi < tau)
+            if not out.any():
+                break
+            lo = np.where(t_lo > tau, 2 * lo, lo)
+            hi = np.where(t_hi < tau, 2 * hi, hi)
+        else:
+            raise ConvergenceError("no spring deflection produces the requested torque")
+        phi = np.clip(tau / bank.stiffness(np.zeros(self.nq)), lo, hi)
+        for _ in range(100):  # safeguarded Newton
+            t, k = bank.evaluate(phi)
+            r = t - tau
+            if np.max(np.abs(r)) <= 1e-12 * (1.0 + np.max(np.abs(tau))):
+                return phi
+            lo = np.where(r < 0, phi, lo)
+            hi = np.where(r > 0, phi, hi)
+            step = phi - r / k
+            inside = (step > lo) & (step < hi)
+            phi = np.where(inside, step, 0.5 * (lo + hi))
+        return phi
+
+    def motor_position_for(self, q: VectorLike, sigma: VectorLike | None = None) -> FloatArray:
+        """θ [rad] holding the links statically at q: ψ(θ − q, σ) = g(q), the inverse of q̄ (61)."""
+        q = self.vector(q)
+        return q + self.deflection_for(self.gravity(q), sigma)
+
+    def sample_configurations(self, n: int, rng: np.random.Generator) -> FloatArray:
+        """``n`` joint configurations [rad] drawn uniformly over the joint limits (±π where unlimited)."""
+        lo, hi = self.sampling_range()
+        return lo + (hi - lo) * rng.random((n, self.nq))
+
+    def sampling_range(self) -> tuple[FloatArray, FloatArray]:
+        """Joint limits [rad or m], with ±π in place of an unlimited (continuous) joint's ±inf."""
+        lo = np.where(np.isfinite(self.lower_limit), self.lower_limit, -math.pi)
+        hi = np.where(np.isfinite(self.upper_limit), self.upper_limit, math.pi)
+        return lo, hi
+
+    # ------------------------------------------------------------------ energy and checks
+    def potential_energy(self, q: VectorLike, theta: VectorLike, sigma: VectorLike | None = None) -> float:
+        """U(θ, q) = V_ψ(θ − q, σ) + V_g(q) [J] of (59)."""
+        q = self.vector(q)
+        return float(np.sum(self.spring_potential(self.vector(theta, "theta") - q, sigma))) + self.gravity_potential(q)
+
+    def check_conditions(self, **options: Any) -> ConditionReport:
+        """Estimate α₁…α₄ of (7), (8) over the joint range; see :func:`vsa_pin.conditions.check_conditions`."""
+        from .conditions import check_conditions
+
+        return check_conditions(self, **options)
+
+
+def load_robot(path: str | Path) -> VSARobot:
+    """Load a VSA robot from a YAML spec file (see ``docs/spec.md``)."""
+    return VSARobot(load_spec(path))

@@ -1,0 +1,309 @@
+"""The VSA spec: YAML (``yaml.safe_load`` only) → frozen, validated dataclasses.
+
+Every rule a spec must follow, and its message, lives here (the spring parameters are
+checked by the spring classes themselves). See ``docs/spec.md`` for the format.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import yaml
+
+from .exceptions import SpecError, UnknownJointError, UnknownNameError
+from .springs import SPRING_TYPES, Spring
+
+__all__ = [
+    "JOINT_KEYS",
+    "TOP_KEYS",
+    "JointOverrides",
+    "JointSpec",
+    "VSASpec",
+    "load_spec",
+    "parse_spring",
+]
+
+TOP_KEYS = ("defaults", "description", "joints", "locked_joints", "name", "urdf")
+"""Keys accepted at the top level of a spec."""
+
+JOINT_KEYS = ("link_damping", "max_deflection", "motor_damping", "motor_inertia", "sigma", "spring")
+"""Per-joint keys, accepted under ``defaults`` and under each entry of ``joints``."""
+
+DEFAULT_LINK_DAMPING = 0.0
+DEFAULT_MOTOR_DAMPING = 0.0
+DEFAULT_MAX_DEFLECTION = 0.5
+DEFAULT_SIGMA = 0.0
+
+
+def _number(value: object, key: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise SpecError(f"must be a number (got {value!r})", key=key)
+    value = float(value)
+    if not math.isfinite(value):
+        raise SpecError(f"must be finite (got {value})", key=key)
+    return value
+
+
+def _mapping(value: object, key: str) -> Mapping[str, Any]:
+    if value is None:
+        return {}
+    if not isinstance(value, Mapping):
+        raise SpecError(f"must be a mapping of keys to values (got {type(value).__name__})", key=key)
+    for k in value:
+        if not isinstance(k, str):
+            raise SpecError(f"keys must be names (got {k!r})", key=key)
+    return value
+
+
+def _check_keys(data: Mapping[str, Any], valid: Sequence[str], key: str | None, what: str) -> None:
+    for k in data:
+        if k not in valid:
+            raise UnknownNameError(k, sorted(valid), what=what, key=key)
+
+
+def parse_spring(data: object) -> Spring:
+    """Build a spring from its spec mapping ``{type: ..., <parameters>}``."""
+    data = _mapping(data, "spring")
+    if "type" not in data:
+        raise SpecError(f"needs a 'type', one of: {', '.join(sorted(SPRING_TYPES))}", key="spring")
+    kind = data["type"]
+    cls = SPRING_TYPES.get(kind) if isinstance(kind, str) else None
+    if cls is None:
+        raise UnknownNameError(str(kind), sorted(SPRING_TYPES), what="spring type", key="spring.type")
+    keys: dict[str, str] = cls.keys  # type: ignore[attr-defined]
+    _check_keys({k: v for k, v in data.items() if k != "type"}, sorted(keys), "spring", f"{kind} spring key")
+    missing = [k for k in keys if k not in data]
+    if missing:
+        raise SpecError(f"the {kind} spring needs: {', '.join(missing)}", key="spring")
+    return cls(**{attr: _plain(data[k]) for k, attr in keys.items()})
+
+
+def _plain(value: Any) -> Any:
+    """Lists (from YAML) as tuples, so that springs stay immutable and hashable."""
+    if isinstance(value, list):
+        return tuple(_plain(v) for v in value)
+    return value
+
+
+@dataclass(frozen=True)
+class JointOverrides:
+    """Per-joint values as written under ``defaults`` or ``joints.NAME``; None = not given."""
+
+    spring: Spring | None = None
+    motor_inertia: float | None = None
+    link_damping: float | None = None
+    motor_damping: float | None = None
+    max_deflection: float | None = None
+    sigma: float | None = None
+
+    def __post_init__(self) -> None:
+        rules = {
+            "motor_inertia": (lambda v: v > 0, "must be > 0 kg m^2"),
+            "link_damping": (lambda v: v >= 0, "must be >= 0 N m s/rad"),
+            "motor_damping": (lambda v: v >= 0, "must be >= 0 N m s/rad"),
+            "max_deflection": (lambda v: v > 0, "must be > 0 rad"),
+            "sigma": (lambda v: True, ""),
+        }
+        for name, (ok, rule) in rules.items():
+            value = getattr(self, name)
+            if value is None:
+                continue
+            value = _number(value, name)
+            if not ok(value):
+                raise SpecError(f"{rule} (got {value:g})", key=name)
+            object.__setattr__(self, name, value)
+
+    @classmethod
+    def from_mapping(cls, data: object, key: str) -> JointOverrides:
+        """Parse one ``defaults`` or ``joints.NAME`` mapping."""
+        data = _mapping(data, key)
+        _check_keys(data, JOINT_KEYS, None, "joint key")
+        values = dict(data)
+        if "spring" in values:
+            values["spring"] = parse_spring(values["spring"])
+        return cls(**values)
+
+    def over(self, base: JointOverrides) -> JointOverrides:
+        """These values where given, ``base`` elsewhere (a spring replaces a spring whole)."""
+        return JointOverrides(
+            **{f.name: getattr(base, f.name) if getattr(self, f.name) is None else getattr(self, f.name)
+               for f in fields(self)}
+        )
+
+
+@dataclass(frozen=True)
+class JointSpec:
+    """The complete elastic actuator of one joint.
+
+    Attributes:
+        name: Joint name, as in the URDF.
+        spring: The elastic element ψ(φ, σ) (55).
+        motor_inertia: B [kg m^2] (or [kg] for a prismatic joint), reflected to the joint side.
+        link_damping: D_q [N m s/rad].
+        motor_damping: D_θ [N m s/rad].
+        max_deflection: Mechanical limit of |θ − q| [rad].
+        sigma: Stiffness-adjuster position σ [rad].
+    """
+
+    name: str
+    spring: Spring
+    motor_inertia: float
+    link_damping: float = DEFAULT_LINK_DAMPING
+    motor_damping: float = DEFAULT_MOTOR_DAMPING
+    max_deflection: float = DEFAULT_MAX_DEFLECTION
+    sigma: float = DEFAULT_SIGMA
+
+    def __post_init__(self) -> None:
+        try:
+            JointOverrides(
+                motor_inertia=self.motor_inertia,
+                link_damping=self.link_damping,
+                motor_damping=self.motor_damping,
+                max_deflection=self.max_deflection,
+                sigma=self.sigma,
+            )
+            object.__setattr__(self, "sigma", self.spring.check_sigma(self.sigma))
+        except SpecError as e:
+            raise e.located(joint=self.name) from None
+        for name in ("motor_inertia", "link_damping", "motor_damping", "max_deflection"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+
+
+@dataclass(frozen=True)
+class VSASpec:
+    """A parsed spec: the URDF, the locked joints, and the per-joint actuator values.
+
+    Attributes:
+        urdf: ``example-robot-data:NAME`` or a URDF path (relative to ``base_dir``).
+        locked_joints: Joints frozen at the given position [rad or m].
+        defaults: Values applied to every elastic joint.
+        joints: Per-joint values overriding ``defaults``.
+        base_dir: Directory relative paths are resolved against.
+        file: The spec file, or None for a spec given as a dict.
+        name: Optional name of the robot.
+        description: Optional free text.
+    """
+
+    urdf: str
+    locked_joints: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
+    defaults: JointOverrides = field(default_factory=JointOverrides)
+    joints: Mapping[str, JointOverrides] = field(default_factory=lambda: MappingProxyType({}))
+    base_dir: Path = field(default_factory=Path.cwd)
+    file: Path | None = None
+    name: str | None = None
+    description: str | None = None
+
+    @classmethod
+    def from_dict(
+        cls, data: object, base_dir: str | Path | None = None, file: str | Path | None = None
+    ) -> VSASpec:
+        """Validate a spec mapping (as read from YAML). Errors name ``file`` when given."""
+        try:
+            return cls._from_dict(data, base_dir, file)
+        except SpecError as e:
+            raise e.located(file) from None
+
+    @classmethod
+    def _from_dict(cls, data: object, base_dir: str | Path | None, file: str | Path | None) -> VSASpec:
+        if not isinstance(data, Mapping):
+            raise SpecError(f"a spec must be a mapping with the key 'urdf' (got {type(data).__name__})")
+        _check_keys(data, TOP_KEYS, None, "top-level key")
+        urdf = data.get("urdf")
+        if not isinstance(urdf, str) or not urdf.strip():
+            raise SpecError("needs 'urdf': a path to a URDF file or example-robot-data:NAME", key="urdf")
+        locked = {}
+        for name, value in _mapping(data.get("locked_joints"), "locked_joints").items():
+            try:
+                locked[name] = _number(value, "locked_joints")
+            except SpecError as e:
+                raise e.located(joint=name) from None
+        try:
+            defaults = JointOverrides.from_mapping(data.get("defaults"), "defaults")
+        except SpecError as e:
+            raise e.located(section="defaults") from None
+        joints = {}
+        for name, entry in _mapping(data.get("joints"), "joints").items():
+            try:
+                joints[name] = JointOverrides.from_mapping(entry, f"joints.{name}")
+            except SpecError as e:
+                raise e.located(joint=name) from None
+        for key in ("name", "description"):
+            if data.get(key) is not None and not isinstance(data[key], str):
+                raise SpecError("must be text", key=key)
+        return cls(
+            urdf=urdf.strip(),
+            locked_joints=MappingProxyType(locked),
+            defaults=defaults,
+            joints=MappingProxyType(joints),
+            base_dir=Path(base_dir) if base_dir is not None else Path.cwd(),
+            file=None if file is None else Path(file),
+            name=data.get("name"),
+            description=data.get("description"),
+        )
+
+    def resolve(self, elastic: Sequence[str], movable: Sequence[str]) -> tuple[JointSpec, ...]:
+        """The complete :class:`JointSpec` of each elastic joint, in the order given.
+
+        Args:
+            elastic: The joints that get an actuator (movable and not locked), in order.
+            movable: Every movable joint of the URDF (for messages and the lock check).
+        """
+        try:
+            return self._resolve(elastic, movable)
+        except SpecError as e:
+            raise e.located(self.file) from None
+
+    def _resolve(self, elastic: Sequence[str], movable: Sequence[str]) -> tuple[JointSpec, ...]:
+        for name in self.locked_joints:
+            if name not in movable:
+                raise UnknownJointError(name, movable, key="locked_joints")
+        for name in self.joints:
+            if name not in movable:
+                raise UnknownJointError(name, elastic, key="joints")
+            if name in self.locked_joints:
+                raise SpecError(
+                    "is both locked and given an actuator; remove it from locked_joints or joints",
+                    joint=name,
+                )
+        out = []
+        for name in elastic:
+            v = self.joints.get(name, JointOverrides()).over(self.defaults)
+            if v.spring is None:
+                raise SpecError(
+                    "has no spring; give one under 'defaults' or 'joints', or lock the joint",
+                    joint=name,
+                    key="spring",
+                )
+            if v.motor_inertia is None:
+                raise SpecError(
+                    "has no motor_inertia [kg m^2]; give one under 'defaults' or 'joints'",
+                    joint=name,
+                    key="motor_inertia",
+                )
+            given = {f.name: getattr(v, f.name) for f in fields(v) if getattr(v, f.name) is not None}
+            out.append(JointSpec(name=name, **given))
+        return tuple(out)
+
+
+def load_spec(path: str | Path) -> VSASpec:
+    """Read a spec file (YAML) and validate it; relative paths in it are relative to its folder."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise SpecError("spec file not found", file=path) from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise SpecError(f"cannot read the spec file ({e})", file=path) from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(e, "problem", None) or str(e)
+        raise SpecError(f"YAML syntax error{where}: {problem}", file=path) from None
+    return VSASpec.from_dict(data, base_dir=path.resolve().parent, file=path)

@@ -1,0 +1,25 @@
+"""Elastic elements ψ(φ, σ) of VSA and SEA joints, and their vectorised bank."""
+
+from .antagonistic import AntagonisticSpring
+from .bank import PreparedBank, SpringBank
+from .base import Spring, SpringGroup
+from .linear import LinearSpring
+from .progressive import ProgressiveSpring
+from .table import TableSpring
+
+SPRING_TYPES: dict[str, type[Spring]] = {
+    cls.kind: cls for cls in (AntagonisticSpring, LinearSpring, ProgressiveSpring, TableSpring)
+}
+"""Spring classes by their ``type`` name in a spec file."""
+
+__all__ = [
+    "SPRING_TYPES",
+    "AntagonisticSpring",
+    "LinearSpring",
+    "PreparedBank",
+    "ProgressiveSpring",
+    "Spring",
+    "SpringBank",
+    "SpringGroup",
+    "TableSpring",
+]

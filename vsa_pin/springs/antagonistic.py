@@ -1,0 +1,61 @@
+"""Antagonistic exponential springs pre-loaded by σ, as in qbmove-type VSAs."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .base import FloatArray, Spring, SpringGroup, positive
+
+__all__ = ["AntagonisticSpring"]
+
+
+@dataclass(frozen=True)
+class AntagonisticSpring(Spring):
+    """ψ(φ, σ) = k [sinh(a(φ + σ)) + sinh(a(φ − σ))] = 2k cosh(aσ) sinh(aφ).
+
+    ``torque_scale`` is k [N m], ``rate`` is a [1/rad]. The stiffness at rest,
+    2ka cosh(aσ) [N m/rad], grows with the pre-load σ [rad].
+    """
+
+    torque_scale: float
+    rate: float
+    kind: ClassVar[str] = "antagonistic"
+    keys: ClassVar[dict[str, str]] = {"torque_scale": "torque_scale", "rate": "rate"}
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "torque_scale", positive(self.torque_scale, "spring.torque_scale"))
+        object.__setattr__(self, "rate", positive(self.rate, "spring.rate"))
+
+    @classmethod
+    def group(cls, springs: Sequence[Spring], sigma: ArrayLike) -> SpringGroup:
+        k = np.array([s.torque_scale for s in springs])  # type: ignore[attr-defined]
+        a = np.array([s.rate for s in springs])  # type: ignore[attr-defined]
+        return _AntagonisticGroup(2.0 * k * np.cosh(a * np.asarray(sigma, dtype=float)), a)
+
+
+class _AntagonisticGroup(SpringGroup):
+    def __init__(self, c: FloatArray, a: FloatArray) -> None:
+        self.c = c  # 2 k cosh(a σ) [N m]
+        self.a = a
+        self.ca = c * a
+
+    def torque(self, phi: FloatArray) -> FloatArray:
+        return self.c * np.sinh(self.a * phi)
+
+    def stiffness(self, phi: FloatArray) -> FloatArray:
+        return self.ca * np.cosh(self.a * phi)
+
+    def evaluate(self, phi: FloatArray) -> tuple[FloatArray, FloatArray]:
+        x = self.a * phi
+        return self.c * np.sinh(x), self.ca * np.cosh(x)
+
+    def potential(self, phi: FloatArray) -> FloatArray:
+        return self.c / self.a * (np.cosh(self.a * phi) - 1.0)
+
+    def stiffness_bounds(self, max_deflection: FloatArray) -> tuple[FloatArray, FloatArray]:
+        return self.ca.copy(), self.stiffness(np.asarray(max_deflection, dtype=float))

@@ -144,7 +144,8 @@ class ConditionReport:
             f"  alpha2 = {self.alpha2:.4g} N m/rad  (7): max eigenvalue of K + dg/dq",
             f"  alpha3 = {self.alpha3:.4g} N m/rad  (8): max spring stiffness",
             f"  alpha4 = {self.alpha4:.4g} N m/rad  (8): min spring stiffness, needs > 0",
-            f"  motor PD (65) gain bound, footnote 6: K_P > {self.gain_bound:.4g} N m/rad",
+            "  motor PD (65) gain bound, footnote 6: "
+            + (f"K_P > {self.gain_bound:.4g} N m/rad" if math.isfinite(self.gain_bound) else "none, (7) fails"),
         ]
         lines += [f"  {m}" for m in self.messages()]
         return "\n".join(lines)

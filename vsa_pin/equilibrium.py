@@ -15,7 +15,7 @@ Two methods:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -32,13 +32,11 @@ FloatArray = NDArray[np.float64]
 METHODS = ("fixed_point", "newton")
 """Methods accepted by :func:`solve_qbar`."""
 
-DEFAULT_MAX_ITER = {"newton": 50, "fixed_point": 10_000}
 MAX_STEP = 0.5  # [rad] largest Newton step on any joint
 
 
-@dataclass(frozen=True)
-class QbarResult:
-    """Result of :func:`solve_qbar`.
+class QbarResult(NamedTuple):
+    """Result of :func:`solve_qbar` (immutable).
 
     Attributes:
         q: q̄ [rad], one entry per joint.
@@ -46,6 +44,12 @@ class QbarResult:
         residual: max |g(q̄) − ψ(θ − q̄, σ)| [N m], the error in (61).
         converged: Whether ``residual <= tol``.
         method: The method used.
+        theta: The motor positions θ [rad] it solves (61) for.
+        factor: Cholesky factor of ∂²U/∂q² = ∂g/∂q + K at q̄ and the stiffnesses K, or
+            None (contraction, or not converged); used by :attr:`jacobian` and :meth:`predict`.
+
+    Pass a result as ``q0`` of the next :func:`solve_qbar` to warm-start from the
+    first-order prediction :meth:`predict`.
     """
 
     q: FloatArray
@@ -53,15 +57,29 @@ class QbarResult:
     residual: float
     converged: bool
     method: str
+    theta: FloatArray | None = None
+    factor: tuple[FloatArray, FloatArray] | None = None
 
+    @property
+    def jacobian(self) -> FloatArray | None:
+        """J_q̄ = ∂q̄/∂θ = (∂g/∂q + K)⁻¹ K (25) at the solution [rad/rad]; None if not available."""
+        if self.factor is None:
+            return None
+        c, k = self.factor
+        return lapack.dpotrs(c, np.diag(k).T)[0]
 
-def solve_linear(J: FloatArray, b: FloatArray) -> FloatArray | None:
-    """x with J x = b for the symmetric J = ∂²U/∂q²: Cholesky, LU if not positive definite."""
-    _, x, info = lapack.dposv(J, b)
-    if info == 0:
-        return x
-    _, _, x, info = lapack.dgesv(J, b)
-    return x if info == 0 else None
+    def predict(self, theta: FloatArray) -> FloatArray:
+        """First-order prediction q̄ + J_q̄ (θ − θ_prev) [rad] of q̄ at new motor positions θ [rad]."""
+        if self.factor is None or self.theta is None:
+            return self.q.copy()
+        c, k = self.factor
+        return self.q + lapack.dpotrs(c, k * (theta - self.theta))[0]
+
+    def __repr__(self) -> str:
+        return (
+            f"QbarResult(q={self.q!r}, iterations={self.iterations}, residual={self.residual:.3g}, "
+            f"converged={self.converged}, method={self.method!r})"
+        )
 
 
 def contraction_constant(robot: VSARobot) -> float:
@@ -76,7 +94,7 @@ def contraction_constant(robot: VSARobot) -> float:
 def solve_qbar(
     robot: VSARobot,
     theta: VectorLike,
-    q0: VectorLike | None = None,
+    q0: VectorLike | QbarResult | None = None,
     method: str = "newton",
     tol: float = 1e-10,
     max_iter: int | None = None,
@@ -90,7 +108,9 @@ def solve_qbar(
     Args:
         robot: The robot.
         theta: Motor positions θ [rad].
-        q0: Start (warm start: the previous q̄); default θ.
+        q0: Start: a vector [rad], or the previous :class:`QbarResult` (warm start from the
+            first-order prediction q̄_prev + J_q̄ (θ − θ_prev), O(|Δθ|²) from the answer);
+            default θ.
         method: ``"newton"`` or ``"fixed_point"`` (the contraction (48)).
         tol: Required max |g(q̄) − ψ(θ − q̄)| [N m].
         max_iter: Most updates of q; default 50 for Newton, 10 000 for the contraction.
@@ -102,16 +122,25 @@ def solve_qbar(
     if method not in METHODS:
         raise VsaPinError(f"unknown method '{method}'; methods are: {', '.join(METHODS)}")
     theta = robot.vector(theta, "theta")
-    q = theta.copy() if q0 is None else robot.vector(q0, "q0").copy()
-    bank = robot.spring_bank(sigma)
-    n_max = DEFAULT_MAX_ITER[method] if max_iter is None else int(max_iter)
-    if method == "newton":
-        q, it, res = _newton(robot, bank, theta, q, tol, n_max)
+    if q0 is None:
+        q = theta.copy()
+    elif isinstance(q0, QbarResult):
+        q = q0.predict(theta)
     else:
+        q = robot.vector(q0, "q0").copy()
+    bank = robot._bank if sigma is None else robot.spring_bank(sigma)
+    factor = None
+    if method == "newton":
+        n_max = 50 if max_iter is None else int(max_iter)
+        q, it, res, G, k = _newton(robot, bank, theta, q, tol, n_max)
+        if res <= tol:
+            factor = _factorize(G, k)
+    else:
+        n_max = 10_000 if max_iter is None else int(max_iter)
         if alpha2 is None:
             alpha2 = contraction_constant(robot) if sigma is None else 1.05 * _alpha2_at(robot, sigma)
         q, it, res = _fixed_point(robot, bank, theta, q, tol, n_max, float(alpha2))
-    result = QbarResult(q=q, iterations=it, residual=res, converged=res <= tol, method=method)
+    result = QbarResult(q, it, res, res <= tol, method, theta.copy(), factor)
     if not result.converged and raise_on_failure:
         raise ConvergenceError(
             f"q̄ ({method}) did not converge in {it} iterations: residual {res:.3g} N m > tol {tol:.3g} N m; "
@@ -130,39 +159,54 @@ def _alpha2_at(robot: VSARobot, sigma: VectorLike) -> float:
         robot.sigma = saved
 
 
+def _lu_solve(J: FloatArray, b: FloatArray) -> FloatArray | None:
+    """x with J x = b for a square J, by LU (the fallback where Cholesky fails)."""
+    _, _, x, info = lapack.dgesv(J, b)
+    return x if info == 0 else None
+
+
 def _newton(robot, bank, theta, q, tol, n_max):  # type: ignore[no-untyped-def]
-    gj = robot.gravity_and_jacobian
-    diag = np.diag_indices(robot.nq)
-    g, G = gj(q)
-    tau, k = bank.evaluate(theta - q)
-    F = g - tau
-    res = float(np.max(np.abs(F)))
-    merit = float(F @ F)
+    """Globalised Newton on f_q(q) = g(q) − ψ(θ − q); returns q, iterations, residual, ∂g/∂q, K.
+
+    The hot path of the link-side controller: few NumPy calls per iteration, the gravity
+    and its derivative from one Pinocchio call, Cholesky on the transposed (Fortran-ordered)
+    view of the symmetric C-ordered matrix Pinocchio returns, so nothing is copied.
+    """
+    model, data = robot.model, robot.data
+    gder = pin.computeGeneralizedGravityDerivatives
+    config = robot.configuration if robot._cont_v.size else None
+    evaluate = bank.evaluate if bank.single is None else bank.single.evaluate
+    posv = lapack.dposv
+    n1 = robot.nq + 1
+    G = gder(model, data, q if config is None else config(q))
+    tau, k = evaluate(theta - q)
+    F = data.g - tau
+    res = abs(F).max()
     it = 0
-    while res > tol and it < n_max:
-        if not math.isfinite(res):
-            break
-        G[diag] += k
-        dq = solve_linear(G, F)
-        if dq is None:
-            break
-        big = float(np.max(np.abs(dq)))
-        if big > MAX_STEP:
-            dq *= MAX_STEP / big
+    while res > tol and it < n_max and res < math.inf:
+        G.ravel()[::n1] += k  # ∂²U/∂q² = ∂g/∂q + K (62); ravel is a view of the C-ordered G
+        _, dq, info = posv(G.T, F)
+        if info:
+            dq = _lu_solve(G, F)  # not positive definite here: (7) fails at q
+            if dq is None:
+                break
+        if res > 1.0:  # far from q̄: bound the step
+            big = abs(dq).max()
+            if big > MAX_STEP:
+                dq *= MAX_STEP / big
         t = 1.0
-        for _ in range(30):  # backtracking on ½‖F‖² (Armijo); the full step nearly always passes
-            q_new = q - t * dq
-            g, G = gj(q_new)
-            tau, k = bank.evaluate(theta - q_new)
-            F_new = g - tau
-            merit_new = float(F_new @ F_new)
-            if merit_new <= (1.0 - 1e-4 * t) * merit or merit_new == 0.0:
+        while True:  # backtracking on max|f_q| (Armijo); the full step nearly always passes
+            q_new = q - dq if t == 1.0 else q - t * dq
+            G = gder(model, data, q_new if config is None else config(q_new))
+            tau, k = evaluate(theta - q_new)
+            F = data.g - tau
+            res_new = abs(F).max()
+            if res_new <= (1.0 - 1e-4 * t) * res or t < 1e-6:
                 break
             t *= 0.5
         it += 1
-        q, F, merit = q_new, F_new, merit_new
-        res = float(np.max(np.abs(F)))
-    return q, it, res
+        q, res = q_new, res_new
+    return q, it, float(res), G, k
 
 
 def _fixed_point(robot, bank, theta, q, tol, n_max, alpha2):  # type: ignore[no-untyped-def]
@@ -170,14 +214,14 @@ def _fixed_point(robot, bank, theta, q, tol, n_max, alpha2):  # type: ignore[no-
     gravity = pin.computeGeneralizedGravity
     inv = 1.0 / alpha2
     F = gravity(model, data, config(q)) - bank.torque(theta - q)
-    res = float(np.max(np.abs(F)))
+    res = abs(F).max()
     it = 0
-    while res > tol and it < n_max and math.isfinite(res):
+    while res > tol and it < n_max and res < math.inf:
         q = q - inv * F  # (48): q_i = W(θ, q_{i-1}) of (45)
         F = gravity(model, data, config(q)) - bank.torque(theta - q)
-        res = float(np.max(np.abs(F)))
+        res = abs(F).max()
         it += 1
-    return q, it, res
+    return q, it, float(res)
 
 
 def qbar_jacobian(
@@ -188,6 +232,13 @@ def qbar_jacobian(
     qbar = robot.vector(qbar, "qbar")
     k = robot.spring_bank(sigma).stiffness(theta - qbar)
     _, G = robot.gravity_and_jacobian(qbar)
-    G[np.diag_indices(robot.nq)] += k
-    return np.linalg.solve(G, np.diag(k))
+    K = np.diag(k)
+    return np.linalg.solve(G + K, K)
+
+
+def _factorize(G: FloatArray, k: FloatArray) -> tuple[FloatArray, FloatArray] | None:
+    """Cholesky factor of ∂g/∂q + K (G, C-ordered as Pinocchio returns it, is overwritten), or None."""
+    G.ravel()[:: G.shape[0] + 1] += k
+    c, info = lapack.dpotrf(G.T, overwrite_a=1, clean=0)
+    return (c, k) if info == 0 else None
 

@@ -5,10 +5,18 @@
     τ = ψ(θ − q, σ)                                         (55)
 
 Integrated with the classical 4th-order Runge–Kutta method, the inputs held over each
-step (zero-order hold). ``Plant.step`` advances by ``dt``; it takes as many equal
-sub-steps as the stiffest mode needs (ω_max h ≤ 0.3 by default, ω_max from the stiffest
-spring over the admissible deflections and the lightest joint inertia), so the
-integration stays accurate with all damping at zero.
+step (zero-order hold). ``Plant.step`` advances by ``dt`` in one or more sub-steps whose
+size is controlled by a local error estimate: the 3rd-order solution embedded in RK4 by
+its first-same-as-last stage, x₄ − x₃ = h/6 (k₄ − k₅) with k₅ = ẋ(x_{n+1}), which costs no
+extra evaluation inside a step (k₅ is the next sub-step's k₁). A sub-step whose estimate
+exceeds ``atol + rtol |x|`` on any state component is redone smaller, so the integration
+stays accurate when springs are stiff, damping is zero or the arm moves fast. The first
+sub-step size comes from the stiffest mode, ω_max h = 0.3.
+
+``integrator="fixed"`` trades the error control for speed: equal RK4 sub-steps with
+ω_max h ≤ 0.3 (ω_max from the stiffest spring over the admissible deflections and the
+lightest joint inertia, :meth:`Plant.highest_frequency`). ``benchmarks/`` measures both
+against a tight reference.
 """
 
 from __future__ import annotations
@@ -29,6 +37,7 @@ __all__ = ["DeflectionLimitError", "DeflectionLimitWarning", "Plant", "PlantEven
 FloatArray = NDArray[np.float64]
 
 ON_DEFLECTION = ("ignore", "raise", "record", "warn")
+INTEGRATORS = ("adaptive", "fixed")
 
 
 @dataclass(frozen=True)
@@ -87,8 +96,11 @@ class Plant:
     Args:
         robot: The robot.
         dt: Step of :meth:`step` [s] (the period inputs are held for).
-        substeps: RK4 sub-steps per step; default from the stiffest mode (see module doc).
-        max_omega_h: Largest ω_max h of a sub-step when ``substeps`` is not given.
+        integrator: ``"adaptive"`` (error-controlled RK4 sub-steps) or ``"fixed"`` (equal
+            sub-steps, no error control); see the module doc.
+        substeps: Sub-steps per step for ``"fixed"``; default from ω_max h ≤ 0.3.
+        atol: Absolute tolerance of the local error estimate [rad, rad/s].
+        rtol: Relative tolerance of the local error estimate.
         on_deflection: What to do when |θ − q| passes ``max_deflection``: ``"warn"``
             (record the event and warn), ``"record"`` (only record), ``"raise"``
             (:class:`DeflectionLimitError`) or ``"ignore"``.
@@ -101,9 +113,11 @@ class Plant:
         self,
         robot: VSARobot,
         dt: float,
-        substeps: int | None = None,
+        integrator: str = "adaptive",
         *,
-        max_omega_h: float = 0.3,
+        substeps: int | None = None,
+        atol: float = 1e-8,
+        rtol: float = 1e-8,
         on_deflection: str = "warn",
     ) -> None:
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
@@ -115,8 +129,15 @@ class Plant:
         self.robot = robot
         self.dt = float(dt)
         self.on_deflection = on_deflection
-        self._max_omega_h = max_omega_h
-        self._fixed_substeps = substeps
+        if integrator not in INTEGRATORS:
+            raise VsaPinError(f"unknown integrator '{integrator}'; integrators are: {', '.join(INTEGRATORS)}")
+        if substeps is not None and (not isinstance(substeps, int) or substeps < 1):
+            raise VsaPinError(f"substeps must be a positive integer or None (got {substeps!r})")
+        self.atol = float(atol)
+        self.rtol = float(rtol)
+        self.integrator = integrator
+        self._substeps_given = substeps
+        self._fixed_substeps = 0
         n = robot.nq
         self.n = n
         self._inv_b = 1.0 / np.asarray(robot.motor_inertia)
@@ -127,7 +148,8 @@ class Plant:
         self.events: list[PlantEvent] = []
         self._x = np.zeros(4 * n)
         self.t = 0.0
-        self.substeps = 1
+        self.substeps = 0
+        self.rejected = 0
         self.reset(np.zeros(n))
 
     # ------------------------------------------------------------------ set-up
@@ -156,8 +178,14 @@ class Plant:
         self._over[:] = False
         self._bank = r.spring_bank()
         self._rhs = self._make_rhs()
-        self.substeps = self._fixed_substeps or self._auto_substeps(q)
-        self._h = self.dt / self.substeps
+        h = 0.3 / self.highest_frequency(q)
+        if self.integrator == "fixed":
+            self._fixed_substeps = self._substeps_given or max(1, math.ceil(self.dt / h - 1e-9))
+            h = self.dt / self._fixed_substeps
+        self._h = h
+        self._k1 = None  # (k₁, the inputs it was computed with) for first-same-as-last reuse
+        self.substeps = 0
+        self.rejected = 0
         return self.state
 
     def highest_frequency(self, q: VectorLike | None = None) -> float:
@@ -176,9 +204,6 @@ class Plant:
             Mi = np.triu(r.data.Minv) + np.triu(r.data.Minv, 1).T
             minv = np.maximum(minv, np.diagonal(Mi))
         return float(np.sqrt(np.max(kmax * (self._inv_b + minv))))
-
-    def _auto_substeps(self, q: FloatArray) -> int:
-        return max(1, math.ceil(self.dt * self.highest_frequency(q) / self._max_omega_h))
 
     # ------------------------------------------------------------------ state
     @property
@@ -228,24 +253,24 @@ class Plant:
         return self._rhs(np.asarray(x, dtype=float), np.asarray(tau_m) * self._inv_b, tau_ext)
 
     def step(self, tau_m: VectorLike, tau_ext: VectorLike | None = None) -> None:
-        """Advance by ``dt`` with motor torque τ_m [N m] and external link torque τ_ext [N m] held."""
+        """Advance by ``dt`` with motor torque τ_m [N m] and external link torque τ_ext [N m] held.
+
+        ``substeps`` counts the sub-steps taken since :meth:`reset`, ``rejected`` those redone.
+        """
         r = self.robot
         if r.spring_bank() is not self._bank:  # σ was changed since the last step
             self._bank = r.spring_bank()
             self._rhs = self._make_rhs()
+            self._k1 = None
         tm_b = r.vector(tau_m, "tau_m") * self._inv_b
         tau_ext = None if tau_ext is None else r.vector(tau_ext, "tau_ext")
-        f, h = self._rhs, self._h
-        h2, h6 = 0.5 * h, h / 6.0
-        x = self._x
-        for _ in range(self.substeps):
-            k1 = f(x, tm_b, tau_ext)
-            k2 = f(x + h2 * k1, tm_b, tau_ext)
-            k3 = f(x + h2 * k2, tm_b, tau_ext)
-            k4 = f(x + h * k3, tm_b, tau_ext)
-            x = x + h6 * (k1 + 2.0 * (k2 + k3) + k4)
+        if self.integrator == "fixed":
+            x = self._fixed(self._x, tm_b, tau_ext)
+        else:
+            x = self._adaptive(self._x, tm_b, tau_ext)
         if not np.isfinite(x).all():
             self.events.append(PlantEvent("non_finite", self.t, None, math.nan, math.nan))
+            self._k1 = None
             raise NonFiniteStateError(
                 f"the plant state stopped being finite after t = {self.t:.6g} s "
                 "(a spring beyond its range, or a torque too large?)",
@@ -255,6 +280,54 @@ class Plant:
         self.t += self.dt
         if self.on_deflection != "ignore":
             self._check_deflection()
+
+    def _fixed(self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None) -> FloatArray:
+        f, h = self._rhs, self._h
+        h2, h6 = 0.5 * h, h / 6.0
+        for _ in range(self._fixed_substeps):
+            k1 = f(x, tm_b, tau_ext)
+            k2 = f(x + h2 * k1, tm_b, tau_ext)
+            k3 = f(x + h2 * k2, tm_b, tau_ext)
+            k4 = f(x + h * k3, tm_b, tau_ext)
+            x = x + h6 * (k1 + 2.0 * (k2 + k3) + k4)
+        self.substeps += self._fixed_substeps
+        return x
+
+    def _adaptive(self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None) -> FloatArray:
+        f, atol, rtol = self._rhs, self.atol, self.rtol
+        cached = self._k1
+        if (
+            cached is not None
+            and np.array_equal(cached[1], tm_b)
+            and (cached[2] is tau_ext or (tau_ext is not None and cached[2] is not None and np.array_equal(cached[2], tau_ext)))
+        ):
+            k1 = cached[0]
+        else:
+            k1 = f(x, tm_b, tau_ext)
+        left = self.dt
+        while left > 0.0:
+            n = math.ceil(left / self._h - 1e-9)
+            h = left / n  # equal sub-steps over what is left of the step
+            k2 = f(x + (0.5 * h) * k1, tm_b, tau_ext)
+            k3 = f(x + (0.5 * h) * k2, tm_b, tau_ext)
+            k4 = f(x + h * k3, tm_b, tau_ext)
+            x_new = x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+            k5 = f(x_new, tm_b, tau_ext)
+            err = float(np.max(np.abs(k4 - k5) / (atol + rtol * np.abs(x_new)))) * (h / 6.0)
+            if not math.isfinite(err):
+                return x_new  # the caller reports the non-finite state
+            # 3rd-order estimate: error ∝ h⁴; aim at half the tolerance, change h by ≤ ×5
+            self._h = h * min(5.0, max(0.2, 0.9 * (0.5 / max(err, 1e-12)) ** 0.25))
+            if err <= 1.0:
+                x, k1 = x_new, k5
+                left -= h
+                self.substeps += 1
+                if n == 1:
+                    break
+            else:
+                self.rejected += 1
+        self._k1 = (k1, tm_b, tau_ext)
+        return x
 
     def _check_deflection(self) -> None:
         n, x = self.n, self._x

@@ -115,6 +115,8 @@ class VSARobot:
         A mapping may leave joints out only when ``fill`` gives their values.
         """
         n = self.nq
+        if type(value) is np.ndarray and value.shape == (n,) and value.dtype == np.float64:
+            return value  # the common case, kept cheap for the control loop
         if isinstance(value, Mapping):
             out = np.array(np.broadcast_to(np.nan if fill is None else fill, (n,)), dtype=float)
             for key, v in value.items():

@@ -95,15 +95,18 @@ class Spring(ABC):
 
     def torque(self, phi: ArrayLike, sigma: float = 0.0) -> FloatArray:
         """Spring torque ψ(φ, σ) [N m] for deflections φ [rad] of any shape (55)."""
-        return self._one(sigma).torque(np.asarray(phi, dtype=float))
+        phi = np.asarray(phi, dtype=float)
+        return np.reshape(self._one(sigma).torque(phi), phi.shape)
 
     def stiffness(self, phi: ArrayLike, sigma: float = 0.0) -> FloatArray:
         """Stiffness ∂ψ/∂φ [N m/rad] for deflections φ [rad] of any shape."""
-        return self._one(sigma).stiffness(np.asarray(phi, dtype=float))
+        phi = np.asarray(phi, dtype=float)
+        return np.reshape(self._one(sigma).stiffness(phi), phi.shape)
 
     def potential(self, phi: ArrayLike, sigma: float = 0.0) -> FloatArray:
         """Elastic potential V_ψ(φ, σ) [J] for deflections φ [rad] of any shape."""
-        return self._one(sigma).potential(np.asarray(phi, dtype=float))
+        phi = np.asarray(phi, dtype=float)
+        return np.reshape(self._one(sigma).potential(phi), phi.shape)
 
     def stiffness_bounds(self, max_deflection: float, sigma: float = 0.0) -> tuple[float, float]:
         """Minimum and maximum stiffness [N m/rad] over |φ| ≤ ``max_deflection`` [rad]."""

@@ -102,13 +102,13 @@ class _ProgressiveGroup(SpringGroup):
     def __init__(self, kmin: FloatArray, kmax: FloatArray, scale: FloatArray) -> None:
         self.kmin = kmin
         self.kmax = kmax
+        self.scale = scale
         self.inv_scale = 1.0 / scale
         self.dk = kmax - kmin
-        self.dk_scale = self.dk * scale
         self.dk_scale2 = self.dk * scale * scale
 
     def torque(self, phi: FloatArray) -> FloatArray:
-        return self.kmax * phi - self.dk_scale * np.tanh(phi * self.inv_scale)
+        return self.kmax * phi - self.scale * (self.dk * np.tanh(phi * self.inv_scale))
 
     def stiffness(self, phi: FloatArray) -> FloatArray:
         t = np.tanh(phi * self.inv_scale)
@@ -116,7 +116,8 @@ class _ProgressiveGroup(SpringGroup):
 
     def evaluate(self, phi: FloatArray) -> tuple[FloatArray, FloatArray]:
         t = np.tanh(phi * self.inv_scale)
-        return self.kmax * phi - self.dk_scale * t, self.kmin + self.dk * t * t
+        dkt = self.dk * t
+        return self.kmax * phi - self.scale * dkt, self.kmin + dkt * t
 
     def potential(self, phi: FloatArray) -> FloatArray:
         return 0.5 * self.kmax * phi * phi - self.dk_scale2 * _log_cosh(phi * self.inv_scale)

@@ -1,0 +1,46 @@
+"""The repository's promises: the README's commands, CI running the test command, the example."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+from .helpers import ROOT
+
+
+def readme_commands() -> list[str]:
+    text = (ROOT / "README.md").read_text()
+    block = text.split("```bash\n", 1)[1].split("```", 1)[0]
+    return [line for line in block.splitlines() if line.strip()]
+
+
+def test_ci_runs_the_readme_test_command():
+    """.ci/run runs exactly the README's second command, the one that installs and runs the tests."""
+    install_and_test = readme_commands()[1]
+    assert "pytest" in install_and_test
+    ci = [line for line in (ROOT / ".ci" / "run").read_text().splitlines() if line and not line.startswith(("#", "set ", "cd "))]
+    assert ci == [install_and_test]
+
+
+def test_main_job_runs():
+    """The README's main job (the Panda demo) runs and reports q̄ and the simulation."""
+    assert readme_commands()[0].endswith("python examples/panda_demo.py")
+    out = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / "panda_demo.py"), "--duration", "0.2"],
+        capture_output=True, text=True, timeout=300, check=True,
+    ).stdout
+    assert "conditions (7), (8): hold" in out
+    assert "Newton iterations" in out and "x real time" in out
+
+
+def test_demo_reports_bad_spec_without_traceback(tmp_path):
+    """A broken spec makes the demo print one error line and exit non-zero, no traceback."""
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("urdf: example-robot-data:panda\njoints: {panda_joint9: {}}\n")
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / "panda_demo.py"), "--spec", str(bad)],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    assert proc.stderr.strip().startswith(f"error: {bad}: joints: unknown joint 'panda_joint9'")

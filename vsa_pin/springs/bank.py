@@ -67,23 +67,24 @@ class PreparedBank:
         self.groups = groups
         self.single = groups[0][0] if len(groups) == 1 else None
 
+    def _per_group(self, method: str, phi: FloatArray) -> FloatArray:
+        """One vector over joints from ``method`` of each group on its joints."""
+        if self.single is not None:
+            return getattr(self.single, method)(phi) + 0.0 * phi  # a fresh array of phi's shape
+        out = np.empty(self.n)
+        for g, idx in self.groups:
+            out[idx] = getattr(g, method)(phi[idx])
+        return out
+
     def torque(self, phi: FloatArray) -> FloatArray:
         """ψ(φ, σ) [N m] (55)."""
         if self.single is not None:
             return self.single.torque(phi)
-        out = np.empty(self.n)
-        for g, idx in self.groups:
-            out[idx] = g.torque(phi[idx])
-        return out
+        return self._per_group("torque", phi)
 
     def stiffness(self, phi: FloatArray) -> FloatArray:
         """∂ψ/∂φ [N m/rad]."""
-        if self.single is not None:
-            return self.single.stiffness(phi) + 0.0 * phi
-        out = np.empty(self.n)
-        for g, idx in self.groups:
-            out[idx] = g.stiffness(phi[idx])
-        return out
+        return self._per_group("stiffness", phi)
 
     def evaluate(self, phi: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Torque [N m] and stiffness [N m/rad] together."""
@@ -98,12 +99,7 @@ class PreparedBank:
 
     def potential(self, phi: FloatArray) -> FloatArray:
         """V_ψ(φ, σ) [J] per joint."""
-        if self.single is not None:
-            return self.single.potential(phi)
-        out = np.empty(self.n)
-        for g, idx in self.groups:
-            out[idx] = g.potential(phi[idx])
-        return out
+        return self._per_group("potential", phi)
 
     def stiffness_bounds(self, max_deflection: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Per-joint minimum and maximum stiffness [N m/rad] over |φ| ≤ ``max_deflection``."""

@@ -41,7 +41,7 @@ class _LinearGroup(SpringGroup):
         return self.k + 0.0 * phi
 
     def evaluate(self, phi: FloatArray) -> tuple[FloatArray, FloatArray]:
-        return self.k * phi, self.k
+        return self.k * phi, self.k.copy()
 
     def potential(self, phi: FloatArray) -> FloatArray:
         return 0.5 * self.k * phi * phi

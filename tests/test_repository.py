@@ -44,3 +44,31 @@ def test_demo_reports_bad_spec_without_traceback(tmp_path):
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     assert proc.stderr.strip().startswith(f"error: {bad}: joints: unknown joint 'panda_joint9'")
+
+
+def test_every_package_exports_a_sorted_all():
+    """Each vsa_pin module re-exports a sorted __all__ whose names all exist."""
+    import importlib
+    import pkgutil
+
+    import vsa_pin
+
+    names = ["vsa_pin"] + [m.name for m in pkgutil.walk_packages(vsa_pin.__path__, "vsa_pin.") if m.name.split(".")[-1] not in {"cli", "viewer", "plotting"}]
+    for name in names:
+        mod = importlib.import_module(name)
+        exported = list(getattr(mod, "__all__", []))
+        assert exported == sorted(exported), name
+        for item in exported:
+            assert hasattr(mod, item), f"{name}.{item}"
+
+
+def test_paper_examples_run(tmp_path):
+    """The Fig. 6 and Fig. 7 scripts run (shortened) and write their PNGs."""
+    for script, args in (("paper_fig6.py", ["--duration", "3.6"]), ("paper_fig7.py", ["--duration", "1.5"])):
+        out = subprocess.run(
+            [sys.executable, str(ROOT / "examples" / script), "--out", str(tmp_path), *args],
+            capture_output=True, text=True, timeout=600, check=True,
+        ).stdout
+        assert "plot" in out
+    for name in ("fig6a.png", "fig6b.png", "fig6c.png", "fig7.png"):
+        assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"

@@ -148,7 +148,7 @@ def test_sigma_outside_the_table(tmp_path):
 @pytest.mark.parametrize(
     ("text", "message"),
     [
-        (GOOD + "joint: {}\n", "unknown top-level key 'joint'; top-level keys are: defaults, description, joints, "
+        (GOOD + "joint: {}\n", "unknown top-level key 'joint'; top-level keys are: defaults, description, gravity, joints, "
          "locked_joints, name, urdf"),
         (GOOD + "joints:\n  panda_joint1: {stifness: 3}\n", "joint 'panda_joint1': unknown joint key 'stifness'; "
          "joint keys are: link_damping, max_deflection, motor_damping, motor_inertia, sigma, spring"),
@@ -240,6 +240,14 @@ def test_name_keyed_vectors(panda):
     with pytest.raises(SpecError) as info:
         panda.gravity({"panda_joint1": 0.0})
     assert "gives no value for joints: panda_joint2," in str(info.value)
+
+
+def test_gravity_can_be_set(tmp_path):
+    """The spec's gravity vector replaces Pinocchio's default; zero gravity gives g(q) = 0."""
+    r = vsa_pin.load_robot(write(tmp_path, GOOD + "gravity: [0, 0, 0]\n"))
+    np.testing.assert_array_equal(r.gravity(np.full(7, 0.3)), 0.0)
+    p = write(tmp_path, GOOD + "gravity: [0, 9.81]\n")
+    assert str(error_of(p)) == f"{p}: gravity: must be a list [gx, gy, gz] in m/s^2 (got [0, 9.81])"
 
 
 def test_from_dict_matches_the_file():

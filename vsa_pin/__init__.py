@@ -4,6 +4,7 @@ URDF + YAML spec → :class:`VSARobot` (model (53)–(55)), the link-side equiva
 position q̄ (61) with :func:`solve_qbar`, and the flexible-joint :class:`Plant`.
 """
 
+from . import controllers, energy
 from .conditions import ConditionReport, JointCondition, check_conditions
 from .equilibrium import QbarResult, qbar_jacobian, solve_qbar
 from .exceptions import (
@@ -17,6 +18,7 @@ from .exceptions import (
     VsaPinError,
 )
 from .plant import Plant, PlantEvent, State
+from .simulation import GainChange, Impulse, SigmaChange, SimLog, TargetChange, simulate
 from .robot import VSARobot, load_robot
 from .spec import JointSpec, VSASpec, load_spec
 
@@ -25,15 +27,20 @@ __version__ = "0.1.0"
 __all__ = [
     "ConditionReport",
     "ConvergenceError",
+    "GainChange",
+    "Impulse",
     "JointCondition",
     "JointSpec",
     "NonFiniteStateError",
     "Plant",
     "PlantEvent",
     "QbarResult",
+    "SigmaChange",
+    "SimLog",
     "SimulationError",
     "SpecError",
     "State",
+    "TargetChange",
     "UnknownJointError",
     "UnknownNameError",
     "UrdfError",
@@ -41,8 +48,11 @@ __all__ = [
     "VSASpec",
     "VsaPinError",
     "check_conditions",
+    "controllers",
+    "energy",
     "load_robot",
     "load_spec",
     "qbar_jacobian",
+    "simulate",
     "solve_qbar",
 ]

@@ -47,6 +47,7 @@ class QbarResult(NamedTuple):
         theta: The motor positions θ [rad] it solves (61) for.
         factor: Cholesky factor of ∂²U/∂q² = ∂g/∂q + K at q̄ and the stiffnesses K, or
             None (contraction, or not converged); used by :attr:`jacobian` and :meth:`predict`.
+        gravity: g(q̄) [N m] (Newton only, else None).
 
     Pass a result as ``q0`` of the next :func:`solve_qbar` to warm-start from the
     first-order prediction :meth:`predict`.
@@ -59,6 +60,7 @@ class QbarResult(NamedTuple):
     method: str
     theta: FloatArray | None = None
     factor: tuple[FloatArray, FloatArray] | None = None
+    gravity: FloatArray | None = None
 
     @property
     def jacobian(self) -> FloatArray | None:
@@ -67,6 +69,13 @@ class QbarResult(NamedTuple):
             return None
         c, k = self.factor
         return lapack.dpotrs(c, np.diag(k).T)[0]
+
+    def jacobian_transpose_dot(self, v: FloatArray) -> FloatArray:
+        """J_q̄ᵀ v = K (∂g/∂q + K)⁻¹ v, without forming J_q̄ (the term of (27), (66))."""
+        if self.factor is None:
+            raise ConvergenceError("J_q̄ needs a converged Newton solve")
+        c, k = self.factor
+        return k * lapack.dpotrs(c, v)[0]
 
     def predict(self, theta: FloatArray) -> FloatArray:
         """First-order prediction q̄ + J_q̄ (θ − θ_prev) [rad] of q̄ at new motor positions θ [rad]."""
@@ -129,10 +138,10 @@ def solve_qbar(
     else:
         q = robot.vector(q0, "q0").copy()
     bank = robot._bank if sigma is None else robot.spring_bank(sigma)
-    factor = None
+    factor = g = None
     if method == "newton":
         n_max = 50 if max_iter is None else int(max_iter)
-        q, it, res, G, k = _newton(robot, bank, theta, q, tol, n_max)
+        q, it, res, G, k, g = _newton(robot, bank, theta, q, tol, n_max)
         if res <= tol:
             factor = _factorize(G, k)
     else:
@@ -140,7 +149,7 @@ def solve_qbar(
         if alpha2 is None:
             alpha2 = contraction_constant(robot) if sigma is None else 1.05 * _alpha2_at(robot, sigma)
         q, it, res = _fixed_point(robot, bank, theta, q, tol, n_max, float(alpha2))
-    result = QbarResult(q, it, res, res <= tol, method, theta.copy(), factor)
+    result = QbarResult(q, it, res, res <= tol, method, theta.copy(), factor, g)
     if not result.converged and raise_on_failure:
         raise ConvergenceError(
             f"q̄ ({method}) did not converge in {it} iterations: residual {res:.3g} N m > tol {tol:.3g} N m; "
@@ -166,7 +175,7 @@ def _lu_solve(J: FloatArray, b: FloatArray) -> FloatArray | None:
 
 
 def _newton(robot, bank, theta, q, tol, n_max):  # type: ignore[no-untyped-def]
-    """Globalised Newton on f_q(q) = g(q) − ψ(θ − q); returns q, iterations, residual, ∂g/∂q, K.
+    """Globalised Newton on f_q(q) = g(q) − ψ(θ − q); returns q, iterations, residual, ∂g/∂q, K, g.
 
     The hot path of the link-side controller: few NumPy calls per iteration, the gravity
     and its derivative from one Pinocchio call, Cholesky on the transposed (Fortran-ordered)
@@ -206,7 +215,7 @@ def _newton(robot, bank, theta, q, tol, n_max):  # type: ignore[no-untyped-def]
             t *= 0.5
         it += 1
         q, res = q_new, res_new
-    return q, it, float(res), G, k
+    return q, it, float(res), G, k, data.g.copy()
 
 
 def _fixed_point(robot, bank, theta, q, tol, n_max, alpha2):  # type: ignore[no-untyped-def]

@@ -172,10 +172,12 @@ class Plant:
         x[3 * n :] = 0.0 if dtheta is None else r.vector(dtheta, "dtheta")
         if not np.all(np.isfinite(x)):
             raise VsaPinError("the initial state must be finite")
+        x.flags.writeable = False
         self._x = x
         self.t = float(t)
         self.events = []
         self._over[:] = False
+        self._any_over = False
         self._bank = r.spring_bank()
         self._rhs = self._make_rhs()
         h = 0.3 / self.highest_frequency(q)
@@ -208,9 +210,9 @@ class Plant:
     # ------------------------------------------------------------------ state
     @property
     def state(self) -> State:
-        """The current state (copies)."""
+        """The current state: read-only snapshots (the plant never writes into them)."""
         n, x = self.n, self._x
-        return State(self.t, x[:n].copy(), x[n : 2 * n].copy(), x[2 * n : 3 * n].copy(), x[3 * n :].copy())
+        return State(self.t, x[:n], x[n : 2 * n], x[2 * n : 3 * n], x[3 * n :])
 
     @property
     def x(self) -> FloatArray:
@@ -252,11 +254,12 @@ class Plant:
         """ẋ for the state vector x = (q, q̇, θ, θ̇) under motor torque τ_m and external τ_ext [N m]."""
         return self._rhs(np.asarray(x, dtype=float), np.asarray(tau_m) * self._inv_b, tau_ext)
 
-    def step(self, tau_m: VectorLike, tau_ext: VectorLike | None = None) -> None:
-        """Advance by ``dt`` with motor torque τ_m [N m] and external link torque τ_ext [N m] held.
+    def step(self, tau_m: VectorLike, tau_ext: VectorLike | None = None, dt: float | None = None) -> None:
+        """Advance by ``dt`` [s] (default ``plant.dt``) with τ_m [N m] and external link torque τ_ext [N m] held.
 
         ``substeps`` counts the sub-steps taken since :meth:`reset`, ``rejected`` those redone.
         """
+        dt = self.dt if dt is None else float(dt)
         r = self.robot
         if r.spring_bank() is not self._bank:  # σ was changed since the last step
             self._bank = r.spring_bank()
@@ -265,10 +268,10 @@ class Plant:
         tm_b = r.vector(tau_m, "tau_m") * self._inv_b
         tau_ext = None if tau_ext is None else r.vector(tau_ext, "tau_ext")
         if self.integrator == "fixed":
-            x = self._fixed(self._x, tm_b, tau_ext)
+            x = self._fixed(self._x, tm_b, tau_ext, dt)
         else:
-            x = self._adaptive(self._x, tm_b, tau_ext)
-        if not np.isfinite(x).all():
+            x = self._adaptive(self._x, tm_b, tau_ext, dt)
+        if not math.isfinite(x @ x):  # one reduction: NaN or inf anywhere makes it non-finite
             self.events.append(PlantEvent("non_finite", self.t, None, math.nan, math.nan))
             self._k1 = None
             raise NonFiniteStateError(
@@ -276,24 +279,28 @@ class Plant:
                 "(a spring beyond its range, or a torque too large?)",
                 self.t,
             )
+        x.flags.writeable = False  # states handed out are views of it
         self._x = x
-        self.t += self.dt
+        self.t += dt
         if self.on_deflection != "ignore":
             self._check_deflection()
 
-    def _fixed(self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None) -> FloatArray:
-        f, h = self._rhs, self._h
+    def _fixed(self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None, dt: float) -> FloatArray:
+        f, h, n = self._rhs, self._h, self._fixed_substeps
+        if dt != self.dt:  # a shorter or longer step: sub-steps no longer than the usual ones
+            n = max(1, math.ceil(dt / h - 1e-9))
+            h = dt / n
         h2, h6 = 0.5 * h, h / 6.0
-        for _ in range(self._fixed_substeps):
+        for _ in range(n):
             k1 = f(x, tm_b, tau_ext)
             k2 = f(x + h2 * k1, tm_b, tau_ext)
             k3 = f(x + h2 * k2, tm_b, tau_ext)
             k4 = f(x + h * k3, tm_b, tau_ext)
             x = x + h6 * (k1 + 2.0 * (k2 + k3) + k4)
-        self.substeps += self._fixed_substeps
+        self.substeps += n
         return x
 
-    def _adaptive(self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None) -> FloatArray:
+    def _adaptive(self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None, dt: float) -> FloatArray:
         f, atol, rtol = self._rhs, self.atol, self.rtol
         cached = self._k1
         if (
@@ -304,7 +311,7 @@ class Plant:
             k1 = cached[0]
         else:
             k1 = f(x, tm_b, tau_ext)
-        left = self.dt
+        left = dt
         while left > 0.0:
             n = math.ceil(left / self._h - 1e-9)
             h = left / n  # equal sub-steps over what is left of the step
@@ -333,8 +340,11 @@ class Plant:
         n, x = self.n, self._x
         phi = x[2 * n : 3 * n] - x[:n]
         over = np.abs(phi) > self._limit
+        if not self._any_over and not over.any():  # the usual case: one comparison, nothing to record
+            return
         new = over & ~self._over
         self._over = over
+        self._any_over = bool(over.any())
         if not new.any():
             return
         for i in np.flatnonzero(new):

@@ -61,6 +61,8 @@ class VSARobot:
         self.spec = spec
         self.description: RobotDescription = resolve_urdf(spec.urdf, spec.base_dir, file=spec.file)
         self.model, movable = build_model(self.description, spec.locked_joints, file=spec.file)
+        if spec.gravity is not None:
+            self.model.gravity.linear = np.array(spec.gravity)
         self.data = self.model.createData()
         model = self.model
         self.joint_names: tuple[str, ...] = tuple(model.names[i] for i in range(1, model.njoints))

@@ -20,15 +20,15 @@ from .springs import SPRING_TYPES, Spring
 
 __all__ = [
     "JOINT_KEYS",
-    "TOP_KEYS",
     "JointOverrides",
     "JointSpec",
+    "TOP_KEYS",
     "VSASpec",
     "load_spec",
     "parse_spring",
 ]
 
-TOP_KEYS = ("defaults", "description", "joints", "locked_joints", "name", "urdf")
+TOP_KEYS = ("defaults", "description", "gravity", "joints", "locked_joints", "name", "urdf")
 """Keys accepted at the top level of a spec."""
 
 JOINT_KEYS = ("link_damping", "max_deflection", "motor_damping", "motor_inertia", "sigma", "spring")
@@ -187,6 +187,7 @@ class VSASpec:
         file: The spec file, or None for a spec given as a dict.
         name: Optional name of the robot.
         description: Optional free text.
+        gravity: Gravity vector [m/s^2] in the base frame; None keeps (0, 0, −9.81).
     """
 
     urdf: str
@@ -197,6 +198,7 @@ class VSASpec:
     file: Path | None = None
     name: str | None = None
     description: str | None = None
+    gravity: tuple[float, float, float] | None = None
 
     @classmethod
     def from_dict(
@@ -235,6 +237,11 @@ class VSASpec:
         for key in ("name", "description"):
             if data.get(key) is not None and not isinstance(data[key], str):
                 raise SpecError("must be text", key=key)
+        gravity = data.get("gravity")
+        if gravity is not None:
+            if not isinstance(gravity, list) or len(gravity) != 3:
+                raise SpecError(f"must be a list [gx, gy, gz] in m/s^2 (got {gravity!r})", key="gravity")
+            gravity = tuple(_number(v, "gravity") for v in gravity)
         return cls(
             urdf=urdf.strip(),
             locked_joints=MappingProxyType(locked),
@@ -244,6 +251,7 @@ class VSASpec:
             file=None if file is None else Path(file),
             name=data.get("name"),
             description=data.get("description"),
+            gravity=gravity,
         )
 
     def resolve(self, elastic: Sequence[str], movable: Sequence[str]) -> tuple[JointSpec, ...]:

@@ -13,11 +13,11 @@ SPRING_TYPES: dict[str, type[Spring]] = {
 """Spring classes by their ``type`` name in a spec file."""
 
 __all__ = [
-    "SPRING_TYPES",
     "AntagonisticSpring",
     "LinearSpring",
     "PreparedBank",
     "ProgressiveSpring",
+    "SPRING_TYPES",
     "Spring",
     "SpringBank",
     "SpringGroup",

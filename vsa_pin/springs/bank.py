@@ -59,7 +59,10 @@ class SpringBank:
 
 
 class PreparedBank:
-    """A :class:`SpringBank` at fixed σ: vector torque, stiffness and potential over joints."""
+    """A :class:`SpringBank` at fixed σ: vector torque, stiffness and potential over joints.
+
+    ``torque``, ``stiffness`` and ``potential`` also take a (samples, n) array of deflections.
+    """
 
     def __init__(self, groups: list[tuple[SpringGroup, slice | np.ndarray]], n: int, sigma: FloatArray) -> None:
         self.n = n
@@ -68,12 +71,12 @@ class PreparedBank:
         self.single = groups[0][0] if len(groups) == 1 else None
 
     def _per_group(self, method: str, phi: FloatArray) -> FloatArray:
-        """One vector over joints from ``method`` of each group on its joints."""
+        """``method`` of each group on its joints; ``phi`` is (n,) or (samples, n)."""
         if self.single is not None:
             return getattr(self.single, method)(phi) + 0.0 * phi  # a fresh array of phi's shape
-        out = np.empty(self.n)
+        out = np.empty(np.shape(phi))
         for g, idx in self.groups:
-            out[idx] = getattr(g, method)(phi[idx])
+            out[..., idx] = getattr(g, method)(phi[..., idx])
         return out
 
     def torque(self, phi: FloatArray) -> FloatArray:

@@ -159,12 +159,14 @@ class _TableGroup(SpringGroup):
         ]
 
     def _pieces(self, phi: FloatArray):  # type: ignore[no-untyped-def]
-        """(sign, s, c0..c3, P0) per deflection, for a deflection per joint or any shape (one joint)."""
+        """(sign, s, c, P0) per deflection: joints along the last axis, or any shape for one joint."""
         phi = np.asarray(phi, dtype=float)
-        if len(self._rows) == 1 and phi.shape != (1,):
-            rows = [self._rows[0]] * phi.size
+        if len(self._rows) == 1:
+            rows = self._rows * phi.size
+        elif phi.shape[-1:] == (len(self._rows),):
+            rows = self._rows * (phi.size // len(self._rows))
         else:
-            rows = self._rows
+            raise ValueError(f"deflections of shape {phi.shape} for {len(self._rows)} table springs")
         for (b, c, p), x in zip(rows, phi.ravel().tolist()):
             ax = -x if x < 0.0 else x
             i = bisect_right(b, ax) - 1

@@ -1,0 +1,124 @@
+"""The controller protocol: measurements in, desired motor-side torque u out.
+
+A controller is built as ``Controller(robot, kp, kd, q_des)``; gains are a scalar, a
+per-joint vector (or name-keyed mapping) or a matrix, ``q_des`` a vector or mapping.
+:meth:`Controller.compute` reads only the measurements the controller is allowed to
+(:attr:`Controller.reads`), as a real controller gets them from its sensors.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from typing import ClassVar, Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..exceptions import VsaPinError
+from ..robot import VectorLike, VSARobot
+
+__all__ = ["Controller", "Gain", "Measurements"]
+
+FloatArray = NDArray[np.float64]
+
+
+class Measurements(Protocol):
+    """What a controller may read: link q [rad], q̇ [rad/s], motor θ [rad], θ̇ [rad/s]."""
+
+    q: FloatArray
+    dq: FloatArray
+    theta: FloatArray
+    dtheta: FloatArray
+
+
+class Gain:
+    """A gain matrix given as a scalar, a per-joint vector, a mapping or a full matrix.
+
+    Diagonal gains are applied elementwise (cheap); full matrices by a product.
+    """
+
+    def __init__(self, robot: VSARobot, value: ArrayLike | Mapping[str, float], name: str) -> None:
+        if isinstance(value, Mapping) or np.ndim(value) <= 1:
+            diag = robot.vector(value, name)
+            self.matrix = np.diag(diag)
+            self.diagonal: FloatArray | None = diag
+        else:
+            m = np.asarray(value, dtype=float)
+            if m.shape != (robot.nq, robot.nq):
+                raise VsaPinError(f"{name} must be a scalar, {robot.nq} values or a {robot.nq}x{robot.nq} matrix (got shape {m.shape})")
+            self.matrix = m
+            self.diagonal = np.diagonal(m).copy() if np.count_nonzero(m - np.diag(np.diagonal(m))) == 0 else None
+        if not np.all(np.isfinite(self.matrix)):
+            raise VsaPinError(f"{name} must be finite")
+        sym = 0.5 * (self.matrix + self.matrix.T)
+        if np.max(np.abs(self.matrix - sym)) > 1e-12 * max(1.0, np.max(np.abs(self.matrix))):
+            raise VsaPinError(f"{name} must be symmetric")
+        if np.min(np.linalg.eigvalsh(sym)) < 0:
+            raise VsaPinError(f"{name} must be positive semi-definite (got eigenvalues {np.linalg.eigvalsh(sym)})")
+        self.name = name
+
+    def __matmul__(self, x: FloatArray) -> FloatArray:
+        return self.diagonal * x if self.diagonal is not None else self.matrix @ x
+
+    def smallest(self) -> float:
+        """The smallest eigenvalue [N m/rad or N m s/rad]."""
+        return float(np.linalg.eigvalsh(self.matrix)[0])
+
+
+class Controller(ABC):
+    """Regulation to a desired link position q_d; ``compute`` returns u [N m] for the motor side.
+
+    Args:
+        robot: The robot model the controller uses.
+        kp: Proportional gain K_P [N m/rad].
+        kd: Damping gain K_D on θ̇ [N m s/rad].
+        q_des: Desired link position q_d [rad].
+    """
+
+    reads: ClassVar[tuple[str, ...]] = ("theta", "dtheta")
+    """The measurements :meth:`compute` reads."""
+
+    equation: ClassVar[str] = ""
+    """The paper's equation number."""
+
+    def __init__(self, robot: VSARobot, kp: ArrayLike, kd: ArrayLike, q_des: VectorLike) -> None:
+        self.robot = robot
+        self.kp = Gain(robot, kp, "kp")
+        self.kd = Gain(robot, kd, "kd")
+        self.q_des = robot.vector(q_des, "q_des").copy()
+        self.set_target(self.q_des)
+
+    def set_gains(self, kp: ArrayLike | None = None, kd: ArrayLike | None = None) -> None:
+        """Change K_P [N m/rad] and/or K_D [N m s/rad] at run time."""
+        if kp is not None:
+            self.kp = Gain(self.robot, kp, "kp")
+        if kd is not None:
+            self.kd = Gain(self.robot, kd, "kd")
+        self._gains_changed()
+
+    def set_target(self, q_des: VectorLike) -> None:
+        """Change the desired link position q_d [rad] at run time."""
+        self.q_des = self.robot.vector(q_des, "q_des").copy()
+        self._target_changed()
+
+    def reset(self) -> None:
+        """Forget what was kept between cycles (warm starts)."""
+
+    def _gains_changed(self) -> None:
+        """Hook: gains were set."""
+
+    def _target_changed(self) -> None:
+        """Hook: the target was set."""
+
+    @abstractmethod
+    def compute(self, state: Measurements) -> FloatArray:
+        """The motor-side torque command u [N m] for the current measurements."""
+
+    @property
+    def qbar(self) -> FloatArray | None:
+        """q̄ [rad] computed in the last cycle, if the controller computes it."""
+        return None
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.equation}, kp={self.kp.matrix.diagonal()}, q_des={self.q_des})"

@@ -1,0 +1,26 @@
+"""Link-position PD with gravity compensation on q, (67): the non-collocated baseline."""
+
+from __future__ import annotations
+
+import pinocchio as pin
+
+from .base import Controller, FloatArray, Measurements
+
+__all__ = ["LinkPDController"]
+
+
+class LinkPDController(Controller):
+    """u = g(q) − K_P (q − q_d) − K_D θ̇ (67).
+
+    Reads q, θ̇: the position feedback is non-collocated with τ_m, so the loop is not
+    passive; for a linear spring k (no gravity) it is stable only for K_P < k (Routh), and
+    disturbances can start oscillations that do not decay (Fig. 6c).
+    """
+
+    reads = ("q", "dtheta")
+    equation = "(67)"
+
+    def compute(self, state: Measurements) -> FloatArray:
+        r = self.robot
+        g = pin.computeGeneralizedGravity(r.model, r.data, r.configuration(state.q))
+        return g - self.kp @ (state.q - self.q_des) - self.kd @ state.dtheta

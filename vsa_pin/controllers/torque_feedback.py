@@ -1,0 +1,77 @@
+"""The inner torque loop (56): scales the motor inertia from B to B_θ, (57)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..exceptions import VsaPinError
+from .base import Controller, FloatArray, Measurements
+
+__all__ = ["TorqueFeedback"]
+
+
+class TorqueFeedback:
+    """τ_m = B B_θ⁻¹ u + (I − B B_θ⁻¹) τ (56) around an outer controller's u.
+
+    τ = ψ(θ − q, σ) is the measured joint (spring) torque. The motor side then behaves as
+    B_θ θ̈ + τ = u (57) (its damping scaled by B_θ/B too), so the outer controller sees a
+    motor of inertia B_θ: smaller B_θ, lighter, faster motor (kinetic-energy shaping, Sec. 7).
+
+    Args:
+        inner: The outer controller (65), (66) or (67).
+        motor_inertia_scaled: B_θ [kg m^2], a scalar, one value per joint or a mapping;
+            diagonal, as Remark 3 requires for a diagonal B.
+
+    Attributes:
+        reads: The inner controller's measurements plus q and θ (for τ).
+    """
+
+    def __init__(self, inner: Controller, motor_inertia_scaled: ArrayLike | Mapping[str, float]) -> None:
+        self.inner = inner
+        robot = inner.robot
+        b_theta = robot.vector(motor_inertia_scaled, "motor_inertia_scaled")
+        if not np.all(b_theta > 0):
+            raise VsaPinError(f"motor_inertia_scaled must be > 0 kg m^2 (got {b_theta})")
+        self.motor_inertia_scaled = b_theta
+        self.ratio = np.asarray(robot.motor_inertia) / b_theta  # B B_θ⁻¹
+        self.reads = tuple(sorted(set(inner.reads) | {"q", "theta"}))
+        self.equation = f"(56) around {inner.equation}"
+
+    @property
+    def robot(self):  # type: ignore[no-untyped-def]
+        return self.inner.robot
+
+    @property
+    def qbar(self) -> FloatArray | None:
+        return self.inner.qbar
+
+    def set_gains(self, kp: ArrayLike | None = None, kd: ArrayLike | None = None) -> None:
+        """Change the inner controller's gains."""
+        self.inner.set_gains(kp, kd)
+
+    def set_target(self, q_des) -> None:  # type: ignore[no-untyped-def]
+        """Change the inner controller's target."""
+        self.inner.set_target(q_des)
+
+    def reset(self) -> None:
+        self.inner.reset()
+
+    def torque(self, u: FloatArray, state: Measurements) -> FloatArray:
+        """τ_m of (56) for the outer command u [N m] and the measured spring torque."""
+        tau = self.inner.robot.spring_bank().torque(state.theta - state.q)
+        return self.ratio * u + (1.0 - self.ratio) * tau
+
+    def compute(self, state: Measurements) -> FloatArray:
+        """τ_m [N m] of (56), from the inner controller's u."""
+        return self.torque(self.inner.compute(state), state)
+
+    def command(self, state: Measurements) -> tuple[FloatArray, FloatArray]:
+        """(u, τ_m): the outer command and the motor torque, for logging."""
+        u = self.inner.compute(state)
+        return u, self.torque(u, state)
+
+    def __repr__(self) -> str:
+        return f"TorqueFeedback({self.inner!r}, B_theta={self.motor_inertia_scaled})"

@@ -1,0 +1,102 @@
+"""The paper's energy functions, for monitoring stability.
+
+* :func:`plant_energy` — H = T + U (39), the plant's total energy, (58) + (59).
+* :func:`link_side_energy` — V = T + U(θ, q) + V_C(θ, q̄) (28) with
+  V_C = −U(θ, q̄) + ½ eᵀ K_P e, e = q̄ − q_d (29): the Lyapunov function of (66)/(27),
+  V̇ = −ẋᵀ D ẋ − θ̇ᵀ K_D θ̇ ≤ 0 (41).
+* :func:`motor_pd_energy` — V₁ = T + U(x) + V_C1(x) (11) with
+  V_C1 = −U(x_d) − ∂U/∂x(x_d)ᵀ (x − x_d) + ½ θ̃ᵀ K_P θ̃ (12), θ̃ = θ − θ_d: the Lyapunov
+  function of (65)/(10) when K_P is above its bound, V̇₁ = −ẋᵀ D ẋ − θ̇ᵀ K_D θ̇ (19).
+  At x_d, ∂U/∂θ = ψ(θ_d − q_d) = g(q_d) and ∂U/∂q = 0 (61).
+
+Each takes one state or a time series: arrays with one row per sample (``q``, ``dq``,
+``theta``, ``dtheta``, ``qbar``, ``q_des`` of shape (samples, n), gains (samples, n, n)),
+and returns a float or one value per sample. With the torque loop (56) the motor kinetic
+energy is ½ θ̇ᵀ B_θ θ̇ (57): pass ``motor_inertia=B_θ``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from .robot import VSARobot
+
+__all__ = ["kinetic_energy", "link_side_energy", "motor_pd_energy", "plant_energy", "potential_energy"]
+
+FloatArray = NDArray[np.float64]
+
+
+def _rows(x: ArrayLike) -> FloatArray:
+    return np.atleast_2d(np.asarray(x, dtype=float))
+
+
+def _out(values: FloatArray, single: bool) -> float | FloatArray:
+    return float(values[0]) if single else values
+
+
+def _quadratic(gain: ArrayLike, e: FloatArray) -> FloatArray:
+    """½ eᵀ K e per row, K a scalar, a per-joint vector, a matrix or one matrix per row."""
+    g = np.asarray(getattr(gain, "matrix", gain), dtype=float)
+    if g.ndim == 0:
+        return 0.5 * float(g) * np.einsum("ij,ij->i", e, e)
+    if g.ndim == 1:
+        return 0.5 * np.einsum("ij,j,ij->i", e, g, e)
+    if g.ndim == 2:
+        return 0.5 * np.einsum("ij,jk,ik->i", e, g, e)
+    return 0.5 * np.einsum("ij,ijk,ik->i", e, g, e)
+
+
+def kinetic_energy(robot: VSARobot, q: ArrayLike, dq: ArrayLike, dtheta: ArrayLike, motor_inertia: ArrayLike | None = None):  # type: ignore[no-untyped-def]
+    """T = ½ q̇ᵀ M(q) q̇ + ½ θ̇ᵀ B θ̇ [J] (58); ``motor_inertia`` replaces B (e.g. B_θ of (57))."""
+    single = np.ndim(q) == 1
+    q, dq, dth = _rows(q), _rows(dq), _rows(dtheta)
+    b = np.asarray(robot.motor_inertia if motor_inertia is None else motor_inertia, dtype=float)
+    model, data, config = robot.model, robot.data, robot.configuration
+    link = np.array([pin.computeKineticEnergy(model, data, config(qi), vi) for qi, vi in zip(q, dq)])
+    return _out(link + 0.5 * np.einsum("ij,j,ij->i", dth, b * np.ones(robot.nq), dth), single)
+
+
+def potential_energy(robot: VSARobot, q: ArrayLike, theta: ArrayLike):  # type: ignore[no-untyped-def]
+    """U(θ, q) = V_ψ(θ − q, σ) + V_g(q) [J] (59), σ = ``robot.sigma``."""
+    single = np.ndim(q) == 1
+    q, th = _rows(q), _rows(theta)
+    model, data, config = robot.model, robot.data, robot.configuration
+    v_g = np.array([pin.computePotentialEnergy(model, data, config(qi)) for qi in q])
+    return _out(v_g + robot.spring_bank().potential(th - q).sum(axis=1), single)
+
+
+def plant_energy(robot: VSARobot, state, motor_inertia: ArrayLike | None = None):  # type: ignore[no-untyped-def]
+    """H = T + U(θ, q) [J] (39) of a state (or states) with ``q, dq, theta, dtheta``."""
+    return kinetic_energy(robot, state.q, state.dq, state.dtheta, motor_inertia) + potential_energy(
+        robot, state.q, state.theta
+    )
+
+
+def link_side_energy(robot: VSARobot, state, qbar: ArrayLike, kp: ArrayLike, q_des: ArrayLike, motor_inertia: ArrayLike | None = None):  # type: ignore[no-untyped-def]
+    """V of (28)–(29) [J]: a state, its q̄(θ) [rad], the gain K_P [N m/rad] and target q_d [rad]."""
+    single = np.ndim(state.q) == 1
+    qbar, theta = _rows(qbar), _rows(state.theta)
+    e = qbar - _rows(q_des)
+    v_c = -np.atleast_1d(potential_energy(robot, qbar, theta)) + _quadratic(kp, e)
+    return _out(np.atleast_1d(plant_energy(robot, state, motor_inertia)) + v_c, single)
+
+
+def motor_pd_energy(  # type: ignore[no-untyped-def]
+    robot: VSARobot, state, kp: ArrayLike, q_des: ArrayLike, motor_inertia: ArrayLike | None = None, theta_des: ArrayLike | None = None
+):
+    """V₁ of (11)–(12) [J] for the motor PD (65) at gain K_P [N m/rad] and target q_d [rad]."""
+    single = np.ndim(state.q) == 1
+    theta = _rows(state.theta)
+    q_des = np.broadcast_to(_rows(q_des), theta.shape)
+    targets, which = np.unique(q_des, axis=0, return_inverse=True)  # targets change only at events
+    which = which.reshape(-1)
+    g_des = np.array([robot.gravity(qd) for qd in targets])[which]
+    if theta_des is None:
+        theta_des = np.array([robot.motor_position_for(qd) for qd in targets])[which]
+    theta_des = np.broadcast_to(_rows(theta_des), theta.shape)
+    d_theta = theta - theta_des
+    v_c1 = -np.atleast_1d(potential_energy(robot, q_des, theta_des)) - np.einsum("ij,ij->i", g_des, d_theta)
+    v_c1 = v_c1 + _quadratic(kp, d_theta)
+    return _out(np.atleast_1d(plant_energy(robot, state, motor_inertia)) + v_c1, single)

@@ -1,0 +1,101 @@
+"""Matplotlib figures of a :class:`~vsa_pin.SimLog` (optional: ``pip install matplotlib``)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .exceptions import VsaPinError
+
+__all__ = ["plot_log"]
+
+
+def _pyplot():  # type: ignore[no-untyped-def]
+    try:
+        import matplotlib
+
+        if matplotlib.get_backend().lower() not in {"agg", "module://matplotlib_inline.backend_inline"}:
+            matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise VsaPinError("plots need matplotlib: pip install matplotlib") from None
+    return plt
+
+
+def plot_log(
+    log: Any,
+    path: str | Path | None = None,
+    joints: Sequence[str] | None = None,
+    title: str | None = None,
+    feedback: str | None = None,
+    energies: bool = True,
+):  # type: ignore[no-untyped-def]
+    """Plot a run: link position q, target q_d and the feedback variable per joint, the
+    commands, and the energies V (28), V₁ (11), H (39); saved as PNG if ``path`` is given.
+
+    Args:
+        log: The :class:`~vsa_pin.SimLog`.
+        path: Where to write the PNG (its folder must exist).
+        joints: Joints to show (default all).
+        title: Figure title (default the controller).
+        feedback: ``"theta"``, ``"qbar"`` or ``"q"``: the variable the controller feeds
+            back, drawn dashed beside q (default q̄ when logged).
+        energies: Add the energy panel.
+
+    Returns:
+        The matplotlib figure.
+    """
+    plt = _pyplot()
+    names = list(log.joint_names) or [f"joint {i}" for i in range(log.q.shape[1])]
+    chosen = list(joints) if joints is not None else names
+    missing = [j for j in chosen if j not in names]
+    if missing:
+        raise VsaPinError(f"unknown joint '{missing[0]}'; joints are: {', '.join(names)}")
+    cols = [names.index(j) for j in chosen]
+    if feedback is None:
+        feedback = "qbar" if not np.isnan(log.qbar).all() else "theta"
+    labels = {"theta": "θ (motor)", "qbar": "q̄ (link-side equivalent)", "q": "q (link)"}
+    rows = len(cols) + 1 + int(energies)
+    fig, axes = plt.subplots(rows, 1, figsize=(9, 2.2 * rows + 0.6), sharex=True, squeeze=False)
+    axes = axes[:, 0]
+    t = log.t - log.t[0]
+    pushes = np.abs(log.tau_ext).sum(axis=1) > 0
+    kp = np.array([np.diag(k).mean() for k in log.kp])
+    switches = t[1:][np.abs(np.diff(kp)) > 0]
+    for ax, c in zip(axes, cols):
+        ax.plot(t, log.q[:, c], color="C0", lw=1.4, label="q (link)")
+        if feedback != "q":
+            ax.plot(t, getattr(log, feedback)[:, c], color="C1", lw=1.0, ls="--", label=labels[feedback])
+        ax.plot(t, log.q_des[:, c], color="k", lw=0.8, ls=":", label="q_d")
+        ax.set_ylabel(f"{names[c]} [rad]")
+    axes[0].legend(loc="best", fontsize=8, ncol=3)
+    ax = axes[len(cols)]
+    for c in cols:
+        ax.plot(t, log.tau_m[:, c], lw=0.9, label=f"τ_m {names[c]}")
+        ax.plot(t, log.tau[:, c], lw=0.9, ls="--", label=f"τ {names[c]}")
+    ax.set_ylabel("torque [N m]")
+    ax.legend(loc="best", fontsize=7, ncol=2)
+    if energies:
+        ax = axes[-1]
+        for name, label in (("V", "V (28)"), ("V1", "V₁ (11)")):
+            v = getattr(log, name)
+            if not np.isnan(v).all():
+                ax.plot(t, v - np.nanmin(v), lw=1.0, label=f"{label} − min")
+        ax.set_ylabel("energy [J]")
+        ax.legend(loc="best", fontsize=8)
+    for ax in axes:
+        for s in switches:
+            ax.axvline(s, color="grey", lw=0.8, ls="-.")
+        if pushes.any():
+            ax.fill_between(t, 0, 1, where=pushes, transform=ax.get_xaxis_transform(), color="red", alpha=0.15, lw=0)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("t [s]")
+    kp_text = ", ".join(f"{k:g}" for k in dict.fromkeys(np.round(kp, 6)))
+    fig.suptitle(title or f"{log.meta.get('controller', '')}  (K_P = {kp_text} N m/rad)", fontsize=10)
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(Path(path), dpi=110)
+    return fig

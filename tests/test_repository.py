@@ -18,13 +18,18 @@ def test_ci_runs_the_readme_test_command():
     """.ci/run runs exactly the README's second command, the one that installs and runs the tests."""
     install_and_test = readme_commands()[1]
     assert "pytest" in install_and_test
-    ci = [line for line in (ROOT / ".ci" / "run").read_text().splitlines() if line and not line.startswith(("#", "set ", "cd "))]
-    assert ci == [install_and_test]
+    ci = (ROOT / ".ci" / "run").read_text().splitlines()
+    assert ci[-1] == install_and_test
+    assert sum("pytest" in line for line in ci if not line.startswith("#")) == 1
 
 
-def test_main_job_runs():
-    """The README's main job (the Panda demo) runs and reports q̄ and the simulation."""
-    assert readme_commands()[0].endswith("python examples/panda_demo.py")
+def test_main_job_is_the_demo():
+    """The README's first command installs and runs `vsa-pin demo` (tested in test_cli)."""
+    assert readme_commands()[0].endswith("pip install . && vsa-pin demo")
+
+
+def test_panda_example_runs():
+    """examples/panda_demo.py runs and reports q̄ and the simulation."""
     out = subprocess.run(
         [sys.executable, str(ROOT / "examples" / "panda_demo.py"), "--duration", "0.2"],
         capture_output=True, text=True, timeout=300, check=True,

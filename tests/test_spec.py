@@ -140,7 +140,7 @@ def test_sigma_outside_the_table(tmp_path):
     with pytest.raises(SpecError) as info:
         r.sigma = {"panda_joint7": 0.2}
     assert str(info.value) == (
-        "<spec>: joint 'panda_joint7': sigma: sigma 0.2 rad is outside the range [0, 0.1] rad of the table spring"
+        "joint 'panda_joint7': sigma: sigma 0.2 rad is outside the range [0, 0.1] rad of the table spring"
     )
     assert r.sigma[6] == 0.05
 

@@ -24,6 +24,15 @@ from .spec import JointSpec, VSASpec, load_spec
 
 __version__ = "0.1.0"
 
+
+def __getattr__(name: str):  # type: ignore[no-untyped-def]
+    """The viewer is optional (meshcat): imported on first use of ``vsa_pin.Viewer``."""
+    if name == "Viewer":
+        from .viewer import Viewer
+
+        return Viewer
+    raise AttributeError(f"module 'vsa_pin' has no attribute {name!r}")
+
 __all__ = [
     "ConditionReport",
     "ConvergenceError",
@@ -46,6 +55,7 @@ __all__ = [
     "UrdfError",
     "VSARobot",
     "VSASpec",
+    "Viewer",
     "VsaPinError",
     "check_conditions",
     "controllers",

@@ -28,7 +28,7 @@ class VsaPinError(Exception):
 class SpecError(VsaPinError, ValueError):
     """A VSA spec (YAML file or dict) breaks a rule.
 
-    The message reads ``FILE: joint 'NAME': KEY: RULE``, leaving out what is unknown.
+    The message reads ``FILE: joint 'NAME': KEY: RULE``, leaving out what is not known.
 
     Attributes:
         file: The spec file, or None for a spec given as a dict.
@@ -52,7 +52,7 @@ class SpecError(VsaPinError, ValueError):
         super().__init__(self._message())
 
     def _message(self) -> str:
-        where = [self.file or "<spec>"]
+        where = [] if self.file is None else [self.file]
         if self.joint is not None:
             where.append(f"joint '{self.joint}'")
         if self.key is not None:

@@ -138,6 +138,24 @@ class SimLog:
 
         return plot_log(self, path, **options)
 
+    def to_html(self, path: str | Path, robot: Any = None, fps: float = 30.0) -> Path:
+        """Write a self-contained HTML replay of the run (meshcat animation; no server, no network).
+
+        ``robot`` defaults to the one loaded from the spec file the run used.
+        """
+        from .viewer import Viewer
+
+        if robot is None:
+            spec = self.meta.get("spec_file")
+            if not spec or not Path(spec).is_file():
+                raise VsaPinError("to_html needs the robot: pass robot=..., the run's spec file is not known")
+            from .robot import load_robot
+
+            robot = load_robot(spec)
+        with Viewer(robot, quiet=True) as viewer:
+            viewer.record(self, path, fps=fps)
+        return Path(path)
+
     def final_error(self) -> float:
         """max |q − q_d| [rad] at the last sample."""
         return float(np.max(np.abs(self.q[-1] - self.q_des[-1])))
@@ -275,6 +293,7 @@ def simulate(
         "integrator": plant.integrator,
         "wall_time": wall,
         "spec": str(robot.spec.file) if robot.spec.file else robot.spec.urdf,
+        "spec_file": str(Path(robot.spec.file).resolve()) if robot.spec.file else None,
         "events": [repr(e) for e in list(timed) + list(impulses)],
         "plant_events": [str(e) for e in plant.events],
         "stopped": stopped,
@@ -402,5 +421,5 @@ class _Frames:
                 now = time.perf_counter()
         if self.viewer is not None and now >= self.next_wall:
             s = plant.state
-            self.viewer.display(s.q, theta=s.theta, qbar=controller.qbar, q_des=controller.q_des)
+            self.viewer.submit(s.q, theta=s.theta, qbar=controller.qbar, q_des=controller.q_des)  # never waits
             self.next_wall = now + self.period

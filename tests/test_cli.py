@@ -1,0 +1,98 @@
+"""The vsa-pin command line, through a subprocess as a person would run it."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+import vsa_pin
+
+from .helpers import DATA, ROBOTS
+
+
+def vsa_pin_cmd() -> list[str]:
+    exe = Path(sys.executable).parent / "vsa-pin"
+    return [str(exe)] if exe.exists() else [shutil.which("vsa-pin") or "vsa-pin"]
+
+
+def run(*args: str, cwd: Path | None = None, timeout: float = 600) -> subprocess.CompletedProcess:
+    return subprocess.run([*vsa_pin_cmd(), *args], capture_output=True, text=True, timeout=timeout, cwd=cwd)
+
+
+def test_demo_headless(tmp_path):
+    """`vsa-pin demo --no-view` runs the Panda through the gain switch, writes the plot and the replay, and summarises."""
+    p = run("demo", "--no-view", "--duration", "0.6", "--out", str(tmp_path / "demo"))
+    assert p.returncode == 0, p.stderr
+    assert "summary: final |q - q_d| = " in p.stdout and "µs (median)" in p.stdout
+    assert (tmp_path / "demo" / "demo.png").read_bytes()[:4] == b"\x89PNG"
+    assert "vsaPinCommands" in (tmp_path / "demo" / "demo.html").read_text()
+
+
+def test_simulate_writes_npz_png_html(tmp_path):
+    """`vsa-pin simulate` with a push writes a log with the required arrays, a plot and a replay."""
+    p = run(
+        "simulate", str(ROBOTS / "vsa_arm2.yaml"), "--controller", "motor-pd", "--kp", "200", "--kd", "3",
+        "--q-des", "2.8,-0.3", "--duration", "0.3", "--torque-feedback", "0.05", "--impulse", "shoulder:0.1:0.15:5",
+        "--out", str(tmp_path / "run.npz"), "--plot", str(tmp_path / "run.png"), "--html", str(tmp_path / "run.html"), "--no-view",
+    )
+    assert p.returncode == 0, p.stderr
+    with np.load(tmp_path / "run.npz") as data:
+        for name in ("t", "q", "dq", "theta", "dtheta", "u", "qbar"):
+            assert name in data.files
+        assert data["q"].shape[1] == 2 and data["tau_ext"][:, 0].max() == 5.0
+    assert (tmp_path / "run.png").stat().st_size > 1000 and (tmp_path / "run.html").stat().st_size > 1000
+
+
+def test_check_exit_codes():
+    """`vsa-pin check` exits 0 when (7), (8) hold and 1 when they fail, printing the report."""
+    good = run("check", str(ROBOTS / "pendulum_stiff.yaml"))
+    assert good.returncode == 0 and "conditions (7), (8): hold" in good.stdout and "footnote 6" in good.stdout
+    bad = run("check", str(ROBOTS / "pendulum_soft.yaml"))
+    assert bad.returncode == 1
+    assert "hinge: minimum stiffness 3 N m/rad is below the gravity stiffness 4.905 N m/rad" in bad.stdout
+    named = run("check", "panda")
+    assert named.returncode == 0
+
+
+def test_errors_are_one_line_without_traceback(tmp_path):
+    """A broken spec, an unknown arm or a bad option value print one error line and exit non-zero."""
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("urdf: example-robot-data:panda\njoints: {panda_joint9: {}}\n")
+    for args in (("check", str(bad)), ("check", "pandas"), ("simulate", "panda", "--impulse", "nope", "--no-view")):
+        p = run(*args)
+        assert p.returncode == 1, args
+        assert "Traceback" not in p.stderr
+        lines = p.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("vsa-pin: error: "), p.stderr
+    assert "unknown shipped arm 'pandas'; shipped arms are: " in run("check", "pandas").stderr
+
+
+def test_init_spec_loads_back(tmp_path):
+    """`vsa-pin init URDF` prints a commented spec naming the URDF; saved, it loads with load_robot as written."""
+    p = run("init", str(DATA / "slider.urdf"), "--stiffness", "800", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert "slider.urdf" in p.stdout and p.stdout.startswith("# VSA spec for slider")
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(p.stdout)
+    robot = vsa_pin.load_robot(spec)
+    assert robot.joint_names == ("lift", "swing")
+    data = yaml.safe_load(p.stdout)
+    for name, joint in zip(robot.joint_names, robot.joints):
+        assert joint.spring.stiffness_value == data["joints"][name]["spring"]["stiffness"] == 800.0
+    out = tmp_path / "again.yaml"
+    assert run("init", "example-robot-data:ur5", "-o", str(out)).returncode == 0
+    assert vsa_pin.load_robot(out).nq == 6
+    again = run("init", "example-robot-data:ur5", "-o", str(out))
+    assert again.returncode == 1 and "exists; not overwritten" in again.stderr
+
+
+def test_help_shows_units():
+    """Each command's --help names the units of its options."""
+    for cmd, unit in (("simulate", "[N m/rad]"), ("demo", "[s]"), ("check", "N m/rad"), ("init", "[N m/rad]")):
+        p = run(cmd, "--help")
+        assert p.returncode == 0 and unit in p.stdout, cmd

@@ -1,0 +1,118 @@
+"""The meshcat viewer in a real (headless) browser: the arm, its ghosts, the offline replay."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+
+import vsa_pin
+from vsa_pin import controllers as C
+
+from .browser import ARGS, chromium_path, colour_mask, require_browser, robot_mask, wait_for
+
+Q = np.array([0.0, 0.3, 0.0, -1.5, 0.0, 1.8, 0.8])
+
+
+@pytest.fixture(scope="module")
+def browser():
+    sync_playwright = require_browser()
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=chromium_path(), headless=True, args=ARGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture
+def viewer(panda):
+    v = vsa_pin.Viewer(panda, quiet=True)
+    yield v
+    v.close()
+
+
+def test_viewer_url_and_display(viewer):
+    """The viewer serves on localhost and draws a state given as joint-angle vectors."""
+    assert re.match(r"http://(127\.0\.0\.1|localhost):\d+/static/", viewer.url)
+    viewer.display(Q, theta=Q + 0.1, qbar=Q, q_des=Q)
+    with pytest.raises(vsa_pin.VsaPinError, match="views are: link, theta, qbar, q_des"):
+        viewer.show("motor")
+
+
+def test_browser_draws_the_arm_and_its_ghosts(viewer, browser):
+    """In Chromium the solid arm is drawn in the middle, the ghost colours appear, and hiding the ghosts removes them."""
+    viewer.display(Q, theta=Q + np.array([0.6, 0, 0, 0, 0, 0, 0]), qbar=Q - np.array([0.6, 0, 0, 0, 0, 0, 0]))
+    page = browser.new_page(viewport={"width": 800, "height": 600})
+    page.goto(viewer.url)
+    img = wait_for(page, lambda im: colour_mask(im, "orange").sum() > 1000 and colour_mask(im, "green").sum() > 1000)
+    middle = robot_mask(img)[150:500, 200:600]
+    assert middle.sum() > 2000, "the solid arm is not drawn"
+    assert colour_mask(img, "orange").sum() > 1000, "no θ ghost (orange)"
+    assert colour_mask(img, "green").sum() > 1000, "no q̄ ghost (green)"
+    for name in ("theta", "qbar", "q_des"):
+        viewer.show(name, False)
+    # what stays of these colours is the thin x (red) and y (green) lines of the origin's axes
+    img = wait_for(page, lambda im: colour_mask(im, "orange").sum() < 300, timeout=20)
+    assert colour_mask(img, "orange").sum() < 300 and colour_mask(img, "green").sum() < 300
+    assert robot_mask(img)[150:500, 200:600].sum() > 2000
+    page.close()
+
+
+def test_offline_replay_opens_without_network(panda, browser, tmp_path):
+    """The HTML replay of a run is self-contained: opened from file:// with all network refused, it draws the arm."""
+    plant = vsa_pin.Plant(panda, 1e-3)
+    plant.reset(Q)
+    log = vsa_pin.simulate(plant, C.LinkSideController(panda, 20.0, 3.0, Q), 0.2, 1000.0,
+                           [vsa_pin.Impulse(0.0, 0.1, np.full(7, 3.0))], progress=False)
+    html = tmp_path / "run.html"
+    log.to_html(html, panda)
+    text = html.read_text()
+    assert not re.search(r"""<(script|link)[^>]+(src|href)=["']https?://""", text)
+    page = browser.new_page(viewport={"width": 800, "height": 600})
+    requested = []
+
+    def guard(route):  # type: ignore[no-untyped-def]
+        url = route.request.url
+        if url.startswith(("file:", "data:", "blob:")):
+            route.continue_()
+        else:
+            requested.append(url)
+            route.abort()
+
+    page.route("**/*", guard)
+    page.goto(html.as_uri())
+
+    def drawn(im):  # type: ignore[no-untyped-def]
+        box = (slice(150, 500), slice(200, 600))
+        return robot_mask(im)[box].sum() + colour_mask(im, "orange")[box].sum() + colour_mask(im, "green")[box].sum()
+
+    img = wait_for(page, lambda im: drawn(im) > 3000 and colour_mask(im, "orange").sum() > 1000)
+    assert drawn(img) > 3000, "the replay does not draw the arm"
+    assert colour_mask(img, "orange").sum() > 1000, "no θ ghost in the replay"
+    assert requested == []
+    page.close()
+
+
+def test_live_view_during_simulation(panda, viewer):
+    """simulate(viewer=...) draws frames while it runs, dropping frames instead of waiting."""
+    plant = vsa_pin.Plant(panda, 1 / 3330)
+    plant.reset(Q)
+    log = vsa_pin.simulate(plant, C.LinkSideController(panda, 20.0, 3.0, Q), 0.3, viewer=viewer, progress=False)
+    viewer.flush()
+    assert viewer.frames_drawn >= 1 and viewer.errors == []
+    assert viewer.frames_drawn < len(log.t)  # dropped frames: the view never set the pace
+
+
+def test_no_viewer_means_a_message_not_a_failure(panda, monkeypatch, capsys):
+    """When the viewer cannot start, try_start says why and returns None; simulation runs on."""
+    import vsa_pin.viewer as V
+
+    def broken():  # type: ignore[no-untyped-def]
+        raise V.ViewerUnavailable("the viewer needs meshcat (test): pip install meshcat")
+
+    monkeypatch.setattr(V, "_meshcat", broken)
+    assert V.Viewer.try_start(panda) is None
+    assert "no live view: the viewer needs meshcat (test): pip install meshcat" in capsys.readouterr().err
+    plant = vsa_pin.Plant(panda, 1e-3)
+    plant.reset(Q)
+    vsa_pin.simulate(plant, C.LinkSideController(panda, 20.0, 3.0, Q), 0.01, 1000.0, viewer=None, progress=False)

@@ -1,0 +1,295 @@
+"""The ``vsa-pin`` command line: demo, simulate, check, init. Parsing and printing only.
+
+Errors print one line (file, joint, rule) without a traceback and exit with status 1
+(2 for a wrong command line, as argparse does).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from .exceptions import VsaPinError
+
+__all__ = ["main"]
+
+CONTROLLERS = {"motor-pd": "MotorPDController", "link-side": "LinkSideController", "link-pd": "LinkPDController"}
+
+
+def _spec_path(value: str) -> Path:
+    """A spec file path, or the name of a shipped arm (``panda``)."""
+    p = Path(value)
+    if p.suffix in {".yaml", ".yml"} or p.exists() or "/" in value:
+        return p
+    from . import robots
+
+    return robots.path(value)
+
+
+def _vector(robot, text: str | None, name: str, default):  # type: ignore[no-untyped-def]
+    """A per-joint vector from 'a,b,c', 'x' (every joint) or 'joint=x,joint=y' (others default)."""
+    if text is None:
+        return default
+    parts = [p.strip() for p in text.split(",") if p.strip()]
+    try:
+        if any("=" in p for p in parts):
+            pairs = dict((k.strip(), float(v)) for k, v in (p.split("=", 1) for p in parts))
+            return robot.vector(pairs, name, fill=default)
+        values = [float(p) for p in parts]
+    except ValueError:
+        raise VsaPinError(f"--{name.replace('_', '-')}: expected numbers, 'x' or 'joint=x,...' (got {text!r})") from None
+    return robot.vector(values[0] if len(values) == 1 else values, name)
+
+
+def _impulse(robot, text: str):  # type: ignore[no-untyped-def]
+    from .simulation import Impulse
+
+    try:
+        joint, t0, t1, torque = text.rsplit(":", 3)
+        ev = Impulse(float(t0), float(t1), float(torque), joint)
+    except ValueError:
+        raise VsaPinError(f"--impulse: expected JOINT:T0:T1:TORQUE, e.g. panda_joint2:1.0:1.05:10 (got {text!r})") from None
+    ev.vector(robot)  # checks the joint name
+    return ev
+
+
+def _viewer(robot, no_view: bool):  # type: ignore[no-untyped-def]
+    if no_view:
+        return None
+    from .viewer import Viewer
+
+    return Viewer.try_start(robot)
+
+
+def _default_pose(robot) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """A pose away from the limits: the middle of the range, the Panda's 'ready' pose if it is one."""
+    lo, hi = robot.sampling_range()
+    q = np.clip(0.0, lo, hi)
+    if robot.joint_names[:7] == tuple(f"panda_joint{i}" for i in range(1, 8)):
+        q = np.array([0.0, 0.3, 0.0, -1.5, 0.0, 1.8, 0.8])
+    return np.clip(q, lo + 0.05, hi - 0.05)
+
+
+def _run(args: argparse.Namespace, robot, controller, q0, events, duration) -> object:  # type: ignore[no-untyped-def]
+    from .plant import Plant
+    from .simulation import simulate
+
+    plant = Plant(robot, 1.0 / args.control_rate, on_deflection="record")
+    plant.reset(q0)
+    viewer = _viewer(robot, args.no_view)
+    try:
+        log = simulate(plant, controller, duration, args.control_rate, events, viewer=viewer, realtime=getattr(args, "realtime", False))
+        if viewer is not None:
+            viewer.flush()
+    finally:
+        if viewer is not None and not getattr(args, "keep_view", False):
+            viewer.close()
+    return log
+
+
+def _outputs(log, robot, npz: Path | None, png: Path | None, html: Path | None) -> None:  # type: ignore[no-untyped-def]
+    for target in (npz, png, html):
+        if target is not None and not target.parent.exists():
+            raise VsaPinError(f"{target}: the folder {target.parent} does not exist")
+    if npz is not None:
+        log.save(npz)
+        print(f"log:    {npz}")
+    if png is not None:
+        log.plot(png)
+        print(f"plot:   {png}")
+    if html is not None:
+        try:
+            log.to_html(html, robot)
+            print(f"replay: {html} (opens offline in a browser)")
+        except VsaPinError as e:
+            print(f"replay: not written: {e}", file=sys.stderr)
+
+
+# ---------------------------------------------------------------------- commands
+def cmd_demo(args: argparse.Namespace) -> int:
+    from . import controllers as C
+    from .robot import load_robot
+    from .simulation import GainChange, Impulse
+
+    robot = load_robot(_spec_path(args.arm))
+    q_des = _default_pose(robot)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rep = robot.check_conditions()
+    print(f"{robot.spec.name or args.arm}: {robot.nq} elastic joints; conditions (7), (8) {'hold' if rep.ok else 'FAIL'}")
+    ctrl = C.LinkSideController(robot, kp=200.0, kd=5.0, q_des=q_des)
+    d = args.duration
+    push = np.where(np.arange(robot.nq) % 2, -1.0, 1.0) * np.maximum(2.0, 0.1 * np.abs(robot.gravity(q_des)).max())
+    events = [GainChange(0.5 * d, kp=20.0), Impulse(0.2 * d, 0.2 * d + 0.05, push), Impulse(0.7 * d, 0.7 * d + 0.05, -push)]
+    print(f"link-side controller (66): K_P = 200 N m/rad, then 20 at t = {0.5 * d:g} s; pushes at {0.2 * d:g} s and {0.7 * d:g} s")
+    args.realtime = args.realtime or not (args.no_view or args.fast)  # a person is watching: real speed
+    t0 = time.perf_counter()
+    log = _run(args, robot, ctrl, q_des, events, d)
+    wall = time.perf_counter() - t0
+    _outputs(log, robot, None, out / "demo.png", None if args.no_html else out / "demo.html")
+    steps = np.array(_control_step_us(robot, ctrl, log))
+    print(
+        f"summary: final |q - q_d| = {log.final_error():.2e} rad; q̄ residual ≤ 1e-10 N m, "
+        f"{ctrl.last.iterations if ctrl.last else 0} Newton iteration(s) in the last cycle; "
+        f"control step {np.median(steps):.1f} µs (median); simulated {d:g} s in {wall:.1f} s"
+    )
+    return 0
+
+
+def _control_step_us(robot, ctrl, log) -> list[float]:  # type: ignore[no-untyped-def]
+    """µs of the controller on the last 200 logged states (re-run, warm-started along them)."""
+    from .plant import State
+
+    ctrl.reset()
+    out = []
+    for i in range(max(0, len(log.t) - 200), len(log.t)):
+        s = State(float(log.t[i]), log.q[i], log.dq[i], log.theta[i], log.dtheta[i])
+        t0 = time.perf_counter()
+        ctrl.compute(s)
+        out.append((time.perf_counter() - t0) * 1e6)
+    return out[1:] or [float("nan")]
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from . import controllers as C
+    from .robot import load_robot
+
+    robot = load_robot(_spec_path(args.spec))
+    q_des = _vector(robot, args.q_des, "q_des", _default_pose(robot))
+    q0 = _vector(robot, args.q0, "q0", q_des)
+    kp = _vector(robot, args.kp, "kp", np.full(robot.nq, 50.0))
+    kd = _vector(robot, args.kd, "kd", np.full(robot.nq, 2.0))
+    cls = getattr(C, CONTROLLERS[args.controller])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", C.GainBelowBoundWarning)
+        ctrl = cls(robot, kp=kp, kd=kd, q_des=q_des)
+    for w in caught:
+        print(f"warning: {w.message}", file=sys.stderr)
+    if args.torque_feedback is not None:
+        ctrl = C.TorqueFeedback(ctrl, _vector(robot, args.torque_feedback, "motor_inertia_scaled", None))
+    events = [_impulse(robot, text) for text in args.impulse or []]
+    t0 = time.perf_counter()
+    log = _run(args, robot, ctrl, q0, events, args.duration)
+    print(
+        f"{args.controller} {getattr(ctrl, 'equation', '')}: simulated {args.duration:g} s at {args.control_rate:g} Hz "
+        f"in {time.perf_counter() - t0:.1f} s; final |q - q_d| = {log.final_error():.2e} rad"
+    )
+    for e in log.meta["plant_events"][:5]:
+        print(f"event: {e}")
+    _outputs(log, robot, args.out, args.plot, args.html)
+    return 0
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    from .robot import load_robot
+
+    robot = load_robot(_spec_path(args.spec))
+    print(f"{args.spec}: {robot.nq} elastic joints ({', '.join(robot.joint_names)})")
+    rep = robot.check_conditions(samples=args.samples)
+    print(rep)
+    return 0 if rep.ok else 1
+
+
+def cmd_init(args: argparse.Namespace) -> int:
+    from .spec_template import spec_text
+
+    text = spec_text(args.urdf, spring=args.spring, stiffness=args.stiffness, output=args.output)
+    if args.output is None:
+        sys.stdout.write(text)
+        return 0
+    out = Path(args.output)
+    if out.exists() and not args.force:
+        raise VsaPinError(f"{out}: exists; not overwritten (use --force, or print to stdout)")
+    out.write_text(text, encoding="utf-8")
+    print(f"wrote {out}", file=sys.stderr)
+    return 0
+
+
+# ---------------------------------------------------------------------- parser
+def _common_run_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--control-rate", type=float, default=3330.0, metavar="HZ", help="controller rate [Hz] (default 3330, the paper's)")
+    p.add_argument("--no-view", action="store_true", help="no live view in the browser (headless)")
+    p.add_argument("--realtime", action="store_true", help="pace the simulation to the wall clock (for watching)")
+    p.add_argument("--keep-view", action="store_true", help="keep the view's server running until Ctrl-C at the end")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="vsa-pin",
+        description="Robot arms with variable stiffness actuators: model, q̄, simulation, energy-shaping control. SI units: rad, N m, N m/rad, s.",
+    )
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("demo", help="the main job: a shipped arm under the link-side controller, live view, plot, replay",
+                       description="Run the link-side controller (66) on a shipped arm through a gain switch (K_P 200 -> 20 N m/rad) and two pushes; open the live view, write a PNG plot and an offline HTML replay.")
+    p.add_argument("arm", nargs="?", default="panda", help="shipped arm (a spec in robots/, default panda) or a spec file")
+    p.add_argument("--duration", type=float, default=4.0, metavar="S", help="simulated time [s] (default 4)")
+    p.add_argument("--out", default="vsa-pin-demo", metavar="DIR", help="folder for demo.png and demo.html (default ./vsa-pin-demo)")
+    p.add_argument("--no-html", action="store_true", help="do not write the HTML replay")
+    _common_run_options(p)
+    p.add_argument("--fast", action="store_true", help="with the live view, run as fast as possible instead of at wall-clock speed")
+    p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser("simulate", help="simulate a controller on a spec",
+                       description="Simulate one of the paper's controllers on a VSA spec. Vectors are 'x' (every joint), 'a,b,c' (one per joint) or 'joint=x,...'.")
+    p.add_argument("spec", help="spec file (YAML) or shipped arm name")
+    p.add_argument("--controller", choices=sorted(CONTROLLERS), default="link-side", help="(65) motor-pd, (66) link-side, (67) link-pd")
+    p.add_argument("--kp", metavar="NM_PER_RAD", help="K_P [N m/rad] (default 50)")
+    p.add_argument("--kd", metavar="NMS_PER_RAD", help="K_D on the motor velocity [N m s/rad] (default 2)")
+    p.add_argument("--q-des", metavar="RAD", help="desired link position q_d [rad] (default: a pose inside the limits)")
+    p.add_argument("--q0", metavar="RAD", help="initial link position [rad] (default q_d), the motors holding it")
+    p.add_argument("--duration", type=float, default=2.0, metavar="S", help="simulated time [s] (default 2)")
+    p.add_argument("--torque-feedback", metavar="B_THETA", help="wrap in the torque loop (56) scaling the motor inertia to B_THETA [kg m^2]")
+    p.add_argument("--impulse", action="append", metavar="JOINT:T0:T1:TORQUE", help="push joint JOINT with TORQUE [N m] from T0 to T1 [s]; repeatable")
+    p.add_argument("--out", type=Path, metavar="RUN.npz", help="write the log (.npz: t, q, dq, theta, dtheta, u, tau_m, tau, qbar, ...)")
+    p.add_argument("--plot", type=Path, metavar="RUN.png", help="write a plot")
+    p.add_argument("--html", type=Path, metavar="RUN.html", help="write an offline HTML replay")
+    _common_run_options(p)
+    p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("check", help="validate a spec and report conditions (7), (8) and the gain bound of footnote 6",
+                       description="Validate a spec and print the condition report (stiffness in N m/rad). Exit status 0 only when the conditions hold.")
+    p.add_argument("spec", help="spec file (YAML) or shipped arm name")
+    p.add_argument("--samples", type=int, default=400, help="configurations sampled over the joint range (default 400)")
+    p.set_defaults(func=cmd_check)
+
+    p = sub.add_parser("init", help="write a commented starting spec for a URDF",
+                       description="Write a commented starting spec for any URDF (joints, limits and effort read with yourdfpy) to stdout or --output.")
+    p.add_argument("urdf", help="URDF file, or example-robot-data:NAME")
+    p.add_argument("--spring", choices=["linear", "progressive"], default="linear", help="spring type for every joint (default linear)")
+    p.add_argument("--stiffness", type=float, metavar="NM_PER_RAD", help="stiffness [N m/rad] (default: effort / 0.1 rad per joint)")
+    p.add_argument("-o", "--output", metavar="SPEC.yaml", help="write here instead of stdout (never overwrites without --force)")
+    p.add_argument("--force", action="store_true", help="overwrite --output")
+    p.set_defaults(func=cmd_init)
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``vsa-pin``."""
+    args = build_parser().parse_args(argv)
+    try:
+        code = args.func(args)
+        if getattr(args, "keep_view", False) and not getattr(args, "no_view", True):
+            print("view kept open; Ctrl-C to stop", file=sys.stderr)
+            try:
+                while True:
+                    time.sleep(1.0)
+            except KeyboardInterrupt:
+                pass
+        return code
+    except VsaPinError as e:
+        print(f"vsa-pin: error: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("vsa-pin: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,85 @@
+"""A commented starting spec for any URDF (``vsa-pin init``), read with yourdfpy."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from .exceptions import UrdfError
+from .urdf import ERD_PREFIX, resolve_urdf
+
+__all__ = ["spec_text"]
+
+DEFAULT_DEFLECTION = 0.1  # [rad] at which a default spring carries the joint's rated effort
+
+
+def _read(urdf_file: Path, source: str):  # type: ignore[no-untyped-def]
+    try:
+        import yourdfpy
+    except ImportError:
+        raise UrdfError(source, "reading a URDF for init needs yourdfpy: pip install yourdfpy") from None
+    try:
+        return yourdfpy.URDF.load(str(urdf_file), load_meshes=False, build_scene_graph=False)
+    except Exception as e:  # yourdfpy raises many kinds for a broken file
+        raise UrdfError(source, f"yourdfpy cannot read it: {e}") from None
+
+
+def spec_text(urdf: str, spring: str = "linear", stiffness: float | None = None, output: str | os.PathLike | None = None) -> str:
+    """YAML text of a starting spec: every movable joint with a spring sized from its effort limit.
+
+    Args:
+        urdf: A URDF path or ``example-robot-data:NAME``.
+        spring: ``"linear"`` or ``"progressive"``.
+        stiffness: One stiffness [N m/rad] for every joint; default effort / 0.1 rad per joint.
+        output: Where the spec will be written (the URDF path is made relative to it);
+            default: the current folder.
+    """
+    desc = resolve_urdf(urdf, Path.cwd())
+    model = _read(desc.urdf_path, urdf)
+    if urdf.startswith(ERD_PREFIX):
+        urdf_ref = urdf
+    else:
+        base = Path(output).resolve().parent if output is not None else Path.cwd()
+        urdf_ref = os.path.relpath(desc.urdf_path, base)
+    lines = [
+        f"# VSA spec for {model.robot.name}, written by `vsa-pin init` from {urdf}.",
+        "# Units: rad, N m, N m/rad, kg m^2 (prismatic joints: m, N, N/m, kg). Reference: docs/spec.md.",
+        "# Next: set real values, then run `vsa-pin check THIS_FILE` (can the springs hold the arm?).",
+        f"urdf: {urdf_ref}",
+        f"name: {model.robot.name}-vsa",
+    ]
+    movable, locked = [], []
+    for name, joint in model.joint_map.items():
+        if joint.type in ("fixed",):
+            continue
+        if joint.type in ("floating", "planar"):
+            lines.append(f"# joint {name} ({joint.type}) is not supported: vsa_pin models fixed-base arms")
+            continue
+        (locked if joint.mimic is not None else movable).append((name, joint))
+    if locked:
+        lines.append("locked_joints:  # mimic joints (grippers) are frozen; remove to make them elastic")
+        for name, joint in locked:
+            lo = joint.limit.lower if joint.limit is not None and joint.limit.lower is not None else 0.0
+            lines.append(f"  {name}: {max(0.0, lo):g}")
+    lines += [
+        "defaults:",
+        "  motor_inertia: 0.1      # B [kg m^2]: rotor inertia x gear ratio^2, reflected to the joint",
+        "  link_damping: 0.1       # D_q [N m s/rad]",
+        "  motor_damping: 0.05     # D_theta [N m s/rad]",
+        "  max_deflection: 0.2     # spring range |theta - q| [rad]",
+        "joints:",
+    ]
+    for name, joint in movable:
+        lim = joint.limit
+        effort = float(lim.effort) if lim is not None and lim.effort else 0.0
+        k = stiffness if stiffness is not None else (effort / DEFAULT_DEFLECTION if effort > 0 else 100.0)
+        unit = "N/m" if joint.type == "prismatic" else "N m/rad"
+        rng = "continuous" if joint.type == "continuous" or lim is None or lim.lower is None else f"[{lim.lower:g}, {lim.upper:g}]"
+        lines.append(f"  {name}:  # {joint.type}, range {rng}, effort {effort:g}")
+        if spring == "progressive":
+            lines.append(
+                f"    spring: {{type: progressive, stiffness_min: {0.25 * k:.6g}, stiffness_max: {k:.6g}, deflection_scale: 0.05}}  # [{unit}]"
+            )
+        else:
+            lines.append(f"    spring: {{type: linear, stiffness: {k:.6g}}}  # [{unit}]")
+    return "\n".join(lines) + "\n"

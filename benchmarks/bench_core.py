@@ -131,7 +131,7 @@ def bench_plant(robot: vsa_pin.VSARobot, repeat: int, seconds: float = 2.0, dt: 
             qs = np.empty((n, robot.nq))
             for i in range(n):
                 p.step(tau_m)
-                qs[i] = p._x[: robot.nq]
+                qs[i] = p.x[: robot.nq]
             return qs
 
         wall, qs = best_of(repeat, run)

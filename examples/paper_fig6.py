@@ -11,13 +11,13 @@ Run:  python examples/paper_fig6.py [--duration 16] [--out docs/]
 
 from __future__ import annotations
 
-import argparse
 import sys
 import warnings
 from pathlib import Path
 
 import numpy as np
 
+import _cli  # examples/_cli.py: the options every example shares
 import vsa_pin
 from vsa_pin import GainChange, Impulse, controllers
 
@@ -61,12 +61,7 @@ def summary(case: str, log: vsa_pin.SimLog, switch: float = 8.0) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--duration", type=float, default=16.0, help="simulated time [s]")
-    ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parent, help="folder for the PNGs")
-    ap.add_argument("--no-view", action="store_true", help="headless (no live view; the default here)")
-    args = ap.parse_args(argv)
-    args.out.mkdir(parents=True, exist_ok=True)
+    args = _cli.parse(__doc__, 16.0, argv)
     for case, (title, _, fb) in CASES.items():
         log = run(case, args.duration)
         log.plot(args.out / f"fig6{case}.png", title=f"Fig. 6({case}) in simulation: {title}", feedback=fb)

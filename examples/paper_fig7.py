@@ -11,12 +11,12 @@ Run:  python examples/paper_fig7.py [--duration 8] [--out docs/]
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 import numpy as np
 
+import _cli  # examples/_cli.py: the options every example shares
 import vsa_pin
 from vsa_pin import Impulse, controllers
 
@@ -36,12 +36,7 @@ def run(duration: float = 8.0) -> vsa_pin.SimLog:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--duration", type=float, default=8.0, help="simulated time [s]")
-    ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parent, help="folder for the PNG")
-    ap.add_argument("--no-view", action="store_true", help="headless (no live view; the default here)")
-    args = ap.parse_args(argv)
-    args.out.mkdir(parents=True, exist_ok=True)
+    args = _cli.parse(__doc__, 8.0, argv)
     log = run(args.duration)
     log.plot(args.out / "fig7.png", title="Fig. 7 in simulation: zero-torque mode of (66), q̄ tracks q", feedback="qbar", energies=False)
     err = np.abs(log.qbar - log.q)

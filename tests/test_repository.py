@@ -77,3 +77,19 @@ def test_paper_examples_run(tmp_path):
         assert "plot" in out
     for name in ("fig6a.png", "fig6b.png", "fig6c.png", "fig7.png"):
         assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_docs_build_without_warnings(tmp_path):
+    """The documentation, API reference from the docstrings included, builds with mkdocs --strict."""
+    import importlib.util
+
+    import pytest
+
+    if importlib.util.find_spec("mkdocs") is None or importlib.util.find_spec("mkdocstrings") is None:
+        pytest.skip("mkdocs and mkdocstrings are not installed (pip install '.[test]')")
+    p = subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "-d", str(tmp_path / "site")],
+        capture_output=True, text=True, timeout=600, cwd=ROOT,
+    )
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert "solve_qbar" in (tmp_path / "site" / "api" / "index.html").read_text()

@@ -216,8 +216,8 @@ class Plant:
 
     @property
     def x(self) -> FloatArray:
-        """The state as one vector (q, q̇, θ, θ̇), a copy."""
-        return self._x.copy()
+        """The state as one read-only vector (q, q̇, θ, θ̇); the plant never writes into it."""
+        return self._x
 
     def spring_torque(self) -> FloatArray:
         """τ = ψ(θ − q, σ) [N m] at the current state (what a joint torque sensor measures)."""

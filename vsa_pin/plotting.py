@@ -32,7 +32,7 @@ def plot_log(
     title: str | None = None,
     feedback: str | None = None,
     energies: bool = True,
-):  # type: ignore[no-untyped-def]
+) -> Any:
     """Plot a run: link position q, target q_d and the feedback variable per joint, the
     commands, and the energies V (28), V₁ (11), H (39); saved as PNG if ``path`` is given.
 
@@ -46,7 +46,7 @@ def plot_log(
         energies: Add the energy panel.
 
     Returns:
-        The matplotlib figure.
+        The matplotlib figure (``matplotlib.figure.Figure``).
     """
     plt = _pyplot()
     names = list(log.joint_names) or [f"joint {i}" for i in range(log.q.shape[1])]

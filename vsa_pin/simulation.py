@@ -210,7 +210,6 @@ def simulate(
     ``max_deflection`` (a real joint would be switched off there): the log stops at that
     cycle and ``log.meta["stopped"]`` says why.
     """
-    log_qbar_on = log_qbar
     if not (control_rate > 0 and math.isfinite(control_rate)):
         raise VsaPinError(f"control_rate must be a positive number of Hz (got {control_rate!r})")
     if not (duration >= 0 and math.isfinite(duration)):
@@ -230,7 +229,7 @@ def simulate(
     log_x = np.empty((samples, 4 * n))
     log_u = np.empty((samples, n))
     log_tau_m = np.empty((samples, n)) if feedback is not None else log_u
-    log_qbar = np.full((samples, n), np.nan)
+    qbar_rows = np.full((samples, n), np.nan)
     settings: list[tuple[int, FloatArray, FloatArray, FloatArray, FloatArray]] = []  # change only at events
     ext_of = [(t0 + ev.t0, t0 + ev.t1, ev.vector(robot)) for ev in impulses]
     cuts = sorted({t for a, b, _ in ext_of for t in (a, b)})
@@ -243,26 +242,26 @@ def simulate(
     try:
         for i in range(samples):
             t = log_t[i]
-            if next_event < len(timed) and t0 + timed[next_event].t <= t + 1e-12:  # type: ignore[attr-defined]
-                while next_event < len(timed) and t0 + timed[next_event].t <= t + 1e-12:  # type: ignore[attr-defined]
-                    _apply(timed[next_event], controller, robot)
-                    next_event += 1
+            changed = i == 0
+            while next_event < len(timed) and t0 + timed[next_event].t <= t + 1e-12:  # type: ignore[attr-defined]
+                _apply(timed[next_event], controller, robot)
+                next_event += 1
+                changed = True
+            if changed:
                 settings.append((i, inner.q_des.copy(), robot.sigma.copy(), inner.kp.matrix.copy(), inner.kd.matrix.copy()))
-            elif i == 0:
-                settings.append((0, inner.q_des.copy(), robot.sigma.copy(), inner.kp.matrix.copy(), inner.kd.matrix.copy()))
             s = plant.state
-            log_x[i] = plant._x
+            log_x[i] = plant.x
             if feedback is not None:
                 log_u[i], tau_m = feedback.command(s)
                 log_tau_m[i] = tau_m
             else:
                 log_u[i] = tau_m = inner.compute(s)
             qb = inner.qbar
-            if qb is None and log_qbar_on:
+            if qb is None and log_qbar:
                 qbar_last = solve_qbar(robot, s.theta, q0=qbar_last, raise_on_failure=False)
                 qb = qbar_last.q
             if qb is not None:
-                log_qbar[i] = qb
+                qbar_rows[i] = qb
             if i == cycles:
                 break
             try:
@@ -278,9 +277,9 @@ def simulate(
         if bar is not None:
             bar.close()
     wall = time.perf_counter() - wall0
-    log_t, log_x, log_u, log_tau_m, log_qbar = (a[:samples] for a in (log_t, log_x, log_u, log_tau_m, log_qbar))
+    log_t, log_x, log_u, log_tau_m, qbar_rows = (a[:samples] for a in (log_t, log_x, log_u, log_tau_m, qbar_rows))
     log = _expand(robot, log_x, log_t, settings, ext_of)
-    log.update(u=log_u, tau_m=log_tau_m, qbar=log_qbar)
+    log.update(u=log_u, tau_m=log_tau_m, qbar=qbar_rows)
     log_kp, log_kd = log.pop("kp"), log.pop("kd")
     b_seen = feedback.motor_inertia_scaled if feedback is not None else np.asarray(robot.motor_inertia)
     H, V, V1 = _energies(robot, log_t, log, log_kp, b_seen)
@@ -298,7 +297,7 @@ def simulate(
         "plant_events": [str(e) for e in plant.events],
         "stopped": stopped,
     }
-    return SimLog(t=log_t, **{k: v for k, v in log.items()}, kp=log_kp, kd=log_kd, H=H, V=V, V1=V1, meta=meta)
+    return SimLog(t=log_t, **log, kp=log_kp, kd=log_kd, H=H, V=V, V1=V1, meta=meta)
 
 
 def _expand(robot, x, t, settings, ext_of) -> dict[str, FloatArray]:  # type: ignore[no-untyped-def]

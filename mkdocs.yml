@@ -1,0 +1,27 @@
+site_name: vsa_pin
+site_description: Variable stiffness and series elastic actuated arms on Pinocchio
+docs_dir: docs
+site_dir: site
+nav:
+  - Home: index.md
+  - Quickstart: quickstart.md
+  - Spec reference: spec.md
+  - Theory: theory.md
+  - Controllers: controllers.md
+  - The paper's experiments: paper.md
+  - Benchmarks: benchmarks.md
+  - API reference: api.md
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          options:
+            docstring_style: google
+            show_source: false
+            members_order: source
+            show_signature_annotations: false
+markdown_extensions:
+  - tables
+  - toc:
+      permalink: true

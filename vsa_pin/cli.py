@@ -113,6 +113,7 @@ def _outputs(log, robot, npz: Path | None, png: Path | None, html: Path | None) 
 
 # ---------------------------------------------------------------------- commands
 def cmd_demo(args: argparse.Namespace) -> int:
+    """`vsa-pin demo`: the link-side controller on a shipped arm, live view, plot, replay, summary."""
     from . import controllers as C
     from .robot import load_robot
     from .simulation import GainChange, Impulse
@@ -157,6 +158,7 @@ def _control_step_us(robot, ctrl, log) -> list[float]:  # type: ignore[no-untype
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
+    """`vsa-pin simulate`: one controller on a spec, with pushes; writes the requested files."""
     from . import controllers as C
     from .robot import load_robot
 
@@ -187,6 +189,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
+    """`vsa-pin check`: the condition report; exit status 0 only when (7) and (8) hold."""
     from .robot import load_robot
 
     robot = load_robot(_spec_path(args.spec))
@@ -197,6 +200,7 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_init(args: argparse.Namespace) -> int:
+    """`vsa-pin init`: a commented starting spec, to stdout or a new file."""
     from .spec_template import spec_text
 
     text = spec_text(args.urdf, spring=args.spring, stiffness=args.stiffness, output=args.output)
@@ -220,6 +224,7 @@ def _common_run_options(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every command."""
     ap = argparse.ArgumentParser(
         prog="vsa-pin",
         description="Robot arms with variable stiffness actuators: model, q̄, simulation, energy-shaping control. SI units: rad, N m, N m/rad, s.",

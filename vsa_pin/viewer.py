@@ -231,10 +231,11 @@ class Viewer:
     # ------------------------------------------------------------------ life cycle
     def close(self) -> None:
         """Stop the drawing thread and the meshcat server this viewer started."""
-        with self._wake if hasattr(self, "_wake") else _Null():
-            self._stop = True
-            if hasattr(self, "_wake"):
-                self._wake.notify_all()
+        wake = getattr(self, "_wake", None)  # None when __init__ failed part-way
+        if wake is not None:
+            with wake:
+                self._stop = True
+                wake.notify_all()
         server, self._server = getattr(self, "_server", None), None
         if server is not None and server.poll() is None:
             server.kill()
@@ -289,11 +290,3 @@ def _in_order(html: str) -> str:
         "} })();\n"
     )
     return html[: found[0].start()] + script + html[found[-1].end() :]
-
-
-class _Null:
-    def __enter__(self) -> None:
-        return None
-
-    def __exit__(self, *exc: object) -> None:
-        return None

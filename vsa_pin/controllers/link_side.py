@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..equilibrium import QbarResult, solve_qbar
+from ..robot import VectorLike, VSARobot
 from .base import Controller, FloatArray, Measurements
 
 __all__ = ["LinkSideController"]
@@ -24,7 +26,9 @@ class LinkSideController(Controller):
 
     equation = "(66)"
 
-    def __init__(self, robot, kp, kd, q_des, tol: float = 1e-10) -> None:  # type: ignore[no-untyped-def]
+    def __init__(
+        self, robot: VSARobot, kp: ArrayLike, kd: ArrayLike, q_des: VectorLike, tol: float = 1e-10
+    ) -> None:
         self.tol = tol
         self.last: QbarResult | None = None
         super().__init__(robot, kp, kd, q_des)

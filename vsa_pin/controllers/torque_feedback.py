@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..exceptions import VsaPinError
+from ..robot import VectorLike, VSARobot
 from .base import Controller, FloatArray, Measurements
 
 __all__ = ["TorqueFeedback"]
@@ -41,7 +42,8 @@ class TorqueFeedback:
         self.equation = f"(56) around {inner.equation}"
 
     @property
-    def robot(self):  # type: ignore[no-untyped-def]
+    def robot(self) -> VSARobot:
+        """The inner controller's robot."""
         return self.inner.robot
 
     @property
@@ -52,7 +54,7 @@ class TorqueFeedback:
         """Change the inner controller's gains."""
         self.inner.set_gains(kp, kd)
 
-    def set_target(self, q_des) -> None:  # type: ignore[no-untyped-def]
+    def set_target(self, q_des: VectorLike) -> None:
         """Change the inner controller's target."""
         self.inner.set_target(q_des)
 

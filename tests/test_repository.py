@@ -93,3 +93,18 @@ def test_docs_build_without_warnings(tmp_path):
     )
     assert p.returncode == 0, p.stderr[-2000:]
     assert "solve_qbar" in (tmp_path / "site" / "api" / "index.html").read_text()
+
+
+ARMS = ["panda", "ur5", "ur10", "kinova", "z1", "so101"]
+
+
+def test_arm_examples_run(tmp_path):
+    """Each arm's example runs headless (shortened), reports the conditions holding, and writes its PNG."""
+    for arm in ARMS:
+        p = subprocess.run(
+            [sys.executable, str(ROOT / "examples" / f"{arm}.py"), "--no-view", "--duration", "1.2", "--out", str(tmp_path)],
+            capture_output=True, text=True, timeout=600,
+        )
+        assert p.returncode == 0, p.stderr[-2000:]
+        assert "conditions (7), (8) hold" in p.stdout, arm
+        assert (tmp_path / f"{arm}.png").read_bytes()[:4] == b"\x89PNG", arm

@@ -94,7 +94,8 @@ def plot_log(
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("t [s]")
     kp_text = ", ".join(f"{k:g}" for k in dict.fromkeys(np.round(kp, 6)))
-    fig.suptitle(title or f"{log.meta.get('controller', '')}  (K_P = {kp_text} N m/rad)", fontsize=10)
+    name = log.meta.get("controller_name", "")
+    fig.suptitle(title or f"{name} {log.meta.get('equation', '')}, K_P = {kp_text} N m/rad", fontsize=10)
     fig.tight_layout()
     if path is not None:
         fig.savefig(Path(path), dpi=110)

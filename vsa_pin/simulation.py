@@ -286,6 +286,7 @@ def simulate(
     meta = {
         "joint_names": list(robot.joint_names),
         "controller": repr(controller),
+        "controller_name": (f"TorqueFeedback({type(inner).__name__})" if feedback is not None else type(inner).__name__),
         "equation": getattr(controller, "equation", ""),
         "control_rate": control_rate,
         "plant_dt": plant.dt,

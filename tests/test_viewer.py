@@ -40,11 +40,14 @@ def test_viewer_url_and_display(viewer):
 
 
 def test_browser_draws_the_arm_and_its_ghosts(viewer, browser):
-    """In Chromium the solid arm is drawn in the middle, the ghost colours appear, and hiding the ghosts removes them."""
+    """In Chromium the solid arm is drawn, the ghost colours appear, nothing loads from outside localhost, and hiding the ghosts removes them."""
     viewer.display(Q, theta=Q + np.array([0.6, 0, 0, 0, 0, 0, 0]), qbar=Q - np.array([0.6, 0, 0, 0, 0, 0, 0]))
     page = browser.new_page(viewport={"width": 800, "height": 600})
+    outside = []
+    page.on("request", lambda req: None if req.url.startswith(("http://127.0.0.1", "http://localhost", "ws://127.0.0.1", "data:", "blob:")) else outside.append(req.url))
     page.goto(viewer.url)
     img = wait_for(page, lambda im: colour_mask(im, "orange").sum() > 1000 and colour_mask(im, "green").sum() > 1000)
+    assert outside == [], f"the page loaded from outside localhost: {outside}"
     middle = robot_mask(img)[150:500, 200:600]
     assert middle.sum() > 2000, "the solid arm is not drawn"
     assert colour_mask(img, "orange").sum() > 1000, "no θ ghost (orange)"

@@ -10,7 +10,7 @@ from vsa_pin import controllers as C
 
 from .helpers import ROBOTS
 
-FAILING = {"pendulum_soft"}  # the paper's k < mgl case, shipped to show (7) failing
+FAILING = {"pendulum_soft", "acrobot"}  # the paper's k < mgl pendulum and acrobot, shipped to show (7) failing
 SPECS = sorted(p.stem for p in ROBOTS.glob("*.yaml"))
 
 
@@ -42,3 +42,38 @@ def test_link_side_controller_holds_a_pose(name):
     log = vsa_pin.simulate(plant, ctrl, 15.0, 1000.0, progress=False)
     assert np.max(np.abs(log.q[-1] - q_des)) <= 1e-3
     assert not log.meta["plant_events"]
+
+
+def test_the_papers_examples_report_as_the_paper_says():
+    """Fig. 1: k > mgl holds, k < mgl fails (7); Fig. 2 (left) chain holds (7), (8); Fig. 3 acrobot fails (7) and (8)."""
+    report = {name: vsa_pin.load_robot(ROBOTS / f"{name}.yaml").check_conditions() for name in
+              ("pendulum_stiff", "pendulum_soft", "chain", "acrobot")}
+    assert report["pendulum_stiff"].ok and not report["pendulum_soft"].condition7
+    assert report["chain"].condition7 and report["chain"].condition8
+    acrobot = report["acrobot"]
+    assert not acrobot.condition7 and not acrobot.condition8
+    assert acrobot.messages()[0] == "elbow: minimum stiffness 0 N m/rad is below the gravity stiffness 4.905 N m/rad"
+
+
+def test_passive_joint_has_no_holding_motor_position():
+    """The acrobot's passive elbow: no motor position holds it off the vertical; hanging down, θ = q."""
+    r = vsa_pin.load_robot(ROBOTS / "acrobot.yaml")
+    with pytest.raises(vsa_pin.ConvergenceError, match="joint 'elbow' is passive: no motor position holds it"):
+        r.motor_position_for([0.5, 0.3])
+    np.testing.assert_allclose(r.motor_position_for([0.0, 0.0]), 0.0, atol=1e-12)
+
+
+def test_acrobot_swings_with_a_free_elbow():
+    """The acrobot simulates: the passive elbow swings freely while the total energy is conserved."""
+    import yaml
+
+    spec = yaml.safe_load((ROBOTS / "acrobot.yaml").read_text())
+    spec["defaults"]["link_damping"] = 0.0
+    r = vsa_pin.VSARobot.from_dict(spec, base_dir=ROBOTS)
+    plant = vsa_pin.Plant(r, 1e-3)
+    plant.reset([0.0, 0.8], theta=[0.0, 0.0])
+    e0 = plant.energy()
+    for _ in range(2000):
+        plant.step([0.0, 0.0])
+    assert abs(plant.energy() - e0) < 1e-5
+    assert abs(plant.state.q[1]) > 0.1 and abs(plant.spring_torque()[1]) == 0.0

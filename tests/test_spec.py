@@ -155,7 +155,7 @@ def test_sigma_outside_the_table(tmp_path):
         (GOOD.replace("stiffness: 500.0", "k: 500.0"), "defaults.spring: unknown linear spring key 'k'; "
          "linear spring keys are: stiffness"),
         (GOOD.replace("type: linear", "type: cubic"), "defaults.spring.type: unknown spring type 'cubic'; "
-         "spring types are: antagonistic, linear, progressive, table"),
+         "spring types are: antagonistic, linear, passive, progressive, table"),
     ],
     ids=["top", "joint", "spring", "spring-type"],
 )

@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .exceptions import ConvergenceError, SpecError, UnknownJointError, VsaPinError
 from .spec import JointSpec, VSASpec, load_spec
-from .springs import PreparedBank, SpringBank
+from .springs import PassiveJoint, PreparedBank, SpringBank
 from .urdf import RobotDescription, build_model, joint_kind, resolve_urdf
 
 if TYPE_CHECKING:
@@ -71,6 +71,7 @@ class VSARobot:
         )
         self.joints: tuple[JointSpec, ...] = spec.resolve(self.joint_names, movable)
         self.springs = SpringBank([j.spring for j in self.joints], self.joint_names)
+        self._passive = np.array([isinstance(j.spring, PassiveJoint) for j in self.joints])
         self.motor_inertia = _frozen([j.motor_inertia for j in self.joints])
         self.link_damping = _frozen([j.link_damping for j in self.joints])
         self.motor_damping = _frozen([j.motor_damping for j in self.joints])
@@ -226,6 +227,10 @@ class VSARobot:
         """The deflection φ [rad] with ψ(φ, σ) = τ [N m], per joint (ψ is strictly increasing)."""
         bank = self.spring_bank(sigma)
         tau = self.vector(tau, "tau")
+        for i in np.flatnonzero(self._passive & (np.abs(tau) > 1e-12)):
+            raise ConvergenceError(
+                f"joint '{self.joint_names[i]}' is passive: no motor position holds it against {tau[i]:.4g} N m"
+            )
         lo = -np.asarray(self.max_deflection)
         hi = np.asarray(self.max_deflection).copy()
         for _ in range(60):  # widen the bracket until it holds the root
@@ -237,15 +242,16 @@ class VSARobot:
             hi = np.where(t_hi < tau, 2 * hi, hi)
         else:
             raise ConvergenceError("no spring deflection produces the requested torque")
-        phi = np.clip(tau / bank.stiffness(np.zeros(self.nq)), lo, hi)
-        for _ in range(100):  # safeguarded Newton
+        k0 = bank.stiffness(np.zeros(self.nq))
+        phi = np.clip(np.divide(tau, k0, out=np.zeros(self.nq), where=k0 > 0), lo, hi)
+        for _ in range(100):  # safeguarded Newton (passive joints: no torque asked, φ = 0)
             t, k = bank.evaluate(phi)
             r = t - tau
             if np.max(np.abs(r)) <= 1e-12 * (1.0 + np.max(np.abs(tau))):
                 return phi
             lo = np.where(r < 0, phi, lo)
             hi = np.where(r > 0, phi, hi)
-            step = phi - r / k
+            step = phi - np.divide(r, k, out=np.zeros(self.nq), where=k > 0)
             inside = (step > lo) & (step < hi)
             phi = np.where(inside, step, 0.5 * (lo + hi))
         return phi

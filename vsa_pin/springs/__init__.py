@@ -4,17 +4,19 @@ from .antagonistic import AntagonisticSpring
 from .bank import PreparedBank, SpringBank
 from .base import Spring, SpringGroup
 from .linear import LinearSpring
+from .passive import PassiveJoint
 from .progressive import ProgressiveSpring
 from .table import TableSpring
 
 SPRING_TYPES: dict[str, type[Spring]] = {
-    cls.kind: cls for cls in (AntagonisticSpring, LinearSpring, ProgressiveSpring, TableSpring)
+    cls.kind: cls for cls in (AntagonisticSpring, LinearSpring, PassiveJoint, ProgressiveSpring, TableSpring)
 }
 """Spring classes by their ``type`` name in a spec file."""
 
 __all__ = [
     "AntagonisticSpring",
     "LinearSpring",
+    "PassiveJoint",
     "PreparedBank",
     "ProgressiveSpring",
     "SPRING_TYPES",

@@ -1,8 +1,8 @@
 # Fig. 2 (left): a spring-mass chain. Each mass is tied to its motor by a spring of
 # 500 N/m (the second one relative to the first mass). Gravity on point masses gives no
 # gravity stiffness, so (7) holds with alpha1 = the springs' stiffness, and K, the coupling
-# of (63), is diagonal and nonsingular: (8) holds, every q is reachable. (Fig. 2 right, whose
-# motors act on the first mass only, needs springs between links: not expressible in a spec.)
+# of (63), is diagonal and nonsingular: (8) holds, every q is reachable. Fig. 2 (right) is
+# chain_right.yaml.
 urdf: chain.urdf
 name: chain
 defaults:

@@ -34,7 +34,7 @@ def test_pendulum_conditions():
     assert soft.messages()[0] == (
         "hinge: minimum stiffness 2.943 N m/rad is below the gravity stiffness 4.905 N m/rad"
     )
-    assert "FAIL" in str(soft) and "none, (7) fails" in str(soft)
+    assert "FAIL" in str(soft) and "none, (7) or (8) fails" in str(soft)
 
 
 def test_panda_conditions_hold(panda, panda_mixed):

@@ -10,7 +10,7 @@ from vsa_pin import controllers as C
 
 from .helpers import ROBOTS
 
-FAILING = {"pendulum_soft", "acrobot"}  # the paper's k < mgl pendulum and acrobot, shipped to show (7) failing
+FAILING = {"pendulum_soft", "acrobot", "chain_right"}  # the paper's k < mgl pendulum and acrobot, shipped to show (7) failing
 SPECS = sorted(p.stem for p in ROBOTS.glob("*.yaml"))
 
 
@@ -45,11 +45,14 @@ def test_link_side_controller_holds_a_pose(name):
 
 
 def test_the_papers_examples_report_as_the_paper_says():
-    """Fig. 1: k > mgl holds, k < mgl fails (7); Fig. 2 (left) chain holds (7), (8); Fig. 3 acrobot fails (7) and (8)."""
+    """Fig. 1: k > mgl holds, k < mgl fails (7); Fig. 2: left holds (7), (8), right (7) only; Fig. 3 fails (7), (8)."""
     report = {name: vsa_pin.load_robot(ROBOTS / f"{name}.yaml").check_conditions() for name in
-              ("pendulum_stiff", "pendulum_soft", "chain", "acrobot")}
+              ("pendulum_stiff", "pendulum_soft", "chain", "chain_right", "acrobot")}
     assert report["pendulum_stiff"].ok and not report["pendulum_soft"].condition7
     assert report["chain"].condition7 and report["chain"].condition8
+    right = report["chain_right"]
+    assert right.condition7 and not right.condition8 and right.unactuated == ("slide2",)
+    assert right.messages()[0].startswith("slide2: no motor: θ cannot move this spring")
     acrobot = report["acrobot"]
     assert not acrobot.condition7 and not acrobot.condition8
     assert acrobot.messages()[0] == "elbow: minimum stiffness 0 N m/rad is below the gravity stiffness 4.905 N m/rad"
@@ -77,3 +80,15 @@ def test_acrobot_swings_with_a_free_elbow():
         plant.step([0.0, 0.0])
     assert abs(plant.energy() - e0) < 1e-5
     assert abs(plant.state.q[1]) > 0.1 and abs(plant.spring_torque()[1]) == 0.0
+
+
+def test_unactuated_joint_ignores_its_motor_torque():
+    """A joint with motor: false keeps its spring's anchor at θ = 0 whatever torque is commanded."""
+    r = vsa_pin.load_robot(ROBOTS / "chain_right.yaml")
+    plant = vsa_pin.Plant(r, 1e-3)
+    s = plant.reset([0.1, 0.05])
+    assert s.theta[1] == 0.0
+    for _ in range(200):
+        plant.step([5.0, 100.0])
+    assert plant.state.theta[1] == 0.0 and plant.state.dtheta[1] == 0.0
+    assert plant.state.theta[0] != s.theta[0]

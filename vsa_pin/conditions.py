@@ -93,6 +93,7 @@ class ConditionReport:
         gain_bound: Scalar K_P [N m/rad] above which the motor PD (65) is stable by
             footnote 6 (inf when (7) fails).
         samples: Number of configurations evaluated.
+        unactuated: Joints without a motor (``motor: false``): their column of ∂²U/∂q∂θ is zero.
     """
 
     alpha1: float
@@ -104,6 +105,7 @@ class ConditionReport:
     worst_direction: FloatArray
     gain_bound: float
     samples: int
+    unactuated: tuple[str, ...] = ()
 
     @property
     def condition7(self) -> bool:
@@ -131,7 +133,12 @@ class ConditionReport:
                 f"coupled gravity stiffness beats the springs at q = [{q}] rad: the smallest "
                 f"eigenvalue of K + dg/dq is {self.alpha1:.4g} N m/rad (mode moving {', '.join(names)})"
             )
-        if not self.condition8:
+        for name in self.unactuated:
+            out.append(
+                f"{name}: no motor: θ cannot move this spring, so ∂²U/∂q∂θ is singular and the joint "
+                "cannot be placed independently of the others (8)"
+            )
+        if not self.condition8 and not self.unactuated:
             out.append(f"condition (8) fails: the smallest spring stiffness is {self.alpha4:.4g} N m/rad")
         out.extend(j.message() for j in self.joints if j.ok)
         return out
@@ -145,7 +152,7 @@ class ConditionReport:
             f"  alpha3 = {self.alpha3:.4g} N m/rad  (8): max spring stiffness",
             f"  alpha4 = {self.alpha4:.4g} N m/rad  (8): min spring stiffness, needs > 0",
             "  motor PD (65) gain bound, footnote 6: "
-            + (f"K_P > {self.gain_bound:.4g} N m/rad" if math.isfinite(self.gain_bound) else "none, (7) fails"),
+            + (f"K_P > {self.gain_bound:.4g} N m/rad" if math.isfinite(self.gain_bound) else "none, (7) or (8) fails"),
         ]
         lines += [f"  {m}" for m in self.messages()]
         return "\n".join(lines)
@@ -204,8 +211,11 @@ def check_conditions(
         JointCondition(name, float(a), float(b), float(max(0.0, g)), _unit(kind))
         for name, a, b, g, kind in zip(robot.joint_names, kmin, kmax, grav, robot.joint_kinds)
     )
-    alpha3, alpha4 = float(kmax.max()), float(kmin.min())
-    gain = alpha3**2 / alpha1 - alpha4 if alpha1 > 0 else math.inf
+    actuated = np.asarray(robot.actuated)
+    # ∂²U/∂q∂θ = −K restricted to the driven joints: its smallest singular value is α₄
+    alpha3 = float(kmax.max())
+    alpha4 = float(kmin.min()) if actuated.all() else 0.0
+    gain = alpha3**2 / alpha1 - alpha4 if alpha1 > 0 and alpha4 > 0 else math.inf
     return ConditionReport(
         alpha1=alpha1,
         alpha2=alpha2,
@@ -216,4 +226,5 @@ def check_conditions(
         worst_direction=direction,
         gain_bound=float(max(gain, 0.0)),
         samples=len(Q),
+        unactuated=tuple(n for n, a in zip(robot.joint_names, actuated) if not a),
     )

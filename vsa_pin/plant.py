@@ -140,7 +140,8 @@ class Plant:
         self._fixed_substeps = 0
         n = robot.nq
         self.n = n
-        self._inv_b = 1.0 / np.asarray(robot.motor_inertia)
+        # an unactuated joint's anchor does not move: no motor acceleration, no input
+        self._inv_b = np.where(robot.actuated, 1.0 / np.asarray(robot.motor_inertia), 0.0)
         self._dq_damp = np.asarray(robot.link_damping)
         self._dth_damp = np.asarray(robot.motor_damping)
         self._limit = np.asarray(robot.max_deflection)
@@ -161,15 +162,21 @@ class Plant:
         dtheta: VectorLike | None = None,
         t: float = 0.0,
     ) -> State:
-        """Set the state; θ defaults to the motor position holding q statically, velocities to 0."""
+        """Set the state; θ defaults to the motor position holding q statically, velocities to 0.
+
+        Joints without a motor keep θ = 0 (their spring's anchor) and θ̇ = 0.
+        """
         r = self.robot
         q = r.vector(q, "q")
         n = self.n
         x = np.empty(4 * n)
         x[:n] = q
         x[n : 2 * n] = 0.0 if dq is None else r.vector(dq, "dq")
-        x[2 * n : 3 * n] = r.motor_position_for(q) if theta is None else r.vector(theta, "theta")
-        x[3 * n :] = 0.0 if dtheta is None else r.vector(dtheta, "dtheta")
+        if theta is None:  # the motors hold q statically; an unactuated joint's anchor sits at 0
+            x[2 * n : 3 * n] = np.where(r.actuated, r.motor_position_for(q), 0.0)
+        else:
+            x[2 * n : 3 * n] = r.vector(theta, "theta")
+        x[3 * n :] = 0.0 if dtheta is None else r.vector(dtheta, "dtheta") * np.asarray(r.actuated)
         if not np.all(np.isfinite(x)):
             raise VsaPinError("the initial state must be finite")
         x.flags.writeable = False

@@ -50,6 +50,8 @@ class VSARobot:
         joint_names: Elastic joints, Pinocchio order.
         joint_kinds: ``"revolute"``, ``"continuous"`` or ``"prismatic"`` per joint.
         springs: The springs ψ of the joints.
+        actuated: Per joint, whether a motor drives it (``motor: false`` in the spec: the
+            spring is anchored at θ = 0 and the motor torque does not reach it).
         motor_inertia: B [kg m^2] per joint, reflected to the joint side.
         link_damping: D_q [N m s/rad] per joint.
         motor_damping: D_θ [N m s/rad] per joint.
@@ -72,6 +74,7 @@ class VSARobot:
         self.joints: tuple[JointSpec, ...] = spec.resolve(self.joint_names, movable)
         self.springs = SpringBank([j.spring for j in self.joints], self.joint_names)
         self._passive = np.array([isinstance(j.spring, PassiveJoint) for j in self.joints])
+        self.actuated = _frozen([j.motor for j in self.joints]).astype(bool)
         self.motor_inertia = _frozen([j.motor_inertia for j in self.joints])
         self.link_damping = _frozen([j.link_damping for j in self.joints])
         self.motor_damping = _frozen([j.motor_damping for j in self.joints])

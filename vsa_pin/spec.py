@@ -31,7 +31,7 @@ __all__ = [
 TOP_KEYS = ("defaults", "description", "gravity", "joints", "locked_joints", "name", "urdf")
 """Keys accepted at the top level of a spec."""
 
-JOINT_KEYS = ("link_damping", "max_deflection", "motor_damping", "motor_inertia", "sigma", "spring")
+JOINT_KEYS = ("link_damping", "max_deflection", "motor", "motor_damping", "motor_inertia", "sigma", "spring")
 """Per-joint keys, accepted under ``defaults`` and under each entry of ``joints``."""
 
 DEFAULT_LINK_DAMPING = 0.0
@@ -100,8 +100,11 @@ class JointOverrides:
     motor_damping: float | None = None
     max_deflection: float | None = None
     sigma: float | None = None
+    motor: bool | None = None
 
     def __post_init__(self) -> None:
+        if self.motor is not None and not isinstance(self.motor, bool):
+            raise SpecError(f"must be true or false (got {self.motor!r})", key="motor")
         rules = {
             "motor_inertia": (lambda v: v > 0, "must be > 0 kg m^2"),
             "link_damping": (lambda v: v >= 0, "must be >= 0 N m s/rad"),
@@ -148,6 +151,8 @@ class JointSpec:
         motor_damping: D_θ [N m s/rad].
         max_deflection: Mechanical limit of |θ − q| [rad].
         sigma: Stiffness-adjuster position σ [rad].
+        motor: False for a joint without a motor: its spring ties the link to a fixed
+            anchor (θ held at 0) and no input reaches it (Fig. 2 right).
     """
 
     name: str
@@ -157,10 +162,12 @@ class JointSpec:
     motor_damping: float = DEFAULT_MOTOR_DAMPING
     max_deflection: float = DEFAULT_MAX_DEFLECTION
     sigma: float = DEFAULT_SIGMA
+    motor: bool = True
 
     def __post_init__(self) -> None:
         try:
             JointOverrides(
+                motor=self.motor,
                 motor_inertia=self.motor_inertia,
                 link_damping=self.link_damping,
                 motor_damping=self.motor_damping,

@@ -69,13 +69,14 @@ def test_every_package_exports_a_sorted_all():
 
 def test_paper_examples_run(tmp_path):
     """The Fig. 6 and Fig. 7 scripts run (shortened) and write their PNGs."""
-    for script, args in (("paper_fig6.py", ["--duration", "3.6"]), ("paper_fig7.py", ["--duration", "1.5"])):
+    for script, args in (("paper_fig6.py", ["--duration", "3.6"]), ("paper_fig7.py", ["--duration", "1.5"]),
+                         ("paper_fig1_3.py", []), ("paper_fig5.py", [])):
         out = subprocess.run(
             [sys.executable, str(ROOT / "examples" / script), "--out", str(tmp_path), *args],
             capture_output=True, text=True, timeout=600, check=True,
         ).stdout
         assert "plot" in out
-    for name in ("fig6a.png", "fig6b.png", "fig6c.png", "fig7.png"):
+    for name in ("fig6a.png", "fig6b.png", "fig6c.png", "fig7.png", "fig1.png", "fig5.png"):
         assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"
 
 

@@ -30,17 +30,14 @@ SYSTEMS = {
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _cli.parse(__doc__, 0.0, argv)
+    args = _cli.parse(__doc__, argv=argv)
     for name, title in SYSTEMS.items():
         report = vsa_pin.load_robot(ROOT / "robots" / f"{name}.yaml").check_conditions()
         verdict = "hold" if report.ok else ("(7) holds, (8) fails" if report.condition7 else "(7) fails")
         print(f"{title}: conditions {verdict}")
         for line in report.messages()[:2]:
             print(f"    {line}")
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _cli.pyplot()
 
     q = np.linspace(-np.pi, np.pi, 721)
     fig, ax = plt.subplots(figsize=(6, 4))
@@ -54,9 +51,7 @@ def main(argv: list[str] | None = None) -> int:
     ax.set_title("Fig. 1: q̄(θ) is a function only for k > mgl = 4.905 N m")
     ax.grid(alpha=0.3)
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(args.out / "fig1.png", dpi=110)
-    print(f"plot in {args.out / 'fig1.png'}")
+    _cli.save(fig, args.out / "fig1.png")
     return 0
 
 

@@ -21,13 +21,10 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _cli.parse(__doc__, 0.0, argv)
+    args = _cli.parse(__doc__, argv=argv)
     robot = vsa_pin.load_robot(ROOT / "robots" / "vsa_arm2.yaml")
     spring = robot.springs.springs[0]
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _cli.pyplot()
 
     phi = np.linspace(-0.2, 0.2, 401)
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
@@ -44,9 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     for ax in (a, b):
         ax.grid(alpha=0.3)
     fig.suptitle("Fig. 5: a VSA stiffness family (table spring of robots/vsa_arm2.yaml)")
-    fig.tight_layout()
-    fig.savefig(args.out / "fig5.png", dpi=110)
-    print(f"plot in {args.out / 'fig5.png'}")
+    _cli.save(fig, args.out / "fig5.png")
     return 0
 
 

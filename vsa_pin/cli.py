@@ -83,6 +83,10 @@ def _run(args: argparse.Namespace, robot, controller, q0, events, duration) -> o
     plant = Plant(robot, 1.0 / args.control_rate, on_deflection="record")
     plant.reset(q0)
     viewer = _viewer(robot, args.no_view)
+    if viewer is not None and sys.stdin.isatty():  # a person at a terminal: time to open the page
+        viewer.display(q0)
+        print(f"open {viewer.url} in a browser; starting in 5 s", file=sys.stderr)
+        time.sleep(5.0)
     try:
         log = simulate(plant, controller, duration, args.control_rate, events, viewer=viewer, realtime=getattr(args, "realtime", False))
         if viewer is not None:
@@ -220,7 +224,7 @@ def _common_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--control-rate", type=float, default=3330.0, metavar="HZ", help="controller rate [Hz] (default 3330, the paper's)")
     p.add_argument("--no-view", action="store_true", help="no live view in the browser (headless)")
     p.add_argument("--realtime", action="store_true", help="pace the simulation to the wall clock (for watching)")
-    p.add_argument("--keep-view", action="store_true", help="keep the view's server running until Ctrl-C at the end")
+    p.add_argument("--keep-view", action="store_true", help="keep the view's server running until Ctrl-C at the end (the default at a terminal)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -278,6 +282,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``vsa-pin``."""
     args = build_parser().parse_args(argv)
+    if hasattr(args, "keep_view") and not args.no_view and sys.stdin.isatty():
+        args.keep_view = True  # at a terminal the view stays until Ctrl-C; scripts and CI end at once
     try:
         code = args.func(args)
         if getattr(args, "keep_view", False) and not getattr(args, "no_view", True):

@@ -258,3 +258,25 @@ def test_from_dict_matches_the_file():
     a = vsa_pin.VSARobot.from_dict(data, base_dir=ROBOTS)
     b = vsa_pin.load_robot(ROBOTS / "panda.yaml")
     assert a.joints == b.joints
+
+
+@pytest.mark.parametrize(
+    ("spec", "message"),
+    [
+        ([1, 2], "a spec must be a mapping with the key 'urdf' (got list)"),
+        ({"urdf": 5}, "urdf: needs 'urdf': a path to a URDF file or example-robot-data:NAME"),
+        ({"urdf": "example-robot-data:panda", "defaults": {"motor_inertia": "heavy"}},
+         "defaults.motor_inertia: must be a number (got 'heavy')"),
+        ({"urdf": "example-robot-data:panda", "defaults": {"motor": "yes"}}, "defaults.motor: must be true or false (got 'yes')"),
+        ({"urdf": "example-robot-data:panda", "joints": ["panda_joint1"]}, "joints: must be a mapping of keys to values (got list)"),
+        ({"urdf": "example-robot-data:panda", "defaults": {"spring": {"type": "progressive", "stiffness_min": [[0.1, 100], [0.0, 200]],
+                                                                   "stiffness_max": 900, "deflection_scale": 0.05}}},
+         "defaults.spring.stiffness_min: sigma values must be strictly increasing (got [0.1, 0.0])"),
+    ],
+    ids=["not-a-mapping", "urdf-type", "number", "motor-flag", "joints-type", "sigma-pairs"],
+)
+def test_dict_spec_errors(spec, message):
+    """Specs given as dicts get the same rules; with no file the message starts at the key."""
+    with pytest.raises(SpecError) as info:
+        vsa_pin.VSARobot.from_dict(spec)
+    assert str(info.value) == message

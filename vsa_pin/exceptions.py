@@ -57,7 +57,7 @@ class SpecError(VsaPinError, ValueError):
             where.append(f"joint '{self.joint}'")
         if self.key is not None:
             where.append(self.key)
-        return f"{': '.join(where)}: {self.rule}"
+        return f"{': '.join(where)}: {self.rule}" if where else self.rule
 
     def located(
         self, file: str | Path | None = None, joint: str | None = None, section: str | None = None

@@ -240,7 +240,7 @@ def qbar_jacobian(
     theta = robot.vector(theta, "theta")
     qbar = robot.vector(qbar, "qbar")
     k = robot.spring_bank(sigma).stiffness(theta - qbar)
-    _, G = robot.gravity_and_jacobian(qbar)
+    G = robot.gravity_jacobian(qbar)
     K = np.diag(k)
     return np.linalg.solve(G + K, K)
 

@@ -29,7 +29,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from .exceptions import NonFiniteStateError, SimulationError, VsaPinError
+from .exceptions import ConvergenceError, NonFiniteStateError, SimulationError, VsaPinError
 from .robot import VSARobot, VectorLike
 
 __all__ = ["DeflectionLimitError", "DeflectionLimitWarning", "Plant", "PlantEvent", "State"]
@@ -151,7 +151,10 @@ class Plant:
         self.t = 0.0
         self.substeps = 0
         self.rejected = 0
-        self.reset(np.zeros(n))
+        try:  # a first state; callers set theirs with reset()
+            self.reset(np.zeros(n))
+        except ConvergenceError:  # no motor position holds q = 0 (a passive joint under gravity)
+            self.reset(np.zeros(n), theta=np.zeros(n))
 
     # ------------------------------------------------------------------ set-up
     def reset(

@@ -164,11 +164,6 @@ class VSARobot:
         """∂g/∂q [N m/rad], symmetric (the Hessian of the gravity potential)."""
         return pin.computeGeneralizedGravityDerivatives(self.model, self.data, self.configuration(self.vector(q)))
 
-    def gravity_and_jacobian(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """g(q) [N m] and ∂g/∂q [N m/rad] in one pass (q a float array, no checks)."""
-        dg = pin.computeGeneralizedGravityDerivatives(self.model, self.data, self.configuration(q))
-        return self.data.g.copy(), dg
-
     def gravity_potential(self, q: VectorLike) -> float:
         """Gravity potential V_g(q) [J], with ∂V_g/∂q = g(q)."""
         return float(pin.computePotentialEnergy(self.model, self.data, self.configuration(self.vector(q))))

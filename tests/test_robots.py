@@ -92,3 +92,14 @@ def test_unactuated_joint_ignores_its_motor_torque():
         plant.step([5.0, 100.0])
     assert plant.state.theta[1] == 0.0 and plant.state.dtheta[1] == 0.0
     assert plant.state.theta[0] != s.theta[0]
+
+
+def test_simulate_an_underactuated_arm():
+    """simulate runs on the acrobot; V₁, undefined without a θ_d holding q_d, is logged as NaN."""
+    from vsa_pin import controllers as C
+
+    r = vsa_pin.load_robot(ROBOTS / "acrobot.yaml")
+    plant = vsa_pin.Plant(r, 1e-3, on_deflection="record")
+    plant.reset([0.3, 0.2], theta=[0.35, 0.0])
+    log = vsa_pin.simulate(plant, C.LinkPDController(r, 50.0, 1.0, [0.3, 0.2]), 0.1, 1000.0, progress=False)
+    assert np.isnan(log.V1).all() and np.isfinite(log.H).all()

@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 from .controllers import Controller, TorqueFeedback
 from .energy import link_side_energy, motor_pd_energy, plant_energy
 from .equilibrium import QbarResult, solve_qbar
-from .exceptions import VsaPinError
+from .exceptions import ConvergenceError, VsaPinError
 from .plant import DeflectionLimitError, Plant, State
 
 __all__ = ["GainChange", "Impulse", "SigmaChange", "SimLog", "TargetChange", "simulate"]
@@ -373,7 +373,10 @@ def _energies(robot, t, log, kp, b_seen):  # type: ignore[no-untyped-def]
             robot.sigma = sigma
             s = State(0.0, log["q"][rows], log["dq"][rows], log["theta"][rows], log["dtheta"][rows])
             H[rows] = plant_energy(robot, s, b_seen)
-            V1[rows] = motor_pd_energy(robot, s, kp[rows], log["q_des"][rows], b_seen)
+            try:
+                V1[rows] = motor_pd_energy(robot, s, kp[rows], log["q_des"][rows], b_seen)
+            except ConvergenceError:  # no θ_d holds q_d (a passive joint): V₁ is not defined
+                V1[rows] = np.nan
             qb = log["qbar"][rows]
             ok = ~np.isnan(qb).any(axis=1)
             V[rows] = np.nan

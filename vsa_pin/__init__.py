@@ -1,7 +1,10 @@
 """vsa_pin: robot arms with variable stiffness and series elastic actuators, on Pinocchio.
 
-URDF + YAML spec → :class:`VSARobot` (model (53)–(55)), the link-side equivalent
-position q̄ (61) with :func:`solve_qbar`, and the flexible-joint :class:`Plant`.
+URDF + YAML spec → :class:`VSARobot` (model (53)–(55)); the link-side equivalent position
+q̄ (61) with :func:`solve_qbar`; conditions (7), (8) with :func:`check_conditions`; the
+flexible-joint :class:`Plant`; the controllers (65), (66), (67) and the torque loop (56) in
+:mod:`vsa_pin.controllers`; :func:`simulate` → :class:`SimLog`; energies (28), (11) in
+:mod:`vsa_pin.energy`; the browser view :class:`Viewer` (optional, meshcat).
 """
 
 from . import controllers, energy

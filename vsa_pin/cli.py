@@ -140,8 +140,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
     _outputs(log, robot, None, out / "demo.png", None if args.no_html else out / "demo.html")
     steps = np.array(_control_step_us(robot, ctrl, log))
     print(
-        f"summary: final |q - q_d| = {log.final_error():.2e} rad; q̄ residual ≤ 1e-10 N m, "
-        f"{ctrl.last.iterations if ctrl.last else 0} Newton iteration(s) in the last cycle; "
+        f"summary: final |q - q_d| = {log.final_error():.2e} rad; last q̄: residual "
+        f"{ctrl.last.residual if ctrl.last else float('nan'):.1e} N m after "
+        f"{ctrl.last.iterations if ctrl.last else 0} Newton iteration(s); "
         f"control step {np.median(steps):.1f} µs (median); simulated {d:g} s in {wall:.1f} s"
     )
     return 0

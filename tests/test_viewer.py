@@ -39,6 +39,14 @@ def test_viewer_url_and_display(viewer):
         viewer.show("motor")
 
 
+def test_frame_triads(panda):
+    """Frame triads can be drawn for the tool frame or named frames; unknown names list the frames."""
+    with vsa_pin.Viewer(panda, quiet=True, frames=["panda_link8", "panda_hand"]) as v:
+        v.display(Q)
+    with pytest.raises(vsa_pin.VsaPinError, match="unknown frame 'tool0'; frames are: universe"):
+        vsa_pin.Viewer(panda, quiet=True, frames=["tool0"])
+
+
 def test_browser_draws_the_arm_and_its_ghosts(viewer, browser):
     """In Chromium the solid arm is drawn, the ghost colours appear, nothing loads from outside localhost, and hiding the ghosts removes them."""
     viewer.display(Q, theta=Q + np.array([0.6, 0, 0, 0, 0, 0, 0]), qbar=Q - np.array([0.6, 0, 0, 0, 0, 0, 0]))

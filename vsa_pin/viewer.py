@@ -71,6 +71,8 @@ class Viewer:
         ghosts: Which ghosts to create (``"theta"``, ``"qbar"``, ``"q_des"``).
         fps: Largest live frame rate [Hz].
         quiet: Do not print the URL.
+        frames: Frame triads to draw on the solid arm: True for the last frame (the tool),
+            or frame names from the URDF.
 
     Attributes:
         url: The page to open in a browser.
@@ -83,6 +85,7 @@ class Viewer:
         ghosts: Iterable[str] = tuple(GHOSTS),
         fps: float = 30.0,
         quiet: bool = False,
+        frames: bool | Iterable[str] = False,
     ) -> None:
         meshcat, Visualizer = _meshcat()
         ghosts = tuple(ghosts)
@@ -91,6 +94,7 @@ class Viewer:
                 raise VsaPinError(f"unknown ghost '{g}'; ghosts are: {', '.join(GHOSTS)}")
         self.robot = robot
         self.fps = float(fps)
+        frame_ids = self._frame_ids(frames)  # checked before any server starts
         d = robot.description
         dirs = [str(p) for p in d.package_dirs]
         try:
@@ -124,6 +128,8 @@ class Viewer:
             viz.loadViewerModel(rootNodeName=node, visual_color=None if color is None else list(color))
             self._viz[name] = viz
         self._frame_camera()
+        if frame_ids:
+            self._viz["link"].displayFrames(True, frame_ids=frame_ids, axis_length=0.15, axis_width=3)
         self._latest: tuple | None = None
         self._wake = threading.Condition()
         self._thread: threading.Thread | None = None
@@ -139,6 +145,17 @@ class Viewer:
         reach = max(0.3, max(float(np.linalg.norm(f.translation)) for f in data.oMf))
         cam = self.vis["/Cameras/default/rotated/<object>"]
         cam.set_property("position", [1.3 * reach, 0.9 * reach, 1.3 * reach])  # three.js frame: y up
+
+    def _frame_ids(self, frames: bool | Iterable[str]) -> list[int]:
+        """Indices of the frames to draw triads for (True: the last frame, the tool)."""
+        if not frames:
+            return []
+        names = [f.name for f in self.robot.model.frames]
+        wanted = [names[-1]] if frames is True else list(frames)  # type: ignore[arg-type]
+        for name in wanted:
+            if name not in names:
+                raise VsaPinError(f"unknown frame '{name}'; frames are: {', '.join(names)}")
+        return [names.index(n) for n in wanted]
 
     def show(self, name: str, visible: bool = True) -> None:
         """Show or hide ``"link"`` or a ghost (``"theta"``, ``"qbar"``, ``"q_des"``)."""

@@ -91,12 +91,14 @@ class QbarResult(NamedTuple):
         )
 
 
-def contraction_constant(robot: VSARobot) -> float:
-    """α₂ of (45) at ``robot.sigma`` [N m/rad]: an upper bound of λ(∂²U/∂q²), cached per σ."""
-    key = ("alpha2", robot.sigma.tobytes())
+def contraction_constant(robot: VSARobot, sigma: VectorLike | None = None) -> float:
+    """α₂ of (45) at σ (default ``robot.sigma``) [N m/rad]: 1.05 × the largest eigenvalue of
+    ∂²U/∂q² estimated by ``check_conditions``, cached per σ."""
+    sigma = robot.sigma if sigma is None else robot.vector(sigma, "sigma")
+    key = ("alpha2", sigma.tobytes())
     if key not in robot._cache:
-        report = robot.check_conditions()
-        robot._cache[key] = 1.05 * report.alpha2
+        with robot.at_sigma(sigma):
+            robot._cache[key] = 1.05 * robot.check_conditions().alpha2
     return robot._cache[key]
 
 
@@ -147,7 +149,7 @@ def solve_qbar(
     else:
         n_max = 10_000 if max_iter is None else int(max_iter)
         if alpha2 is None:
-            alpha2 = contraction_constant(robot) if sigma is None else 1.05 * _alpha2_at(robot, sigma)
+            alpha2 = contraction_constant(robot, sigma)
         q, it, res = _fixed_point(robot, bank, theta, q, tol, n_max, float(alpha2))
     result = QbarResult(q, it, res, res <= tol, method, theta.copy(), factor, g)
     if not result.converged and raise_on_failure:
@@ -157,15 +159,6 @@ def solve_qbar(
             result,
         )
     return result
-
-
-def _alpha2_at(robot: VSARobot, sigma: VectorLike) -> float:
-    saved = robot.sigma
-    try:
-        robot.sigma = sigma
-        return robot.check_conditions().alpha2
-    finally:
-        robot.sigma = saved
 
 
 def _lu_solve(J: FloatArray, b: FloatArray) -> FloatArray | None:

@@ -7,8 +7,9 @@ whatever Pinocchio's configuration layout: a continuous joint is an angle [rad] 
 
 from __future__ import annotations
 
+import contextlib
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -202,6 +203,16 @@ class VSARobot:
         sigma = self.springs.check_sigma(self.vector(value, "sigma", fill=self._sigma))
         self._bank = self.springs.prepare(sigma)
         self._sigma = _frozen(sigma)
+
+    @contextlib.contextmanager
+    def at_sigma(self, sigma: VectorLike) -> Iterator[VSARobot]:
+        """Within the block the robot's σ [rad] is ``sigma``; the previous σ is restored after."""
+        saved = self._sigma
+        self.sigma = sigma
+        try:
+            yield self
+        finally:
+            self.sigma = saved
 
     def spring_bank(self, sigma: VectorLike | None = None) -> PreparedBank:
         """The springs prepared at σ (default ``robot.sigma``, prepared once)."""

@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -315,16 +315,17 @@ def _expand(robot, x, t, settings, ext_of) -> dict[str, FloatArray]:  # type: ig
         tau_ext[(t >= a - 1e-12) & (t < b - 1e-12)] += vec
     out["tau_ext"] = tau_ext
     tau = np.empty((len(t), n))
-    saved = robot.sigma
-    try:
-        for sigma in np.unique(out["sigma"], axis=0):
-            rows = np.all(out["sigma"] == sigma, axis=1)
-            robot.sigma = sigma
-            tau[rows] = robot.spring_bank().torque(out["theta"][rows] - out["q"][rows])
-    finally:
-        robot.sigma = saved
+    for rows in _sigma_groups(robot, out["sigma"]):
+        tau[rows] = robot.spring_bank().torque(out["theta"][rows] - out["q"][rows])
     out["tau"] = tau
     return out
+
+
+def _sigma_groups(robot, sigma_rows: FloatArray) -> Iterator[FloatArray]:  # type: ignore[no-untyped-def]
+    """The rows logged at each σ (it changes only at events), with the robot at that σ meanwhile."""
+    for sigma in np.unique(sigma_rows, axis=0):
+        with robot.at_sigma(sigma):
+            yield np.flatnonzero(np.all(sigma_rows == sigma, axis=1))
 
 
 def _apply(event: object, controller: Controller | TorqueFeedback, robot) -> None:  # type: ignore[no-untyped-def]
@@ -365,26 +366,18 @@ def _energies(robot, t, log, kp, b_seen):  # type: ignore[no-untyped-def]
     Samples are grouped by σ (it changes only at events) so each group uses its springs.
     """
     samples = len(t)
-    H, V, V1 = np.empty(samples), np.empty(samples), np.empty(samples)
-    saved = robot.sigma
-    try:
-        for sigma in np.unique(log["sigma"], axis=0):
-            rows = np.flatnonzero(np.all(log["sigma"] == sigma, axis=1))
-            robot.sigma = sigma
-            s = State(0.0, log["q"][rows], log["dq"][rows], log["theta"][rows], log["dtheta"][rows])
-            H[rows] = plant_energy(robot, s, b_seen)
-            try:
-                V1[rows] = motor_pd_energy(robot, s, kp[rows], log["q_des"][rows], b_seen)
-            except ConvergenceError:  # no θ_d holds q_d (a passive joint): V₁ is not defined
-                V1[rows] = np.nan
-            qb = log["qbar"][rows]
-            ok = ~np.isnan(qb).any(axis=1)
-            V[rows] = np.nan
-            if ok.any():
-                s_ok = State(0.0, s.q[ok], s.dq[ok], s.theta[ok], s.dtheta[ok])
-                V[rows[ok]] = link_side_energy(robot, s_ok, qb[ok], kp[rows][ok], log["q_des"][rows][ok], b_seen)
-    finally:
-        robot.sigma = saved
+    H, V, V1 = np.empty(samples), np.full(samples, np.nan), np.full(samples, np.nan)
+    for rows in _sigma_groups(robot, log["sigma"]):
+        s = State(0.0, log["q"][rows], log["dq"][rows], log["theta"][rows], log["dtheta"][rows])
+        H[rows] = plant_energy(robot, s, b_seen)
+        try:
+            V1[rows] = motor_pd_energy(robot, s, kp[rows], log["q_des"][rows], b_seen)
+        except ConvergenceError:  # no θ_d holds q_d (a passive joint): V₁ stays NaN
+            pass
+        ok = ~np.isnan(log["qbar"][rows]).any(axis=1)
+        if ok.any():
+            s_ok = State(0.0, s.q[ok], s.dq[ok], s.theta[ok], s.dtheta[ok])
+            V[rows[ok]] = link_side_energy(robot, s_ok, log["qbar"][rows[ok]], kp[rows[ok]], log["q_des"][rows[ok]], b_seen)
     return H, V, V1
 
 

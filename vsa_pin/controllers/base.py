@@ -40,7 +40,7 @@ class Gain:
 
     def __init__(self, robot: VSARobot, value: ArrayLike | Mapping[str, float], name: str) -> None:
         if isinstance(value, Mapping) or np.ndim(value) <= 1:
-            diag = robot.vector(value, name)
+            diag = robot.vector(value, name).copy()  # the caller's array may change later
             self.matrix = np.diag(diag)
             self.diagonal: FloatArray | None = diag
         else:
@@ -54,8 +54,9 @@ class Gain:
         sym = 0.5 * (self.matrix + self.matrix.T)
         if np.max(np.abs(self.matrix - sym)) > 1e-12 * max(1.0, np.max(np.abs(self.matrix))):
             raise VsaPinError(f"{name} must be symmetric")
-        if np.min(np.linalg.eigvalsh(sym)) < 0:
-            raise VsaPinError(f"{name} must be positive semi-definite (got eigenvalues {np.linalg.eigvalsh(sym)})")
+        eig = np.linalg.eigvalsh(sym)
+        if eig[0] < 0:
+            raise VsaPinError(f"{name} must be positive semi-definite (got eigenvalues {eig})")
         self.name = name
 
     def __matmul__(self, x: FloatArray) -> FloatArray:

@@ -23,7 +23,16 @@ from numpy.typing import ArrayLike, NDArray
 
 from .robot import VSARobot
 
-__all__ = ["kinetic_energy", "link_side_energy", "motor_pd_energy", "plant_energy", "potential_energy"]
+__all__ = [
+    "kinetic_energy",
+    "link_side_energy",
+    "link_side_shaping",
+    "motor_pd_energy",
+    "motor_pd_shaping",
+    "plant_energy",
+    "potential_energy",
+    "unique_rows",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -48,38 +57,75 @@ def _quadratic(gain: ArrayLike, e: FloatArray) -> FloatArray:
     return 0.5 * np.einsum("ij,ijk,ik->i", e, g, e)
 
 
+def _link_energies(robot: VSARobot, q: FloatArray, dq: FloatArray | None) -> tuple[FloatArray | None, FloatArray]:
+    """Per row: link kinetic energy ½ q̇ᵀ M(q) q̇ (None without q̇) and gravity potential V_g(q) [J]."""
+    if robot.kernel is not None:  # one call for all rows
+        q = np.ascontiguousarray(q, dtype=float)
+        kin, v_g = robot.kernel.link_energies(q, q if dq is None else np.ascontiguousarray(dq, dtype=float))
+        return (None if dq is None else kin), v_g
+    model, data, config = robot.model, robot.data, robot.configuration
+    v_g = np.array([pin.computePotentialEnergy(model, data, config(qi)) for qi in q])
+    if dq is None:
+        return None, v_g
+    return np.array([pin.computeKineticEnergy(model, data, config(qi), vi) for qi, vi in zip(q, dq)]), v_g
+
+
+def _motor_kinetic(robot: VSARobot, dth: FloatArray, motor_inertia: ArrayLike | None) -> FloatArray:
+    b = np.asarray(robot.motor_inertia if motor_inertia is None else motor_inertia, dtype=float)
+    return 0.5 * np.einsum("ij,j,ij->i", dth, b * np.ones(robot.nq), dth)
+
+
 def kinetic_energy(robot: VSARobot, q: ArrayLike, dq: ArrayLike, dtheta: ArrayLike, motor_inertia: ArrayLike | None = None):  # type: ignore[no-untyped-def]
     """T = ½ q̇ᵀ M(q) q̇ + ½ θ̇ᵀ B θ̇ [J] (58); ``motor_inertia`` replaces B (e.g. B_θ of (57))."""
     single = np.ndim(q) == 1
-    q, dq, dth = _rows(q), _rows(dq), _rows(dtheta)
-    b = np.asarray(robot.motor_inertia if motor_inertia is None else motor_inertia, dtype=float)
-    model, data, config = robot.model, robot.data, robot.configuration
-    link = np.array([pin.computeKineticEnergy(model, data, config(qi), vi) for qi, vi in zip(q, dq)])
-    return _out(link + 0.5 * np.einsum("ij,j,ij->i", dth, b * np.ones(robot.nq), dth), single)
+    link, _ = _link_energies(robot, _rows(q), _rows(dq))
+    return _out(link + _motor_kinetic(robot, _rows(dtheta), motor_inertia), single)  # type: ignore[operator]
 
 
 def potential_energy(robot: VSARobot, q: ArrayLike, theta: ArrayLike):  # type: ignore[no-untyped-def]
     """U(θ, q) = V_ψ(θ − q, σ) + V_g(q) [J] (59), σ = ``robot.sigma``."""
     single = np.ndim(q) == 1
     q, th = _rows(q), _rows(theta)
-    model, data, config = robot.model, robot.data, robot.configuration
-    v_g = np.array([pin.computePotentialEnergy(model, data, config(qi)) for qi in q])
+    _, v_g = _link_energies(robot, q, None)
     return _out(v_g + robot.spring_bank().potential(th - q).sum(axis=1), single)
 
 
 def plant_energy(robot: VSARobot, state, motor_inertia: ArrayLike | None = None):  # type: ignore[no-untyped-def]
     """H = T + U(θ, q) [J] (39) of a state (or states) with ``q, dq, theta, dtheta``."""
-    return kinetic_energy(robot, state.q, state.dq, state.dtheta, motor_inertia) + potential_energy(
-        robot, state.q, state.theta
-    )
+    single = np.ndim(state.q) == 1
+    q, th = _rows(state.q), _rows(state.theta)
+    link, v_g = _link_energies(robot, q, _rows(state.dq))
+    spring = robot.spring_bank().potential(th - q).sum(axis=1)
+    return _out(link + _motor_kinetic(robot, _rows(state.dtheta), motor_inertia) + v_g + spring, single)  # type: ignore[operator]
+
+
+def link_side_shaping(robot: VSARobot, theta: ArrayLike, qbar: ArrayLike, kp: ArrayLike, q_des: ArrayLike) -> FloatArray:
+    """V_C = −U(θ, q̄) + ½ eᵀ K_P e [J] of (29), e = q̄ − q_d, one value per row: V = H + V_C (28)."""
+    qbar, theta = _rows(qbar), _rows(theta)
+    return -np.atleast_1d(potential_energy(robot, qbar, theta)) + _quadratic(kp, qbar - _rows(q_des))
+
+
+def motor_pd_shaping(robot: VSARobot, theta: ArrayLike, kp: ArrayLike, q_des: ArrayLike, theta_des: ArrayLike | None = None) -> FloatArray:
+    """V_C1 = −U(x_d) − ∂U/∂x(x_d)ᵀ (x − x_d) + ½ θ̃ᵀ K_P θ̃ [J] of (12), per row: V₁ = H + V_C1 (11)."""
+    theta = _rows(theta)
+    q_des = np.broadcast_to(_rows(q_des), theta.shape)
+    targets, which = unique_rows(q_des)  # targets change only at events
+    g_des = np.array([robot.gravity(qd) for qd in targets])
+    th_des = np.array([robot.motor_position_for(qd) for qd in targets]) if theta_des is None else None
+    if theta_des is None:
+        u_des = np.atleast_1d(potential_energy(robot, targets, th_des))[which]
+        theta_des = th_des[which]  # type: ignore[index]
+    else:
+        theta_des = np.broadcast_to(_rows(theta_des), theta.shape)
+        u_des = np.atleast_1d(potential_energy(robot, q_des, theta_des))
+    d_theta = theta - theta_des
+    return -u_des - np.einsum("ij,ij->i", g_des[which], d_theta) + _quadratic(kp, d_theta)
 
 
 def link_side_energy(robot: VSARobot, state, qbar: ArrayLike, kp: ArrayLike, q_des: ArrayLike, motor_inertia: ArrayLike | None = None):  # type: ignore[no-untyped-def]
     """V of (28)–(29) [J]: a state, its q̄(θ) [rad], the gain K_P [N m/rad] and target q_d [rad]."""
     single = np.ndim(state.q) == 1
-    qbar, theta = _rows(qbar), _rows(state.theta)
-    e = qbar - _rows(q_des)
-    v_c = -np.atleast_1d(potential_energy(robot, qbar, theta)) + _quadratic(kp, e)
+    v_c = link_side_shaping(robot, state.theta, qbar, kp, q_des)
     return _out(np.atleast_1d(plant_energy(robot, state, motor_inertia)) + v_c, single)
 
 
@@ -88,15 +134,20 @@ def motor_pd_energy(  # type: ignore[no-untyped-def]
 ):
     """V₁ of (11)–(12) [J] for the motor PD (65) at gain K_P [N m/rad] and target q_d [rad]."""
     single = np.ndim(state.q) == 1
-    theta = _rows(state.theta)
-    q_des = np.broadcast_to(_rows(q_des), theta.shape)
-    targets, which = np.unique(q_des, axis=0, return_inverse=True)  # targets change only at events
-    which = which.reshape(-1)
-    g_des = np.array([robot.gravity(qd) for qd in targets])[which]
-    if theta_des is None:
-        theta_des = np.array([robot.motor_position_for(qd) for qd in targets])[which]
-    theta_des = np.broadcast_to(_rows(theta_des), theta.shape)
-    d_theta = theta - theta_des
-    v_c1 = -np.atleast_1d(potential_energy(robot, q_des, theta_des)) - np.einsum("ij,ij->i", g_des, d_theta)
-    v_c1 = v_c1 + _quadratic(kp, d_theta)
+    v_c1 = motor_pd_shaping(robot, state.theta, kp, q_des, theta_des)
     return _out(np.atleast_1d(plant_energy(robot, state, motor_inertia)) + v_c1, single)
+
+
+def unique_rows(rows: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """The distinct rows of a (samples, n) array that changes in runs, and each row's index among them.
+
+    Linear in the samples (``np.unique(axis=0)`` sorts): what a log of settings that change
+    only at events needs.
+    """
+    rows = np.asarray(rows)
+    starts = np.concatenate([[0], np.flatnonzero(np.any(rows[1:] != rows[:-1], axis=1)) + 1])
+    index: dict[bytes, int] = {}
+    run_ids = [index.setdefault(rows[s].tobytes(), len(index)) for s in starts]
+    which = np.repeat(run_ids, np.diff(np.append(starts, len(rows))))
+    first = {v: s for s, v in zip(starts.tolist(), run_ids)}
+    return rows[[first[v] for v in range(len(index))]], which

@@ -15,7 +15,7 @@ Two methods:
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 from scipy.linalg import lapack
 
 from .exceptions import ConvergenceError, VsaPinError
+from .native import load_kernel
 from .robot import VSARobot, VectorLike
 
 __all__ = ["METHODS", "QbarResult", "contraction_constant", "qbar_jacobian", "solve_qbar"]
@@ -141,24 +142,52 @@ def solve_qbar(
         q = robot.vector(q0, "q0").copy()
     bank = robot._bank if sigma is None else robot.spring_bank(sigma)
     factor = g = None
-    if method == "newton":
-        n_max = 50 if max_iter is None else int(max_iter)
-        q, it, res, G, k, g = _newton(robot, bank, theta, q, tol, n_max)
+    if method == "newton" and sigma is None and robot.kernel is not None:  # the compiled solver
+        solver = qbar_solver(robot)
+        solver.solve(theta, q, tol, 50 if max_iter is None else int(max_iter), False)
+        result = native_state(solver, tol)
+    elif method == "newton":
+        q, it, res, G, k, g = _newton(robot, bank, theta, q, tol, 50 if max_iter is None else int(max_iter))
         if res <= tol:
             factor = _factorize(G, k)
+        result = QbarResult(q, it, res, res <= tol, method, theta.copy(), factor, g)
     else:
         n_max = 10_000 if max_iter is None else int(max_iter)
         if alpha2 is None:
             alpha2 = contraction_constant(robot, sigma)
         q, it, res = _fixed_point(robot, bank, theta, q, tol, n_max, float(alpha2))
-    result = QbarResult(q, it, res, res <= tol, method, theta.copy(), factor, g)
+        result = QbarResult(q, it, res, res <= tol, method, theta.copy())
     if not result.converged and raise_on_failure:
-        raise ConvergenceError(
-            f"q̄ ({method}) did not converge in {it} iterations: residual {res:.3g} N m > tol {tol:.3g} N m; "
-            "check the springs hold the arm (robot.check_conditions()) or raise max_iter",
-            result,
-        )
+        raise not_converged(result, tol)
     return result
+
+
+def not_converged(result: QbarResult, tol: float) -> ConvergenceError:
+    """The error for a q̄ solve that did not reach ``tol`` [N m]."""
+    return ConvergenceError(
+        f"q̄ ({result.method}) did not converge in {result.iterations} iterations: residual "
+        f"{result.residual:.3g} N m > tol {tol:.3g} N m; "
+        "check the springs hold the arm (robot.check_conditions()) or raise max_iter",
+        result,
+    )
+
+
+def qbar_solver(robot: VSARobot) -> Any:
+    """The robot's compiled Newton solver of (61) for :func:`solve_qbar` (made on first use)."""
+    solver = robot._cache.get("qbar_solver")
+    if solver is None:
+        solver = robot._cache["qbar_solver"] = load_kernel().QbarSolver(robot.kernel)
+    return solver
+
+
+def native_state(solver: Any, tol: float) -> QbarResult:
+    """The :class:`QbarResult` of a compiled solver's last solve."""
+    res = solver.residual
+    factor = solver.factor
+    return QbarResult(
+        solver.q, solver.iterations, res, res <= tol, "newton", solver.theta,
+        None if factor is None else (factor, solver.stiffness), solver.gravity,
+    )
 
 
 def _lu_solve(J: FloatArray, b: FloatArray) -> FloatArray | None:

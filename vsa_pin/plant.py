@@ -17,6 +17,9 @@ sub-step size comes from the stiffest mode, ω_max h = 0.3.
 ω_max h ≤ 0.3 (ω_max from the stiffest spring over the admissible deflections and the
 lightest joint inertia, :meth:`Plant.highest_frequency`). ``benchmarks/`` measures both
 against a tight reference.
+
+On a robot with the compiled kernel (``robot.backend == "native"``) the sub-steps of one
+:meth:`Plant.step` run in it, in one call, by the same rules.
 """
 
 from __future__ import annotations
@@ -24,12 +27,14 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
 from .exceptions import ConvergenceError, NonFiniteStateError, SimulationError, VsaPinError
+from .native import load_kernel
 from .robot import VSARobot, VectorLike
 
 __all__ = ["DeflectionLimitError", "DeflectionLimitWarning", "Plant", "PlantEvent", "State"]
@@ -190,6 +195,7 @@ class Plant:
         self._any_over = False
         self._bank = r.spring_bank()
         self._rhs = self._make_rhs()
+        self._native = None if r.kernel is None else load_kernel().Integrator(r.kernel)
         h = 0.3 / self.highest_frequency(q)
         if self.integrator == "fixed":
             self._fixed_substeps = self._substeps_given or max(1, math.ceil(self.dt / h - 1e-9))
@@ -274,7 +280,7 @@ class Plant:
         if r.spring_bank() is not self._bank:  # σ was changed since the last step
             self._bank = r.spring_bank()
             self._rhs = self._make_rhs()
-            self._k1 = None
+            self._forget_k1()
         tm_b = r.vector(tau_m, "tau_m") * self._inv_b
         tau_ext = None if tau_ext is None else r.vector(tau_ext, "tau_ext")
         if self.integrator == "fixed":
@@ -283,7 +289,7 @@ class Plant:
             x = self._adaptive(self._x, tm_b, tau_ext, dt)
         if not math.isfinite(x @ x):  # one reduction: NaN or inf anywhere makes it non-finite
             self.events.append(PlantEvent("non_finite", self.t, None, math.nan, math.nan))
-            self._k1 = None
+            self._forget_k1()
             raise NonFiniteStateError(
                 f"the plant state stopped being finite after t = {self.t:.6g} s "
                 "(a spring beyond its range, or a torque too large?)",
@@ -300,6 +306,9 @@ class Plant:
         if dt != self.dt:  # a shorter or longer step: sub-steps no longer than the usual ones
             n = max(1, math.ceil(dt / h - 1e-9))
             h = dt / n
+        self.substeps += n
+        if self._native is not None:
+            return self._native.fixed(x, tm_b, tau_ext, h, n)
         h2, h6 = 0.5 * h, h / 6.0
         for _ in range(n):
             k1 = f(x, tm_b, tau_ext)
@@ -307,11 +316,15 @@ class Plant:
             k3 = f(x + h2 * k2, tm_b, tau_ext)
             k4 = f(x + h * k3, tm_b, tau_ext)
             x = x + h6 * (k1 + 2.0 * (k2 + k3) + k4)
-        self.substeps += n
         return x
 
     def _adaptive(self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None, dt: float) -> FloatArray:
         f, atol, rtol = self._rhs, self.atol, self.rtol
+        if self._native is not None:  # the same sub-steps, first-same-as-last kept inside
+            x, self._h, accepted, rejected = self._native.adaptive(x, tm_b, tau_ext, dt, self._h, atol, rtol)
+            self.substeps += accepted
+            self.rejected += rejected
+            return x
         cached = self._k1
         if (
             cached is not None
@@ -345,6 +358,43 @@ class Plant:
                 self.rejected += 1
         self._k1 = (k1, tm_b, tau_ext)
         return x
+
+    def run_link_side(
+        self, solver: Any, cycles: int, tau_ext: FloatArray | None, setting: tuple[Any, ...],
+        ratio: FloatArray | None, logs: tuple[FloatArray, ...], row: int,
+    ) -> tuple[int, int]:
+        """Run ``cycles`` control periods of ``plant.dt`` of the compiled (66) in one kernel call.
+
+        For :func:`~vsa_pin.simulate` on a native robot: ``solver`` is the controller's
+        kernel solver, ``setting`` its (q_d, K_P, K_D matrices, tol, max_iter), ``ratio``
+        B B_θ⁻¹ of a torque loop (56) around it (or None), ``logs`` the (x, u, τ_m, q̄)
+        arrays written from ``row`` on; τ_ext [N m] is held over the whole run. A cycle whose step would
+        change which springs are past ``max_deflection``, or end non-finite, is logged but
+        not stepped (status 2, 1), and one whose q̄ solve fails is not logged past x
+        (status 3): the caller redoes it on the usual path, which reports it.
+
+        Returns:
+            (cycles logged, status): status 0 when all ran.
+        """
+        limit = self._limit if self.on_deflection != "ignore" else np.full(self.n, np.inf)
+        done, x, h, accepted, rejected, status = self._native.run_link_side(
+            solver, self._x, cycles, self.dt, tau_ext, *setting, ratio, self.integrator == "adaptive",
+            self._h, self._fixed_substeps, self.atol, self.rtol, limit, self._over, *logs, row,
+        )
+        steps = done - 1 if status in (1, 2) else done
+        x.flags.writeable = False
+        self._x = x
+        self._h = h
+        self.substeps += accepted
+        self.rejected += rejected
+        self.t += steps * self.dt
+        return done, status
+
+    def _forget_k1(self) -> None:
+        """The next step starts with a fresh k₁ (σ changed, or the state stopped being finite)."""
+        self._k1 = None
+        if self._native is not None:
+            self._native.forget()
 
     def _check_deflection(self) -> None:
         n, x = self.n, self._x

@@ -18,6 +18,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from .exceptions import ConvergenceError, SpecError, UnknownJointError, VsaPinError
+from .native import NativeUnavailable, build_kernel, set_springs
 from .spec import JointSpec, VSASpec, load_spec
 from .springs import PassiveJoint, PreparedBank, SpringBank
 from .urdf import RobotDescription, build_model, joint_kind, resolve_urdf
@@ -58,9 +59,17 @@ class VSARobot:
         motor_damping: D_θ [N m s/rad] per joint.
         max_deflection: Mechanical limit of |θ − q| [rad] per joint.
         lower_limit, upper_limit: Joint position limits [rad or m] (±inf for continuous joints).
+        kernel: The compiled kernel's copy of the robot (:mod:`vsa_pin.native`), or None
+            when the robot runs in pure Python; :attr:`backend` says which.
+
+    Args:
+        spec: The validated spec.
+        native: Use the compiled kernel for the q̄ solve, (66) and the plant: None (the
+            default) when it is built and knows every spring, True to require it
+            (:class:`~vsa_pin.native.NativeUnavailable` says why not), False for pure Python.
     """
 
-    def __init__(self, spec: VSASpec) -> None:
+    def __init__(self, spec: VSASpec, native: bool | None = None) -> None:
         self.spec = spec
         self.description: RobotDescription = resolve_urdf(spec.urdf, spec.base_dir, file=spec.file)
         self.model, movable = build_model(self.description, spec.locked_joints, file=spec.file)
@@ -100,12 +109,31 @@ class VSARobot:
         self._cache: dict[Any, Any] = {}
         self._sigma = _frozen([j.sigma for j in self.joints])
         self._bank = self.springs.prepare(self._sigma)
+        self.kernel: Any = None
+        self.native_reason = "pure Python was asked for (native=False)"
+        if native is not False:
+            try:
+                self.kernel = build_kernel(
+                    model, self.joint_kinds, self._bank,
+                    np.where(self.actuated, 1.0 / self.motor_inertia, 0.0), self.link_damping, self.motor_damping,
+                )
+            except NativeUnavailable as e:
+                if native:
+                    raise
+                self.native_reason = e.reason
+
+    @property
+    def backend(self) -> str:
+        """``"native"`` (the compiled kernel runs the hot loops) or ``"python"``."""
+        return "python" if self.kernel is None else "native"
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def from_dict(cls, spec: Mapping[str, Any], base_dir: str | Path | None = None) -> VSARobot:
+    def from_dict(
+        cls, spec: Mapping[str, Any], base_dir: str | Path | None = None, native: bool | None = None
+    ) -> VSARobot:
         """Build from a spec mapping; relative URDF paths are relative to ``base_dir`` (default: cwd)."""
-        return cls(VSASpec.from_dict(spec, base_dir=base_dir))
+        return cls(VSASpec.from_dict(spec, base_dir=base_dir), native=native)
 
     def __repr__(self) -> str:
         return f"VSARobot({self.spec.urdf!r}, joints={list(self.joint_names)})"
@@ -203,6 +231,8 @@ class VSARobot:
         sigma = self.springs.check_sigma(self.vector(value, "sigma", fill=self._sigma))
         self._bank = self.springs.prepare(sigma)
         self._sigma = _frozen(sigma)
+        if self.kernel is not None:
+            set_springs(self.kernel, self._bank)
 
     @contextlib.contextmanager
     def at_sigma(self, sigma: VectorLike) -> Iterator[VSARobot]:
@@ -294,6 +324,6 @@ class VSARobot:
         return check_conditions(self, **options)
 
 
-def load_robot(path: str | Path) -> VSARobot:
-    """Load a VSA robot from a YAML spec file (see ``docs/spec.md``)."""
-    return VSARobot(load_spec(path))
+def load_robot(path: str | Path, native: bool | None = None) -> VSARobot:
+    """Load a VSA robot from a YAML spec file (see ``docs/spec.md``); ``native`` as in :class:`VSARobot`."""
+    return VSARobot(load_spec(path), native=native)

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .controllers import Controller, TorqueFeedback
-from .energy import link_side_energy, motor_pd_energy, plant_energy
+from .energy import link_side_shaping, motor_pd_shaping, plant_energy, unique_rows
 from .equilibrium import QbarResult, solve_qbar
 from .exceptions import ConvergenceError, VsaPinError
 from .plant import DeflectionLimitError, Plant, State
@@ -238,9 +238,13 @@ def simulate(
     qbar_last: QbarResult | None = None
     stopped = None
     next_event = 0
+    fused = _fused_runs(plant, inner, period, viewer, realtime, log_t, cycles, timed, cuts)
+    ratio = feedback.ratio if feedback is not None else None
     wall0 = time.perf_counter()
+    redo = False  # the next cycle goes through Python: the compiled loop stopped before it
     try:
-        for i in range(samples):
+        i = 0
+        while i < samples:
             t = log_t[i]
             changed = i == 0
             while next_event < len(timed) and t0 + timed[next_event].t <= t + 1e-12:  # type: ignore[attr-defined]
@@ -249,21 +253,39 @@ def simulate(
                 changed = True
             if changed:
                 settings.append((i, inner.q_des.copy(), robot.sigma.copy(), inner.kp.matrix.copy(), inner.kd.matrix.copy()))
-            s = plant.state
-            log_x[i] = plant.x
-            if feedback is not None:
-                log_u[i], tau_m = feedback.command(s)
-                log_tau_m[i] = tau_m
+            run = fused(i) if fused is not None and not redo else 0
+            redo = False
+            if run:  # the compiled loop, up to the next event, impulse edge or bar update
+                solver, setting = inner.kernel_setting()  # type: ignore[union-attr]
+                tau_ext = _external(ext_of, t)
+                done, status = plant.run_link_side(
+                    solver, run, tau_ext, setting, ratio, (log_x, log_u, log_tau_m, qbar_rows), i
+                )
+                plant.t = log_t[i + done - (status in (1, 2))]
+                if bar is not None:
+                    bar.update(min(done, cycles - bar.n))
+                if status not in (1, 2):  # 3: the q̄ solve of cycle i + done failed; Python redoes it and reports
+                    i += done
+                    redo = status == 3
+                    continue
+                i += done - 1  # its step is redone below, where the plant reports what happened
+                tau_m, t = log_tau_m[i], log_t[i]
             else:
-                log_u[i] = tau_m = inner.compute(s)
-            qb = inner.qbar
-            if qb is None and log_qbar:
-                qbar_last = solve_qbar(robot, s.theta, q0=qbar_last, raise_on_failure=False)
-                qb = qbar_last.q
-            if qb is not None:
-                qbar_rows[i] = qb
-            if i == cycles:
-                break
+                s = plant.state
+                log_x[i] = plant.x
+                if feedback is not None:
+                    log_u[i], tau_m = feedback.command(s)
+                    log_tau_m[i] = tau_m
+                else:
+                    log_u[i] = tau_m = inner.compute(s)
+                qb = inner.qbar
+                if qb is None and log_qbar:
+                    qbar_last = solve_qbar(robot, s.theta, q0=qbar_last, raise_on_failure=False)
+                    qb = qbar_last.q
+                if qb is not None:
+                    qbar_rows[i] = qb
+                if i == cycles:
+                    break
             try:
                 _advance(plant, tau_m, t, t + period, ext_of, cuts)
             except DeflectionLimitError as e:  # the plant was told to stop there: end the run, keep the log
@@ -273,6 +295,7 @@ def simulate(
             if bar is not None and i % 200 == 0:
                 bar.update(min(200, cycles - bar.n))
             frame.show(plant, inner)
+            i += 1
     finally:
         if bar is not None:
             bar.close()
@@ -323,9 +346,10 @@ def _expand(robot, x, t, settings, ext_of) -> dict[str, FloatArray]:  # type: ig
 
 def _sigma_groups(robot, sigma_rows: FloatArray) -> Iterator[FloatArray]:  # type: ignore[no-untyped-def]
     """The rows logged at each σ (it changes only at events), with the robot at that σ meanwhile."""
-    for sigma in np.unique(sigma_rows, axis=0):
+    values, which = unique_rows(sigma_rows)
+    for k, sigma in enumerate(values):
         with robot.at_sigma(sigma):
-            yield np.flatnonzero(np.all(sigma_rows == sigma, axis=1))
+            yield np.flatnonzero(which == k)
 
 
 def _apply(event: object, controller: Controller | TorqueFeedback, robot) -> None:  # type: ignore[no-untyped-def]
@@ -336,6 +360,51 @@ def _apply(event: object, controller: Controller | TorqueFeedback, robot) -> Non
     elif isinstance(event, SigmaChange):
         robot.sigma = event.sigma
         controller.reset()
+
+
+FUSED_RUN = 1000
+"""Most cycles per call of the compiled loop (the progress bar moves between calls)."""
+
+
+def _fused_runs(plant, inner, period, viewer, realtime, log_t, cycles, timed, cuts):  # type: ignore[no-untyped-def]
+    """For cycle i, how many cycles from i the compiled loop may run (0: this one in Python); None if never.
+
+    It runs (66) on a native robot with one plant step per control period and no viewer,
+    between the cycles where timed events apply and around the cycles an impulse edge
+    falls in or next to (those take the Python path, which splits the plant step).
+    """
+    kernel_setting = getattr(inner, "kernel_setting", None)
+    if (
+        kernel_setting is None or kernel_setting() is None or plant._native is None
+        or viewer is not None or realtime or abs(plant.dt - period) > 1e-12 * period
+    ):
+        return None
+    t0 = log_t[0]
+    slow: set[int] = set()
+    for c in cuts:
+        lo = int(np.searchsorted(log_t, c - period - 1e-9, side="left"))
+        hi = int(np.searchsorted(log_t, c + 1e-9, side="right"))
+        slow.update(range(lo, hi))
+    bounds = {cycles} | slow | {k + 1 for k in slow}
+    bounds |= {int(np.searchsorted(log_t, t0 + ev.t - 1e-12, side="left")) for ev in timed}
+    ends = np.array(sorted(bounds))
+
+    def run(i: int) -> int:
+        if i >= cycles or i in slow:
+            return 0
+        end = int(ends[np.searchsorted(ends, i, side="right")])
+        return min(end - i, FUSED_RUN)
+
+    return run
+
+
+def _external(ext_of, t: float) -> FloatArray | None:  # type: ignore[no-untyped-def]
+    """The external torque [N m] of the impulses acting at time t [s], or None."""
+    tau_ext = None
+    for a, b, vec in ext_of:
+        if a <= t + 1e-12 and t + 1e-12 < b:
+            tau_ext = vec if tau_ext is None else tau_ext + vec
+    return tau_ext
 
 
 def _advance(plant: Plant, tau_m: FloatArray, t: float, t_end: float, ext_of, cuts) -> None:  # type: ignore[no-untyped-def]
@@ -351,11 +420,7 @@ def _advance(plant: Plant, tau_m: FloatArray, t: float, t_end: float, ext_of, cu
             if t + 1e-12 < c < t + h:
                 h = c - t
                 break
-        tau_ext = None
-        for a, b, vec in ext_of:
-            if a <= t + 1e-12 and t + 1e-12 < b:
-                tau_ext = vec if tau_ext is None else tau_ext + vec
-        plant.step(tau_m, tau_ext, dt=None if h == dt else h)
+        plant.step(tau_m, _external(ext_of, t), dt=None if h == dt else h)
         t += h
     plant.t = t_end  # keep the control grid free of rounding drift
 
@@ -369,15 +434,15 @@ def _energies(robot, t, log, kp, b_seen):  # type: ignore[no-untyped-def]
     H, V, V1 = np.empty(samples), np.full(samples, np.nan), np.full(samples, np.nan)
     for rows in _sigma_groups(robot, log["sigma"]):
         s = State(0.0, log["q"][rows], log["dq"][rows], log["theta"][rows], log["dtheta"][rows])
-        H[rows] = plant_energy(robot, s, b_seen)
+        H[rows] = h = plant_energy(robot, s, b_seen)
         try:
-            V1[rows] = motor_pd_energy(robot, s, kp[rows], log["q_des"][rows], b_seen)
+            V1[rows] = h + motor_pd_shaping(robot, s.theta, kp[rows], log["q_des"][rows])
         except ConvergenceError:  # no θ_d holds q_d (a passive joint): V₁ stays NaN
             pass
         ok = ~np.isnan(log["qbar"][rows]).any(axis=1)
         if ok.any():
-            s_ok = State(0.0, s.q[ok], s.dq[ok], s.theta[ok], s.dtheta[ok])
-            V[rows[ok]] = link_side_energy(robot, s_ok, log["qbar"][rows[ok]], kp[rows[ok]], log["q_des"][rows[ok]], b_seen)
+            r_ok = rows[ok]
+            V[r_ok] = h[ok] + link_side_shaping(robot, s.theta[ok], log["qbar"][r_ok], kp[r_ok], log["q_des"][r_ok])
     return H, V, V1
 
 

@@ -2,14 +2,20 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..equilibrium import QbarResult, solve_qbar
+from ..equilibrium import QbarResult, native_state, not_converged, solve_qbar
+from ..exceptions import ConvergenceError
+from ..native import load_kernel
 from ..robot import VectorLike, VSARobot
 from .base import Controller, FloatArray, Measurements
 
 __all__ = ["LinkSideController"]
+
+MAX_ITER = 50  # Newton updates per cycle at most (solve_qbar's default)
 
 
 class LinkSideController(Controller):
@@ -20,8 +26,14 @@ class LinkSideController(Controller):
     (7), (8) (Proposition 1); K_P = K_D = 0 is the zero-torque, gravity-compensated mode
     of Fig. 7, in which the motor follows the link and q̄ tracks q.
 
+    On a robot with the compiled kernel (``robot.backend == "native"``) the whole cycle,
+    the q̄ solve, J_q̄ᵀ and u, is one call into it.
+
     Args:
         tol: Tolerance of the q̄ solve [N m].
+
+    Attributes:
+        last: The :class:`~vsa_pin.QbarResult` of the last cycle (None before the first).
     """
 
     equation = "(66)"
@@ -30,24 +42,49 @@ class LinkSideController(Controller):
         self, robot: VSARobot, kp: ArrayLike, kd: ArrayLike, q_des: VectorLike, tol: float = 1e-10
     ) -> None:
         self.tol = tol
-        self.last: QbarResult | None = None
+        self._last: QbarResult | None = None
+        self._solver: Any = None if robot.kernel is None else load_kernel().QbarSolver(robot.kernel)
         super().__init__(robot, kp, kd, q_des)
 
     def reset(self) -> None:
-        self.last = None
+        self._last = None
+        if self._solver is not None:
+            self._solver.forget()
+
+    def kernel_setting(self) -> tuple[Any, tuple[Any, ...]] | None:
+        """(kernel solver, (q_d, K_P, K_D, tol, max_iter)) for the compiled loop, or None in pure Python."""
+        if self._solver is None:
+            return None
+        return self._solver, (self.q_des, self.kp.matrix, self.kd.matrix, self.tol, MAX_ITER)
+
+    @property
+    def last(self) -> QbarResult | None:
+        if self._solver is not None:
+            return native_state(self._solver, self.tol) if self._solver.solved else None
+        return self._last
 
     def compute(self, state: Measurements) -> FloatArray:
-        res = solve_qbar(self.robot, state.theta, q0=self.last, tol=self.tol)
-        self.last = res
+        if self._solver is not None:
+            u, _, res = self._solver.link_side(
+                state.theta, state.dtheta, self.q_des, self.kp.matrix, self.kd.matrix, self.tol, MAX_ITER
+            )
+            if not res <= self.tol:
+                raise not_converged(native_state(self._solver, self.tol), self.tol)
+            if not self._solver.has_factor:
+                raise ConvergenceError("J_q̄ needs a converged Newton solve")
+            return u
+        res = solve_qbar(self.robot, state.theta, q0=self._last, tol=self.tol)
+        self._last = res
         e = res.q - self.q_des
         return res.gravity - res.jacobian_transpose_dot(self.kp @ e) - self.kd @ state.dtheta
 
     @property
     def qbar(self) -> FloatArray | None:
-        return None if self.last is None else self.last.q
+        if self._solver is not None:
+            return self._solver.q if self._solver.solved else None
+        return None if self._last is None else self._last.q
 
     def error(self) -> FloatArray:
         """e = q̄ − q_d [rad] of the last cycle (27)."""
-        if self.last is None:
-            return np.full(self.robot.nq, np.nan)
-        return self.last.q - self.q_des
+        qbar = self.qbar
+        return np.full(self.robot.nq, np.nan) if qbar is None else qbar - self.q_des

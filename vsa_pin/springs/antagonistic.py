@@ -59,3 +59,6 @@ class _AntagonisticGroup(SpringGroup):
 
     def stiffness_bounds(self, max_deflection: FloatArray) -> tuple[FloatArray, FloatArray]:
         return self.ca.copy(), self.stiffness(np.asarray(max_deflection, dtype=float))
+
+    def kernel_parameters(self) -> list[tuple[str, list[float]]]:
+        return [("antagonistic", [c, a]) for c, a in zip(self.c.tolist(), self.a.tolist())]

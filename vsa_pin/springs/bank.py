@@ -104,6 +104,17 @@ class PreparedBank:
         """V_ψ(φ, σ) [J] per joint."""
         return self._per_group("potential", phi)
 
+    def kernel_parameters(self) -> list[tuple[str, list[float]]] | None:
+        """Per joint in order, the spring type and its numbers for the compiled kernel (None: a type it lacks)."""
+        out: list[tuple[str, list[float]] | None] = [None] * self.n
+        for g, idx in self.groups:
+            params = g.kernel_parameters()
+            if params is None:
+                return None
+            for j, p in zip(np.arange(self.n)[idx].tolist(), params):
+                out[j] = p
+        return out  # type: ignore[return-value]
+
     def stiffness_bounds(self, max_deflection: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Per-joint minimum and maximum stiffness [N m/rad] over |φ| ≤ ``max_deflection``."""
         lo = np.empty(self.n)

@@ -50,6 +50,14 @@ class SpringGroup(ABC):
         """Torque [N m] and stiffness [N m/rad] in one pass (the hot path)."""
         return self.torque(phi), self.stiffness(phi)
 
+    def kernel_parameters(self) -> list[tuple[str, list[float]]] | None:
+        """Per joint, the spring type and the numbers the compiled kernel evaluates it from.
+
+        None (the default) when the kernel does not know this type: the robot then runs in
+        pure Python (see :mod:`vsa_pin.native`).
+        """
+        return None
+
     def stiffness_bounds(self, max_deflection: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Minimum and maximum stiffness [N m/rad] over |φ| ≤ ``max_deflection`` [rad].
 

@@ -48,3 +48,6 @@ class _LinearGroup(SpringGroup):
 
     def stiffness_bounds(self, max_deflection: FloatArray) -> tuple[FloatArray, FloatArray]:
         return self.k.copy(), self.k.copy()
+
+    def kernel_parameters(self) -> list[tuple[str, list[float]]]:
+        return [("linear", [k]) for k in self.k.tolist()]

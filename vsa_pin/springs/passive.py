@@ -46,3 +46,6 @@ class _PassiveGroup(SpringGroup):
 
     def stiffness_bounds(self, max_deflection: FloatArray) -> tuple[FloatArray, FloatArray]:
         return np.zeros(np.shape(max_deflection)), np.zeros(np.shape(max_deflection))
+
+    def kernel_parameters(self) -> list[tuple[str, list[float]]]:
+        return [("passive", [])] * self.n

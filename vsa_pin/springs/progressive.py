@@ -124,3 +124,6 @@ class _ProgressiveGroup(SpringGroup):
 
     def stiffness_bounds(self, max_deflection: FloatArray) -> tuple[FloatArray, FloatArray]:
         return self.kmin.copy(), self.stiffness(np.asarray(max_deflection, dtype=float))
+
+    def kernel_parameters(self) -> list[tuple[str, list[float]]]:
+        return [("progressive", list(p)) for p in zip(self.kmin.tolist(), self.kmax.tolist(), self.scale.tolist())]

@@ -190,5 +190,9 @@ class _TableGroup(SpringGroup):
         shape = np.shape(phi)
         return np.array(tau).reshape(shape), np.array(k).reshape(shape)
 
+    def kernel_parameters(self) -> list[tuple[str, list[float]]]:
+        """[w, the w piece starts, then the 4 ascending coefficients of each piece]."""
+        return [("table", [float(len(b)), *b, *(x for piece in c for x in piece)]) for b, c, _ in self._rows]
+
     def potential(self, phi: FloatArray) -> FloatArray:
         return self._map(phi, lambda sg, s, c, p: p + s * (c[0] + s * (c[1] / 2 + s * (c[2] / 3 + s * c[3] / 4))))

@@ -1,0 +1,67 @@
+"""Builds vsa_pin's compiled kernel ``vsa_pin._kernel`` (everything else is in pyproject.toml).
+
+The kernel is optional: with no C++17 compiler, or with ``VSA_PIN_PURE_PYTHON=1`` set,
+vsa_pin installs without it and runs in pure Python. It compiles against the header-only
+Pinocchio, Eigen and Boost that the ``libpinocchio`` wheel and its dependencies ship.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+from setuptools import Extension, setup
+from setuptools.command.build_ext import build_ext
+
+# as Pinocchio's own CMake targets define them (its joint variant has more than 20 types)
+DEFINES = [
+    ("BOOST_MPL_LIMIT_LIST_SIZE", "30"),
+    ("BOOST_MPL_LIMIT_VECTOR_SIZE", "30"),
+    ("BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", None),
+    ("BOOST_FUSION_INVOKE_MAX_ARITY", "12"),
+    ("NDEBUG", None),
+]
+
+
+def pinocchio_include() -> Path:
+    """The include folder of the cmeel prefix that holds Pinocchio's headers."""
+    for entry in sys.path:
+        inc = Path(entry) / "cmeel.prefix" / "include"
+        if (inc / "pinocchio" / "multibody.hpp").is_file() and (inc / "eigen3").is_dir():
+            return inc
+    raise RuntimeError("Pinocchio's headers were not found (pip install libpinocchio cmeel-eigen)")
+
+
+class BuildKernel(build_ext):
+    """Finds the headers at build time; leaves the kernel out (with a message) if it cannot build it."""
+
+    def build_extensions(self) -> None:
+        if os.environ.get("VSA_PIN_PURE_PYTHON"):
+            print("vsa_pin: VSA_PIN_PURE_PYTHON is set; installing without the compiled kernel")
+            return
+        try:
+            import pybind11
+
+            inc = pinocchio_include()
+        except (ImportError, RuntimeError) as e:
+            print(f"vsa_pin: installing without the compiled kernel: {e}")
+            return
+        for ext in self.extensions:
+            ext.include_dirs += [pybind11.get_include(), str(inc), str(inc / "eigen3")]
+        super().build_extensions()
+
+
+setup(
+    ext_modules=[
+        Extension(
+            "vsa_pin._kernel",
+            ["vsa_pin/_kernel.cpp"],
+            language="c++",
+            define_macros=DEFINES,
+            extra_compile_args=["-std=c++17", "-O2", "-fvisibility=hidden", "-w"],
+            optional=True,  # a failed compile leaves pure Python
+        )
+    ],
+    cmdclass={"build_ext": BuildKernel},
+)

@@ -1,0 +1,262 @@
+"""The compiled kernel against the pure-Python code it replaces, and against Pinocchio itself.
+
+Skipped, visibly, where vsa_pin was installed without its kernel; CI sets
+VSA_PIN_REQUIRE_NATIVE=1 so that a missing kernel fails there instead.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import vsa_pin
+from vsa_pin import controllers as C
+from vsa_pin.native import NativeUnavailable, load_kernel
+from vsa_pin.plant import DeflectionLimitError, DeflectionLimitWarning
+
+from .helpers import DATA, ROBOTS, pendulum, random_configurations
+
+try:
+    load_kernel()
+    HAVE_KERNEL = True
+except NativeUnavailable as e:
+    if os.environ.get("VSA_PIN_REQUIRE_NATIVE"):
+        raise RuntimeError(f"VSA_PIN_REQUIRE_NATIVE is set but {e}") from None
+    HAVE_KERNEL = False
+
+pytestmark = pytest.mark.skipif(not HAVE_KERNEL, reason="vsa_pin._kernel was not built (pure-Python install)")
+
+SPECS = sorted(p.stem for p in ROBOTS.glob("*.yaml")) + ["panda_mixed"]
+Q0 = np.array([0.0, 0.3, 0.0, -1.5, 0.0, 1.8, 0.8])
+
+
+def _pair(name: str) -> tuple[vsa_pin.VSARobot, vsa_pin.VSARobot]:
+    path = (DATA if name == "panda_mixed" else ROBOTS) / f"{name}.yaml"
+    return vsa_pin.load_robot(path), vsa_pin.load_robot(path, native=False)
+
+
+@pytest.mark.parametrize("name", SPECS)
+def test_rebuilt_model_matches_pinocchio(name: str, rng: np.random.Generator) -> None:
+    """The kernel's rebuilt model gives Pinocchio's g(q), ABA and energies on every shipped spec."""
+    robot, _ = _pair(name)
+    assert robot.backend == "native"
+    k = robot.kernel
+    Q = random_configurations(robot, 5, rng, margin=0.0)
+    DQ = rng.normal(size=Q.shape)
+    kin, pot = k.link_energies(Q, DQ)
+    for q, dq, t, v in zip(Q, DQ, kin, pot):
+        tau = rng.normal(size=robot.nq)
+        scale = 1.0 + np.abs(robot.gravity(q)).max()
+        assert np.allclose(k.gravity(q), robot.gravity(q), rtol=0, atol=1e-12 * scale)
+        a_ref = robot.link_acceleration(q, dq, tau)
+        assert np.allclose(k.aba(q, dq, tau), a_ref, rtol=1e-10, atol=1e-9)
+        assert t == pytest.approx(robot.kinetic_energy(q, dq), rel=1e-12, abs=1e-12)
+        assert v == pytest.approx(robot.gravity_potential(q), rel=1e-12, abs=1e-12)
+
+
+@pytest.mark.parametrize("name", ["panda_mixed", "vsa_arm2", "acrobot", "kinova"])
+def test_kernel_springs_match_python(name: str, rng: np.random.Generator) -> None:
+    """ψ and ∂ψ/∂φ of every spring type (linear, progressive, antagonistic, table, passive) agree to rounding."""
+    robot, _ = _pair(name)
+    lo, hi = robot.springs.springs[0].sigma_range()
+    for sigma in (None, 0.5 * (max(lo, -0.1) + min(hi, 0.1))):
+        if sigma is not None:
+            robot.sigma = np.full(robot.nq, sigma) if np.isfinite(lo) else robot.sigma
+        bank = robot.spring_bank()
+        for scale in (0.01, 0.1, 1.0, 10.0):  # inside and past the tables
+            phi = scale * rng.normal(size=robot.nq)
+            tau, k = robot.kernel.springs(phi)
+            tau_ref, k_ref = bank.evaluate(phi)
+            assert np.allclose(tau, tau_ref, rtol=1e-13, atol=1e-12)
+            assert np.allclose(k, k_ref, rtol=1e-13, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["panda", "panda_mixed", "kinova", "vsa_arm2", "so101"])
+def test_qbar_native_equals_python(name: str, rng: np.random.Generator) -> None:
+    """solve_qbar: same q̄, iterations, g(q̄) and J_q̄ from the kernel as from Python."""
+    robot, pure = _pair(name)
+    for q in random_configurations(pure, 4, rng, margin=0.2):
+        theta = pure.motor_position_for(q) + 0.02 * rng.normal(size=pure.nq)
+        a, b = vsa_pin.solve_qbar(robot, theta), vsa_pin.solve_qbar(pure, theta)
+        assert a.iterations == b.iterations and a.converged and b.converged
+        assert np.allclose(a.q, b.q, rtol=0, atol=1e-12)
+        assert np.allclose(a.gravity, b.gravity, rtol=0, atol=1e-9)
+        assert np.allclose(a.jacobian, b.jacobian, rtol=0, atol=1e-10)
+        warm_a = vsa_pin.solve_qbar(robot, theta + 1e-3, q0=a)
+        warm_b = vsa_pin.solve_qbar(pure, theta + 1e-3, q0=b)
+        assert warm_a.iterations == warm_b.iterations and np.allclose(warm_a.q, warm_b.q, atol=1e-12)
+
+
+def test_link_side_compute_native_equals_python(rng: np.random.Generator) -> None:
+    """(66) with a full K_P matrix: u, q̄ and e from the one-call kernel path equal the Python path."""
+    robot, pure = _pair("panda")
+    A = rng.normal(size=(7, 7))
+    kp = 5.0 * np.eye(7) + A @ A.T
+    ctrls = [C.LinkSideController(r, kp, 2.0, Q0) for r in (robot, pure)]
+    q = Q0.copy()
+    for _ in range(20):
+        q = q + 0.01 * rng.normal(size=7)
+        s = vsa_pin.State(0.0, q, np.zeros(7), pure.motor_position_for(q), rng.normal(size=7))
+        u_a, u_b = (c.compute(s) for c in ctrls)
+        assert np.allclose(u_a, u_b, rtol=0, atol=1e-9)
+        assert np.allclose(ctrls[0].error(), ctrls[1].error(), atol=1e-12)
+        assert ctrls[0].last.iterations == ctrls[1].last.iterations
+
+
+def test_link_side_native_raises_when_qbar_fails() -> None:
+    """A q̄ solve that cannot reach its tolerance raises ConvergenceError with the same message in both paths."""
+    messages = []
+    for native in (None, False):
+        robot = vsa_pin.VSARobot(pendulum(20.0).spec, native=native)
+        ctrl = C.LinkSideController(robot, 1.0, 0.1, [0.0], tol=1e-300)
+        s = vsa_pin.State(0.0, np.zeros(1), np.zeros(1), np.array([0.3]), np.zeros(1))
+        with pytest.raises(vsa_pin.ConvergenceError, match=r"q̄ \(newton\) did not converge in 50 iterations") as e:
+            ctrl.compute(s)
+        messages.append(str(e.value).split(":")[0])
+    assert messages[0] == messages[1]
+
+
+@pytest.mark.parametrize("integrator", ["adaptive", "fixed"])
+def test_plant_step_native_equals_python(integrator: str) -> None:
+    """Plant.step: the kernel's RK4 sub-steps equal Python's (state, sub-step and rejection counts)."""
+    robot, pure = _pair("panda_mixed")
+    plants = [vsa_pin.Plant(r, 1e-3, integrator, on_deflection="ignore") for r in (robot, pure)]
+    for p in plants:
+        p.reset(Q0, dq=np.full(7, 0.5))
+    tau = pure.gravity(Q0)
+    for i in range(50):
+        ext = np.full(7, 2.0) if 10 <= i < 20 else None
+        for p in plants:
+            p.step(tau + (i % 3), ext)
+    a, b = plants
+    assert np.allclose(a.x, b.x, rtol=0, atol=1e-11)
+    assert (a.substeps, a.rejected) == (b.substeps, b.rejected)
+
+
+def _closed_loop(robot: vsa_pin.VSARobot, integrator: str, feedback: bool, **kw) -> vsa_pin.SimLog:  # type: ignore[no-untyped-def]
+    plant = vsa_pin.Plant(robot, 1 / 3330, integrator, on_deflection=kw.pop("on_deflection", "ignore"))
+    plant.reset(kw.pop("q0", Q0))
+    ctrl: object = C.LinkSideController(robot, 50.0, 3.0, Q0)
+    if feedback:
+        ctrl = C.TorqueFeedback(ctrl, 0.5 * np.asarray(robot.motor_inertia))  # type: ignore[arg-type]
+    events = kw.pop(
+        "events",
+        [
+            vsa_pin.Impulse(0.0301, 0.0702, np.full(7, 4.0)),  # edges inside control periods
+            vsa_pin.Impulse(0.09, 0.12, np.array([0.0, -3.0, 0.0, 0.0, 0.0, 0.0, 0.0])),
+            vsa_pin.GainChange(0.1, kp=10.0),
+            vsa_pin.TargetChange(0.13, Q0 + 0.05),
+        ],
+    )
+    return vsa_pin.simulate(plant, ctrl, kw.pop("duration", 0.2), events=events, progress=False, **kw)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("integrator", ["adaptive", "fixed"])
+@pytest.mark.parametrize("feedback", [False, True])
+def test_simulate_compiled_loop_equals_python(integrator: str, feedback: bool, monkeypatch: pytest.MonkeyPatch) -> None:
+    """simulate with (66) (± the torque loop (56)), impulses, gain and target changes: the compiled loop logs what Python logs."""
+    robot, pure = _pair("panda")
+    runs = []
+    compiled = vsa_pin.Plant.run_link_side
+    monkeypatch.setattr(vsa_pin.Plant, "run_link_side", lambda self, *a: runs.append(a[1]) or compiled(self, *a))
+    a = _closed_loop(robot, integrator, feedback)
+    assert sum(runs) > 0.9 * 0.2 * 3330  # most cycles ran in the compiled loop
+    b = _closed_loop(pure, integrator, feedback)
+    for f in ("q", "dq", "theta", "dtheta", "u", "tau_m", "tau", "qbar", "q_des", "kp", "tau_ext"):
+        assert np.allclose(getattr(a, f), getattr(b, f), rtol=0, atol=1e-8), f
+    for f in ("H", "V", "V1"):
+        assert np.allclose(getattr(a, f), getattr(b, f), rtol=0, atol=1e-9), f
+
+
+def test_simulate_sigma_change_reaches_the_kernel() -> None:
+    """A SigmaChange mid-run changes the kernel's springs: the VSA arm's run matches pure Python."""
+    logs = []
+    for native in (None, False):
+        robot = vsa_pin.load_robot(ROBOTS / "vsa_arm2.yaml", native=native)
+        q0 = np.array([2.8, -0.3])
+        plant = vsa_pin.Plant(robot, 1 / 3330)
+        plant.reset(q0)
+        ctrl = C.LinkSideController(robot, 20.0, 1.0, q0 + 0.1)
+        logs.append(vsa_pin.simulate(plant, ctrl, 0.3, events=[vsa_pin.SigmaChange(0.1, [0.05, 0.15])], progress=False))
+    assert not np.allclose(logs[0].sigma[0], logs[0].sigma[-1])
+    assert np.allclose(logs[0].q, logs[1].q, rtol=0, atol=1e-9)
+
+
+def test_compiled_loop_reports_deflection_events_as_python_does() -> None:
+    """A push past max_deflection: the same events (time, joint) from the compiled loop as from Python, and raise stops both at one cycle."""
+    robot, pure = _pair("panda")
+    push = [vsa_pin.Impulse(0.02, 0.12, np.full(7, 60.0))]
+    out = []
+    for r in (robot, pure):
+        plant_events = []
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeflectionLimitWarning)
+            log = _closed_loop(r, "adaptive", False, on_deflection="warn", events=push)
+        plant_events = log.meta["plant_events"]
+        out.append((plant_events, log))
+    assert out[0][0] and out[0][0] == out[1][0]
+    stopped = [_closed_loop(r, "adaptive", False, on_deflection="raise", events=push) for r in (robot, pure)]
+    assert stopped[0].meta["stopped"] and stopped[0].meta["stopped"] == stopped[1].meta["stopped"]
+    assert len(stopped[0].t) == len(stopped[1].t) < 0.2 * 3330
+    assert np.allclose(stopped[0].q, stopped[1].q, atol=1e-8)
+
+
+def test_compiled_loop_qbar_failure_raises_as_python_does() -> None:
+    """A push that breaks the q̄ solve inside the compiled loop raises the same ConvergenceError at the same time as Python."""
+    out = []
+    for native in (None, False):
+        robot = vsa_pin.VSARobot(pendulum(20.0).spec, native=native)
+        plant = vsa_pin.Plant(robot, 1 / 3330, "fixed", on_deflection="ignore")
+        plant.reset([0.0])
+        ctrl = C.LinkSideController(robot, 1.0, 0.0, [0.0])
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            with pytest.raises(vsa_pin.ConvergenceError, match=r"q̄ \(newton\) did not converge") as e:
+                vsa_pin.simulate(plant, ctrl, 0.2, events=[vsa_pin.Impulse(0.05, 0.2, [1e100])], progress=False)
+        out.append((str(e.value).split(":")[0], plant.t))
+    assert out[0] == out[1]
+
+
+def test_compiled_loop_leaves_a_non_finite_step_undone() -> None:
+    """run_link_side stops before a step that ends non-finite (status 1), keeps the state, and Plant.step then raises."""
+    robot = pendulum(20.0)
+    plant = vsa_pin.Plant(robot, 1 / 3330, "fixed", on_deflection="ignore")
+    plant.reset([0.0])
+    ctrl = C.LinkSideController(robot, 1.0, 0.0, [0.0])
+    solver, setting = ctrl.kernel_setting()
+    logs = tuple(np.zeros((5, w)) for w in (4, 1, 1, 1))
+    x0 = plant.x.copy()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        done, status = plant.run_link_side(solver, 4, np.array([1e300]), setting, None, logs, 0)
+        assert (done, status) == (1, 1)
+        assert np.array_equal(plant.x, x0) and np.array_equal(logs[0][0], x0)
+        with pytest.raises(vsa_pin.NonFiniteStateError, match="the plant state stopped being finite after t = 0 s"):
+            plant.step(logs[2][0], np.array([1e300]))
+    assert np.array_equal(plant.x, x0)
+
+
+def test_native_flag() -> None:
+    """native=False gives pure Python; sigma set on the robot reaches the kernel's springs."""
+    robot, pure = _pair("vsa_arm2")
+    assert pure.backend == "python" and pure.kernel is None
+    robot.sigma = [0.1, 0.1]
+    phi = np.array([0.05, -0.02])
+    assert np.allclose(robot.kernel.springs(phi)[0], robot.spring_torque(phi), atol=1e-13)
+    assert not np.allclose(robot.kernel.springs(phi)[0], pure.spring_torque(phi))
+
+
+def test_native_required_but_spring_unknown(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A spring type the kernel lacks: the default falls back to Python and says why; native=True raises naming the types it knows."""
+    from vsa_pin.springs import linear
+
+    monkeypatch.setattr(linear._LinearGroup, "kernel_parameters", lambda self: None)
+    robot = pendulum(20.0)
+    assert robot.backend == "python"
+    assert robot.native_reason == "a spring type it does not evaluate; it knows: antagonistic, linear, passive, progressive, table"
+    with pytest.raises(NativeUnavailable, match="the compiled kernel is not available: a spring type it does not evaluate"):
+        vsa_pin.VSARobot(robot.spec, native=True)

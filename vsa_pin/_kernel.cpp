@@ -1,0 +1,706 @@
+// vsa_pin._kernel: the compiled inner loops of vsa_pin, around Pinocchio's C++ algorithms.
+//
+// The Python package is complete without it; with it, three hot paths run here, each in one
+// call from Python:
+//   * QbarSolver: the globalised Newton solve of (61), psi(theta - q, sigma) = g(q), with
+//     J_qbar (25) from the Cholesky factor, and the link-side controller (66) around it;
+//   * Integrator: RK4 sub-steps of the plant (53)-(55), fixed or error-controlled (the
+//     embedded 3rd-order estimate through the first-same-as-last stage);
+//   * the spring laws psi, d psi / d phi of every built-in spring type.
+// Each mirrors, operation for operation, the Python code it replaces (vsa_pin/equilibrium.py,
+// vsa_pin/plant.py, vsa_pin/springs/), and the tests compare the two.
+//
+// The Pinocchio model is rebuilt here from the joint data of the Python model (types, axes,
+// placements, inertias, armature, gravity): only header-only Pinocchio is used, so this
+// module does not link against the Pinocchio library of the Python package.
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <Eigen/LU>
+
+#include <pinocchio/multibody.hpp>
+#include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/energy.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
+#include <pinocchio/algorithm/rnea-derivatives.hpp>
+
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+
+namespace py = pybind11;
+namespace pin = pinocchio;
+
+using Vec = Eigen::VectorXd;
+using Mat = Eigen::MatrixXd;
+using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
+namespace {
+
+constexpr double MAX_STEP = 0.5;  // [rad] largest Newton step on any joint (equilibrium.py)
+
+enum SpringKind { LINEAR = 0, PROGRESSIVE = 1, ANTAGONISTIC = 2, PASSIVE = 3, TABLE = 4 };
+
+struct Spring {
+  int kind = PASSIVE;
+  double a = 0.0, b = 0.0, c = 0.0;  // linear: k; progressive: k_min, k_max, phi_s; antagonistic: 2k cosh(a sigma), a
+  std::vector<double> breaks;        // table: deflections of the pieces' starts (breaks[0] = 0)
+  std::vector<double> coef;          // table: 4 ascending coefficients per piece
+
+  // tau = psi(phi) [N m] and k = d psi / d phi [N m/rad]
+  inline void eval(double phi, double &tau, double &k) const {
+    switch (kind) {
+      case LINEAR:
+        tau = a * phi;
+        k = a;
+        return;
+      case PROGRESSIVE: {
+        const double t = std::tanh(phi / c);
+        const double dkt = (b - a) * t;
+        tau = b * phi - c * dkt;
+        k = a + dkt * t;
+        return;
+      }
+      case ANTAGONISTIC: {
+        const double x = b * phi;
+        tau = a * std::sinh(x);
+        k = a * b * std::cosh(x);
+        return;
+      }
+      case TABLE: {
+        const double ax = phi < 0.0 ? -phi : phi;
+        std::size_t i = std::upper_bound(breaks.begin(), breaks.end(), ax) - breaks.begin();
+        i = i == 0 ? 0 : i - 1;
+        const double s = ax - breaks[i];
+        const double *cc = &coef[4 * i];
+        tau = (phi < 0.0 ? -1.0 : 1.0) * (cc[0] + s * (cc[1] + s * (cc[2] + s * cc[3])));
+        k = cc[1] + s * (2.0 * cc[2] + s * 3.0 * cc[3]);
+        return;
+      }
+      default:
+        tau = 0.0;
+        k = 0.0;
+    }
+  }
+};
+
+inline const double *in(const Array &a, Eigen::Index n, const char *what) {
+  if (a.ndim() != 1 || a.shape(0) != n)
+    throw std::invalid_argument(std::string(what) + " needs " + std::to_string(n) + " values");
+  return a.data();
+}
+
+inline Array out(Eigen::Index n) { return Array(static_cast<py::ssize_t>(n)); }
+
+}  // namespace
+
+// The robot: links (Pinocchio), springs at the current sigma, motor inertia and damping.
+class Robot {
+ public:
+  pin::Model model;
+  int n = 0;                      // elastic joints (= model.nv)
+  std::vector<int> idx_q;         // per joint, its first index in Pinocchio's configuration
+  std::vector<char> continuous;   // per joint: a (cos, sin) pair in Pinocchio
+  bool any_continuous = false;
+  std::vector<Spring> springs;
+  Vec inv_b, d_q, d_th;           // 1/B (0 for joints without a motor), D_q, D_theta
+
+  Robot() { model.gravity.setZero(); }
+
+  void add_joint(int kind, const Array &axis, int parent, const Array &placement, double mass,
+                 const Array &lever, const Array &inertia, double armature, const std::string &name) {
+    const double *ax = in(axis, 3, "axis");
+    if (placement.ndim() != 2 || placement.shape(0) != 4 || placement.shape(1) != 4)
+      throw std::invalid_argument("placement must be a 4x4 homogeneous matrix");
+    if (inertia.ndim() != 2 || inertia.shape(0) != 3 || inertia.shape(1) != 3)
+      throw std::invalid_argument("inertia must be a 3x3 matrix");
+    Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>> H(placement.data());
+    const pin::SE3 M(Eigen::Matrix3d(H.topLeftCorner<3, 3>()), Eigen::Vector3d(H.topRightCorner<3, 1>()));
+    const Eigen::Vector3d a(ax[0], ax[1], ax[2]);
+    int unit = -1;
+    for (int i = 0; i < 3; ++i)
+      if (a == Eigen::Vector3d::Unit(i)) unit = i;
+    pin::JointIndex id = 0;
+    const auto p = static_cast<pin::JointIndex>(parent);
+    switch (kind) {
+      case 0:  // revolute
+        if (unit == 0) id = model.addJoint(p, pin::JointModelRevoluteTpl<double, 0, 0>(), M, name);
+        else if (unit == 1) id = model.addJoint(p, pin::JointModelRevoluteTpl<double, 0, 1>(), M, name);
+        else if (unit == 2) id = model.addJoint(p, pin::JointModelRevoluteTpl<double, 0, 2>(), M, name);
+        else id = model.addJoint(p, pin::JointModelRevoluteUnalignedTpl<double, 0>(a), M, name);
+        break;
+      case 1:  // continuous
+        if (unit == 0) id = model.addJoint(p, pin::JointModelRevoluteUnboundedTpl<double, 0, 0>(), M, name);
+        else if (unit == 1) id = model.addJoint(p, pin::JointModelRevoluteUnboundedTpl<double, 0, 1>(), M, name);
+        else if (unit == 2) id = model.addJoint(p, pin::JointModelRevoluteUnboundedTpl<double, 0, 2>(), M, name);
+        else id = model.addJoint(p, pin::JointModelRevoluteUnboundedUnalignedTpl<double, 0>(a), M, name);
+        break;
+      case 2:  // prismatic
+        if (unit == 0) id = model.addJoint(p, pin::JointModelPrismaticTpl<double, 0, 0>(), M, name);
+        else if (unit == 1) id = model.addJoint(p, pin::JointModelPrismaticTpl<double, 0, 1>(), M, name);
+        else if (unit == 2) id = model.addJoint(p, pin::JointModelPrismaticTpl<double, 0, 2>(), M, name);
+        else id = model.addJoint(p, pin::JointModelPrismaticUnalignedTpl<double, 0>(a), M, name);
+        break;
+      default:
+        throw std::invalid_argument("joint kind must be 0 (revolute), 1 (continuous) or 2 (prismatic)");
+    }
+    const double *c = in(lever, 3, "lever");
+    Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> I(inertia.data());
+    model.appendBodyToJoint(id, pin::Inertia(mass, Eigen::Vector3d(c[0], c[1], c[2]), Eigen::Matrix3d(I)),
+                            pin::SE3::Identity());
+    model.armature[model.nv - 1] = armature;
+    idx_q.push_back(model.joints[id].idx_q());
+    continuous.push_back(kind == 1);
+    any_continuous = any_continuous || kind == 1;
+    n = model.nv;
+    springs.resize(n);
+    inv_b = Vec::Zero(n);
+    d_q = Vec::Zero(n);
+    d_th = Vec::Zero(n);
+  }
+
+  void set_gravity(const Array &g) {
+    const double *v = in(g, 3, "gravity");
+    model.gravity.linear() = Eigen::Vector3d(v[0], v[1], v[2]);
+  }
+
+  void set_motors(const Array &inv_b_, const Array &d_q_, const Array &d_th_) {
+    inv_b = Eigen::Map<const Vec>(in(inv_b_, n, "inv_b"), n);
+    d_q = Eigen::Map<const Vec>(in(d_q_, n, "link_damping"), n);
+    d_th = Eigen::Map<const Vec>(in(d_th_, n, "motor_damping"), n);
+  }
+
+  // params: linear [k]; progressive [k_min, k_max, phi_s]; antagonistic [2k cosh(a sigma), a];
+  // passive []; table [w, breaks (w), coefficients (4 w, piece by piece, ascending powers)]
+  void set_spring(int j, int kind, const Array &params) {
+    if (j < 0 || j >= n) throw std::out_of_range("no joint " + std::to_string(j));
+    const double *p = params.data();
+    const auto m = params.size();
+    Spring s;
+    s.kind = kind;
+    auto need = [&](py::ssize_t k) {
+      if (m != k) throw std::invalid_argument("spring kind " + std::to_string(kind) + " takes " + std::to_string(k) + " parameters");
+    };
+    switch (kind) {
+      case LINEAR: need(1); s.a = p[0]; break;
+      case PROGRESSIVE: need(3); s.a = p[0]; s.b = p[1]; s.c = p[2]; break;
+      case ANTAGONISTIC: need(2); s.a = p[0]; s.b = p[1]; break;
+      case PASSIVE: need(0); break;
+      case TABLE: {
+        if (m < 1) throw std::invalid_argument("a table spring needs its width");
+        const auto w = static_cast<py::ssize_t>(p[0]);
+        need(1 + 5 * w);
+        s.breaks.assign(p + 1, p + 1 + w);
+        s.coef.assign(p + 1 + w, p + 1 + 5 * w);
+        break;
+      }
+      default: throw std::invalid_argument("unknown spring kind " + std::to_string(kind));
+    }
+    springs[j] = s;
+  }
+
+  // Pinocchio configuration of joint angles q (continuous joints as cos, sin)
+  inline void configuration(const double *q, Vec &qc) const {
+    if (!any_continuous) {
+      qc = Eigen::Map<const Vec>(q, n);
+      return;
+    }
+    for (int j = 0; j < n; ++j) {
+      if (continuous[j]) {
+        qc[idx_q[j]] = std::cos(q[j]);
+        qc[idx_q[j] + 1] = std::sin(q[j]);
+      } else {
+        qc[idx_q[j]] = q[j];
+      }
+    }
+  }
+
+  inline void spring_eval(const double *phi, double *tau, double *k) const {
+    for (int j = 0; j < n; ++j) springs[j].eval(phi[j], tau[j], k[j]);
+  }
+
+  // --- for the tests: the rebuilt model against Pinocchio's own Python model
+  py::tuple springs_py(const Array &phi) const {
+    const double *p = in(phi, n, "phi");
+    Array tau = out(n), k = out(n);
+    spring_eval(p, tau.mutable_data(), k.mutable_data());
+    return py::make_tuple(tau, k);
+  }
+
+  Array gravity_py(const Array &q) const {
+    pin::Data data(model);
+    Vec qc(model.nq);
+    configuration(in(q, n, "q"), qc);
+    const Vec &g = pin::computeGeneralizedGravity(model, data, qc);
+    Array r = out(n);
+    Eigen::Map<Vec>(r.mutable_data(), n) = g;
+    return r;
+  }
+
+  // link kinetic energy 1/2 dq^T M(q) dq and gravity potential V_g(q) [J] per row of Q, DQ
+  py::tuple link_energies(const Array &Q, const Array &DQ) const {
+    if (Q.ndim() != 2 || Q.shape(1) != n || DQ.ndim() != 2 || DQ.shape(0) != Q.shape(0) || DQ.shape(1) != n)
+      throw std::invalid_argument("q and dq need one row of " + std::to_string(n) + " values per sample");
+    const auto m = Q.shape(0);
+    pin::Data data(model);
+    Vec qc(model.nq);
+    Array T(m), V(m);
+    double *t = T.mutable_data(), *v = V.mutable_data();
+    for (py::ssize_t i = 0; i < m; ++i) {
+      configuration(Q.data() + i * n, qc);
+      t[i] = pin::computeKineticEnergy(model, data, qc, Eigen::Map<const Vec>(DQ.data() + i * n, n));
+      v[i] = pin::computePotentialEnergy(model, data, qc);
+    }
+    return py::make_tuple(T, V);
+  }
+
+  Array aba_py(const Array &q, const Array &dq, const Array &tau) const {
+    pin::Data data(model);
+    Vec qc(model.nq);
+    configuration(in(q, n, "q"), qc);
+    const Vec &a = pin::aba(model, data, qc, Eigen::Map<const Vec>(in(dq, n, "dq"), n),
+                            Eigen::Map<const Vec>(in(tau, n, "tau"), n));
+    Array r = out(n);
+    Eigen::Map<Vec>(r.mutable_data(), n) = a;
+    return r;
+  }
+};
+
+// Newton's method on f_q(q) = g(q) - psi(theta - q) (61), keeping the last solution, its
+// Cholesky factor of d2U/dq2 = dg/dq + K (62) and theta for warm starts and J_qbar (25).
+class QbarSolver {
+ public:
+  explicit QbarSolver(std::shared_ptr<Robot> robot)
+      : r(std::move(robot)), data(r->model), n(r->n), qc(r->model.nq), q(Vec::Zero(n)), q_new(n), theta(n),
+        G(Mat::Zero(n, n)), A(n, n), g(n), tau(n), k(n), F(n), dq(n), phi(n), e(n), llt(n) {}
+
+  std::shared_ptr<Robot> r;
+  pin::Data data;
+  int n;
+  Vec qc, q, q_new, theta;
+  Mat G, A;
+  Vec g, tau, k, F, dq, phi, e;
+  Eigen::LLT<Mat> llt;
+  bool have_factor = false;  // a converged solve left its factor (warm start, J_qbar)
+  bool solved = false;       // q holds a solve's result
+  int iterations = 0;
+  double residual = NAN;
+
+  // gravity, its derivative, spring torque and stiffness, residual at x; returns max|F|
+  double evaluate(const Vec &x) {
+    r->configuration(x.data(), qc);
+    G.setZero();
+    pin::computeGeneralizedGravityDerivatives(r->model, data, qc, G);
+    phi = theta - x;
+    r->spring_eval(phi.data(), tau.data(), k.data());
+    F = data.g - tau;
+    return F.cwiseAbs().maxCoeff();
+  }
+
+  // Solve from the start already in q; the same steps as equilibrium._newton.
+  void newton(double tol, int n_max) {
+    double res = evaluate(q);
+    if (std::isnan(res)) res = NAN;
+    int it = 0;
+    while (res > tol && it < n_max && res < INFINITY) {
+      A = G;
+      A.diagonal() += k;
+      llt.compute(A);
+      if (llt.info() == Eigen::Success) {
+        dq = llt.solve(F);
+      } else {  // not positive definite here: (7) fails at q
+        Eigen::FullPivLU<Mat> lu(A);
+        if (!lu.isInvertible()) break;
+        dq = lu.solve(F);
+      }
+      if (res > 1.0) {  // far from qbar: bound the step
+        const double big = dq.cwiseAbs().maxCoeff();
+        if (big > MAX_STEP) dq *= MAX_STEP / big;
+      }
+      double t = 1.0, res_new;
+      while (true) {  // backtracking on max|f_q| (Armijo)
+        q_new = q - t * dq;
+        res_new = evaluate(q_new);
+        if (res_new <= (1.0 - 1e-4 * t) * res || t < 1e-6) break;
+        t *= 0.5;
+      }
+      ++it;
+      q.swap(q_new);
+      res = res_new;
+    }
+    g = data.g;
+    iterations = it;
+    residual = res;
+    solved = true;
+    have_factor = false;
+    if (res <= tol) {
+      A = G;
+      A.diagonal() += k;
+      llt.compute(A);
+      have_factor = llt.info() == Eigen::Success;
+    }
+  }
+
+  // q <- the first-order prediction qbar + J_qbar (theta_new - theta) if a factor is kept
+  void predict_into_q(const double *theta_new) {
+    Eigen::Map<const Vec> th(theta_new, n);
+    if (have_factor) q += llt.solve(k.cwiseProduct(th - theta));
+  }
+
+  // solve(theta, q0, tol, max_iter, warm): start from q0, or (warm) from the prediction of
+  // the kept solution (from theta if there is none); returns (iterations, residual)
+  py::tuple solve(const Array &theta_, py::object q0, double tol, int max_iter, bool warm) {
+    const double *th = in(theta_, n, "theta");
+    if (warm && solved) {
+      predict_into_q(th);
+    } else if (!q0.is_none()) {
+      q = Eigen::Map<const Vec>(in(q0.cast<Array>(), n, "q0"), n);
+    } else {
+      q = Eigen::Map<const Vec>(th, n);
+    }
+    theta = Eigen::Map<const Vec>(th, n);
+    newton(tol, max_iter);
+    return py::make_tuple(iterations, residual);
+  }
+
+  // (66): u = g(qbar) - J_qbar^T K_P (qbar - q_d) - K_D dtheta, qbar warm-started from the
+  // kept solution; K_P, K_D as n x n matrices. Returns (u, iterations, residual).
+  py::tuple link_side(const Array &theta_, const Array &dtheta_, const Array &q_des, const Array &kp,
+                      const Array &kd, double tol, int max_iter) {
+    Array u = out(n);
+    link_side_core(in(theta_, n, "theta"), in(dtheta_, n, "dtheta"), in(q_des, n, "q_des"), gain(kp, "kp"),
+                   gain(kd, "kd"), tol, max_iter, u.mutable_data());
+    return py::make_tuple(u, iterations, residual);
+  }
+
+  const double *gain(const Array &K, const char *what) const {
+    if (K.ndim() != 2 || K.shape(0) != n || K.shape(1) != n)
+      throw std::invalid_argument(std::string(what) + " must be a " + std::to_string(n) + "x" + std::to_string(n) + " matrix");
+    return K.data();
+  }
+
+  // (66) into u; false (u = NaN) when the solve did not converge or left no factor
+  bool link_side_core(const double *th, const double *dth, const double *qd, const double *kp, const double *kd,
+                      double tol, int max_iter, double *u) {
+    if (solved) predict_into_q(th);
+    else q = Eigen::Map<const Vec>(th, n);
+    theta = Eigen::Map<const Vec>(th, n);
+    newton(tol, max_iter);
+    Eigen::Map<Vec> uu(u, n);
+    if (!(residual <= tol) || !have_factor) {
+      uu.setConstant(NAN);
+      return false;
+    }
+    Eigen::Map<const Eigen::Matrix<double, -1, -1, Eigen::RowMajor>> Kp(kp, n, n), Kd(kd, n, n);
+    e = q - Eigen::Map<const Vec>(qd, n);
+    uu = g - k.cwiseProduct(llt.solve(Kp * e)) - Kd * Eigen::Map<const Vec>(dth, n);
+    return true;
+  }
+
+  void forget() { solved = have_factor = false; }
+
+  Array q_py() const {
+    Array a = out(n);
+    Eigen::Map<Vec>(a.mutable_data(), n) = q;
+    return a;
+  }
+  Array g_py() const {
+    Array a = out(n);
+    Eigen::Map<Vec>(a.mutable_data(), n) = g;
+    return a;
+  }
+  Array theta_py() const {
+    Array a = out(n);
+    Eigen::Map<Vec>(a.mutable_data(), n) = theta;
+    return a;
+  }
+  Array k_py() const {
+    Array a = out(n);
+    Eigen::Map<Vec>(a.mutable_data(), n) = k;
+    return a;
+  }
+  // the upper Cholesky factor U (A = U^T U), column-major as LAPACK's dpotrf leaves it
+  py::object factor_py() const {
+    if (!have_factor) return py::none();
+    py::array_t<double, py::array::f_style> U({n, n});
+    Eigen::Map<Mat>(U.mutable_data(), n, n) = llt.matrixU();
+    return U;
+  }
+};
+
+// RK4 sub-steps of x = (q, dq, theta, dtheta) under tau_m / B and tau_ext held (plant.py).
+class Integrator {
+ public:
+  explicit Integrator(std::shared_ptr<Robot> robot)
+      : r(std::move(robot)), data(r->model), n(r->n), qc(r->model.nq), tau(n), k(n), phi(n), link(n),
+        k1(4 * n), k2(4 * n), k3(4 * n), k4(4 * n), k5(4 * n), x(4 * n), xs(4 * n), xn(4 * n),
+        cached_tm(n), cached_ext(n) {}
+
+  std::shared_ptr<Robot> r;
+  pin::Data data;
+  int n;
+  Vec qc, tau, k, phi, link;
+  Vec k1, k2, k3, k4, k5, x, xs, xn;
+  Vec cached_tm, cached_ext;
+  bool cached = false, cached_has_ext = false;
+  const double *tm = nullptr, *ext = nullptr;
+
+  // xdot at s: the plant's right-hand side (53)-(55)
+  void rhs(const Vec &s, Vec &d) {
+    const double *q = s.data(), *dq = q + n, *th = q + 2 * n, *dth = q + 3 * n;
+    for (int j = 0; j < n; ++j) phi[j] = th[j] - q[j];
+    r->spring_eval(phi.data(), tau.data(), k.data());
+    for (int j = 0; j < n; ++j) link[j] = tau[j] - r->d_q[j] * dq[j] + (ext ? ext[j] : 0.0);
+    r->configuration(q, qc);
+    const Vec &ddq = pin::aba(r->model, data, qc, s.segment(n, n), link);
+    d.segment(0, n) = s.segment(n, n);
+    d.segment(n, n) = ddq;
+    d.segment(2 * n, n) = s.segment(3 * n, n);
+    for (int j = 0; j < n; ++j) d[3 * n + j] = tm[j] - (tau[j] + r->d_th[j] * dth[j]) * r->inv_b[j];
+  }
+
+  void bind(const Array &tm_b, const py::object &tau_ext, Array &ext_arr) {
+    tm = in(tm_b, n, "tau_m");
+    ext = nullptr;
+    if (!tau_ext.is_none()) {
+      ext_arr = tau_ext.cast<Array>();
+      ext = in(ext_arr, n, "tau_ext");
+    }
+  }
+
+  Array x_out() const {
+    Array a = out(4 * n);
+    Eigen::Map<Vec>(a.mutable_data(), 4 * n) = x;
+    return a;
+  }
+
+  Array rhs_py(const Array &x_, const Array &tm_b, py::object tau_ext) {
+    Array ext_arr;
+    bind(tm_b, tau_ext, ext_arr);
+    x = Eigen::Map<const Vec>(in(x_, 4 * n, "x"), 4 * n);
+    rhs(x, k1);
+    cached = false;
+    Array a = out(4 * n);
+    Eigen::Map<Vec>(a.mutable_data(), 4 * n) = k1;
+    return a;
+  }
+
+  // `substeps` equal RK4 sub-steps of size h; returns the new state
+  Array fixed(const Array &x_, const Array &tm_b, py::object tau_ext, double h, int substeps) {
+    Array ext_arr;
+    bind(tm_b, tau_ext, ext_arr);
+    x = Eigen::Map<const Vec>(in(x_, 4 * n, "x"), 4 * n);
+    fixed_core(h, substeps);
+    return x_out();
+  }
+
+  // `substeps` equal RK4 sub-steps of size h on x, with the inputs bound
+  void fixed_core(double h, int substeps) {
+    const double h2 = 0.5 * h, h6 = h / 6.0;
+    for (int i = 0; i < substeps; ++i) {
+      rhs(x, k1);
+      xs = x + h2 * k1;
+      rhs(xs, k2);
+      xs = x + h2 * k2;
+      rhs(xs, k3);
+      xs = x + h * k3;
+      rhs(xs, k4);
+      x += h6 * (k1 + 2.0 * (k2 + k3) + k4);
+    }
+    cached = false;
+  }
+
+  // Error-controlled RK4 over dt from sub-step size h; reuses k1 of the last call when the
+  // inputs are the same (first-same-as-last). Returns (x, h, accepted, rejected).
+  py::tuple adaptive(const Array &x_, const Array &tm_b, py::object tau_ext, double dt, double h_,
+                     double atol, double rtol) {
+    Array ext_arr;
+    bind(tm_b, tau_ext, ext_arr);
+    x = Eigen::Map<const Vec>(in(x_, 4 * n, "x"), 4 * n);
+    int accepted = 0, rejected = 0;
+    const double h_ctl = adaptive_core(dt, h_, atol, rtol, accepted, rejected);
+    return py::make_tuple(x_out(), h_ctl, accepted, rejected);
+  }
+
+  // the sub-steps of `adaptive` on x, with the inputs bound; returns the next sub-step size
+  double adaptive_core(double dt, double h_ctl, double atol, double rtol, int &accepted, int &rejected) {
+    Eigen::Map<const Vec> tmv(tm, n);
+    bool reuse = cached && tmv == cached_tm && (ext != nullptr) == cached_has_ext &&
+                 (ext == nullptr || Eigen::Map<const Vec>(ext, n) == cached_ext);
+    if (!reuse) rhs(x, k1);
+    double left = dt;
+    bool finite = true;
+    while (left > 0.0) {
+      const double m = std::ceil(left / h_ctl - 1e-9);
+      const double h = left / m;
+      xs = x + (0.5 * h) * k1;
+      rhs(xs, k2);
+      xs = x + (0.5 * h) * k2;
+      rhs(xs, k3);
+      xs = x + h * k3;
+      rhs(xs, k4);
+      xn = x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4);
+      rhs(xn, k5);
+      double err = 0.0;
+      for (int i = 0; i < 4 * n; ++i) {
+        const double v = std::abs(k4[i] - k5[i]) / (atol + rtol * std::abs(xn[i]));
+        if (std::isnan(v)) {
+          err = NAN;
+          break;
+        }
+        if (v > err) err = v;
+      }
+      err *= h / 6.0;
+      if (!std::isfinite(err)) {
+        x = xn;
+        finite = false;
+        break;
+      }
+      h_ctl = h * std::min(5.0, std::max(0.2, 0.9 * std::pow(0.5 / std::max(err, 1e-12), 0.25)));
+      if (err <= 1.0) {
+        x.swap(xn);
+        k1.swap(k5);
+        left -= h;
+        ++accepted;
+        if (m == 1.0) break;
+      } else {
+        ++rejected;
+      }
+    }
+    cached = finite;
+    if (finite) {
+      cached_tm = tmv;
+      cached_has_ext = ext != nullptr;
+      if (ext) cached_ext = Eigen::Map<const Vec>(ext, n);
+    }
+    return h_ctl;
+  }
+
+  void forget() { cached = false; }
+
+  // Up to `cycles` control periods of (66) on the plant, each: log the state into X[row],
+  // compute u (the torque loop (56) around it when `ratio` = B B_theta^-1 is given), log u,
+  // tau_m and qbar, then integrate one period with tau_m held (fixed: `substeps` of h;
+  // adaptive: from sub-step size h) and tau_ext held over the whole run. A cycle that would
+  // change which springs are past `limit`, end in a non-finite state or fail the qbar solve
+  // is left undone (its row is logged when it got as far as u) so that the caller redoes it
+  // on its own path, which reports it. Returns (cycles done, x, h, accepted, rejected, why
+  // it stopped: 0 all done, 1 non-finite, 2 deflection limit, 3 qbar solve).
+  py::tuple run_link_side(QbarSolver &ctl, const Array &x0, int cycles, double period, py::object tau_ext,
+                          const Array &q_des, const Array &kp, const Array &kd, double tol, int max_iter,
+                          py::object ratio_, bool adaptive_, double h, int substeps, double atol, double rtol,
+                          const Array &limit_, py::array_t<bool> over_, py::array_t<double> X, py::array_t<double> U,
+                          py::array_t<double> TM, py::array_t<double> QB, py::ssize_t row0) {
+    if (ctl.r.get() != r.get()) throw std::invalid_argument("the controller and the plant must use the same robot");
+    const double *qd = in(q_des, n, "q_des");
+    const double *Kp = ctl.gain(kp, "kp"), *Kd = ctl.gain(kd, "kd");
+    const double *limit = in(limit_, n, "limit");
+    const bool *over = over_.data();
+    Array ratio_arr;
+    const double *ratio = nullptr;
+    if (!ratio_.is_none()) {
+      ratio_arr = ratio_.cast<Array>();
+      ratio = in(ratio_arr, n, "ratio");
+    }
+    Array ext_arr;
+    ext = nullptr;
+    if (!tau_ext.is_none()) {
+      ext_arr = tau_ext.cast<Array>();
+      ext = in(ext_arr, n, "tau_ext");
+    }
+    for (auto *a : {&X, &U, &TM, &QB})
+      if (a->ndim() != 2 || !(a->flags() & py::array::c_style) || a->shape(0) < row0 + cycles)
+        throw std::invalid_argument("log arrays too short");
+    x = Eigen::Map<const Vec>(in(x0, 4 * n, "x"), 4 * n);
+    Vec u(n), tmv(n), tm_b(n), x_prev(4 * n);
+    tm = tm_b.data();
+    int accepted = 0, rejected = 0, status = 0, done = 0;
+    for (; done < cycles; ++done) {
+      const py::ssize_t row = row0 + done;
+      std::copy(x.data(), x.data() + 4 * n, X.mutable_data(row, 0));
+      if (!ctl.link_side_core(x.data() + 2 * n, x.data() + 3 * n, qd, Kp, Kd, tol, max_iter, u.data())) {
+        status = 3;
+        break;
+      }
+      if (ratio) {  // (56): tau_m = B B_theta^-1 u + (I - B B_theta^-1) tau
+        for (int j = 0; j < n; ++j) phi[j] = x[2 * n + j] - x[j];
+        r->spring_eval(phi.data(), tau.data(), k.data());
+        for (int j = 0; j < n; ++j) tmv[j] = ratio[j] * u[j] + (1.0 - ratio[j]) * tau[j];
+      } else {
+        tmv = u;
+      }
+      std::copy(u.data(), u.data() + n, U.mutable_data(row, 0));
+      std::copy(tmv.data(), tmv.data() + n, TM.mutable_data(row, 0));
+      std::copy(ctl.q.data(), ctl.q.data() + n, QB.mutable_data(row, 0));
+      tm_b = tmv.cwiseProduct(r->inv_b);
+      x_prev = x;
+      const double h_prev = h;
+      int acc = 0, rej = 0;
+      if (adaptive_) h = adaptive_core(period, h, atol, rtol, acc, rej);
+      else fixed_core(h, substeps);
+      bool stop = !std::isfinite(x.squaredNorm());
+      if (stop) status = 1;
+      for (int j = 0; j < n && !stop; ++j) {
+        if ((std::abs(x[2 * n + j] - x[j]) > limit[j]) != over[j]) {
+          stop = true;
+          status = 2;
+        }
+      }
+      if (stop) {  // undo: the caller redoes this cycle's step and reports what happened
+        x = x_prev;
+        h = h_prev;
+        cached = false;
+        ++done;
+        break;
+      }
+      accepted += adaptive_ ? acc : substeps;
+      rejected += rej;
+    }
+    return py::make_tuple(done, x_out(), h, accepted, rejected, status);
+  }
+};
+
+PYBIND11_MODULE(_kernel, m) {
+  m.doc() = "vsa_pin's compiled inner loops (q-bar Newton solve, (66), RK4 plant steps) on Pinocchio";
+  m.attr("PINOCCHIO_VERSION") = PINOCCHIO_VERSION;
+  py::class_<Robot, std::shared_ptr<Robot>>(m, "Robot")
+      .def(py::init<>())
+      .def("add_joint", &Robot::add_joint, py::arg("kind"), py::arg("axis"), py::arg("parent"),
+           py::arg("placement"), py::arg("mass"), py::arg("lever"), py::arg("inertia"), py::arg("armature"),
+           py::arg("name"))
+      .def("set_gravity", &Robot::set_gravity)
+      .def("set_motors", &Robot::set_motors)
+      .def("set_spring", &Robot::set_spring)
+      .def("springs", &Robot::springs_py)
+      .def("gravity", &Robot::gravity_py)
+      .def("aba", &Robot::aba_py)
+      .def("link_energies", &Robot::link_energies)
+      .def_property_readonly("nq", [](const Robot &r) { return r.n; });
+  py::class_<QbarSolver>(m, "QbarSolver")
+      .def(py::init<std::shared_ptr<Robot>>())
+      .def("solve", &QbarSolver::solve)
+      .def("link_side", &QbarSolver::link_side)
+      .def("forget", &QbarSolver::forget)
+      .def_property_readonly("q", &QbarSolver::q_py)
+      .def_property_readonly("gravity", &QbarSolver::g_py)
+      .def_property_readonly("theta", &QbarSolver::theta_py)
+      .def_property_readonly("stiffness", &QbarSolver::k_py)
+      .def_property_readonly("factor", &QbarSolver::factor_py)
+      .def_readonly("iterations", &QbarSolver::iterations)
+      .def_readonly("residual", &QbarSolver::residual)
+      .def_readonly("solved", &QbarSolver::solved)
+      .def_readonly("has_factor", &QbarSolver::have_factor);
+  py::class_<Integrator>(m, "Integrator")
+      .def(py::init<std::shared_ptr<Robot>>())
+      .def("rhs", &Integrator::rhs_py)
+      .def("fixed", &Integrator::fixed)
+      .def("adaptive", &Integrator::adaptive)
+      .def("forget", &Integrator::forget)
+      .def("run_link_side", &Integrator::run_link_side);
+}

@@ -56,10 +56,10 @@ setup(
     ext_modules=[
         Extension(
             "vsa_pin._kernel",
-            ["vsa_pin/_kernel.cpp"],
+            ["src/vsa_pin/_kernel.cpp"],
             language="c++",
             define_macros=DEFINES,
-            extra_compile_args=["-std=c++17", "-O2", "-fvisibility=hidden", "-w"],
+            extra_compile_args=["-std=c++17", "-O2", "-g0", "-fvisibility=hidden", "-w"],
             optional=True,  # a failed compile leaves pure Python
         )
     ],

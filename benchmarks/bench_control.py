@@ -1,12 +1,17 @@
 """Control benchmark on the 7-DoF Panda spec: the link-side controller (66) and the closed loop.
 
-Prints, in one run on this machine:
+Every figure is measured twice in one run: with the compiled kernel (``backend native``,
+the default where it was built) and in pure Python (``native=False``), the baseline.
+
+Prints:
 * µs of one ``LinkSideController.compute`` (q̄ + J_q̄ᵀ K_P e + u) along a 3.33 kHz
-  trajectory: median and p99 (the paper's hardware loop runs at 3.33 kHz: a 300 µs budget),
-  with one ``solve_qbar`` warm-started the same way as the baseline part of it;
-* closed-loop simulation speed (simulated seconds per wall second) of (66) at 3.33 kHz,
-  plant dt = 1/3330 s, per integrator, and its largest link error against the same loop
-  with a tight plant (adaptive, tol 1e-11);
+  trajectory: median and p99 (the paper's hardware loop runs at 3.33 kHz: a 300 µs budget;
+  target ≤ 20 µs), with one ``solve_qbar`` warm-started the same way;
+* closed-loop simulation speed (simulated seconds per wall second, the whole ``simulate``
+  call with its logging and energies) of (66) at 3.33 kHz, plant dt = 1/3330 s, per
+  integrator (target ≥ 10×), and its largest link error against the same loop with a tight
+  plant (adaptive, tol 1e-11);
+* the cost per cycle on arms of 2, 7 and 15 joints.
 
 Run:  python benchmarks/bench_control.py [--spec robots/panda.yaml] [--seconds 2]
 """
@@ -25,6 +30,15 @@ from vsa_pin.plant import State
 
 ROOT = Path(__file__).resolve().parents[1]
 Q0 = np.array([0.0, 0.3, 0.0, -1.5, 0.0, 1.8, 0.8])
+
+
+def backends(spec: Path | str) -> list[tuple[str, vsa_pin.VSARobot]]:
+    """The robot with the compiled kernel (if built) and in pure Python."""
+    native = vsa_pin.load_robot(spec)
+    out = [("native", native)] if native.backend == "native" else []
+    if not out:
+        print(f"(no compiled kernel: {native.native_reason})")
+    return out + [("python", vsa_pin.load_robot(spec, native=False))]
 
 
 def control_step(robot: vsa_pin.VSARobot, seconds: float, q0: np.ndarray = Q0) -> tuple[np.ndarray, np.ndarray]:
@@ -48,34 +62,37 @@ def control_step(robot: vsa_pin.VSARobot, seconds: float, q0: np.ndarray = Q0) -
     return times[1:] * 1e6, solve[1:] * 1e6
 
 
-def closed_loop(robot: vsa_pin.VSARobot, seconds: float) -> dict[str, tuple[float, float]]:
-    """Simulated s per wall s of (66) at 3.33 kHz, and max |q − q_ref| [rad] vs a tight plant."""
-    events = [vsa_pin.Impulse(0.2, 0.25, np.full(robot.nq, 3.0))]
+def run_loop(robot: vsa_pin.VSARobot, seconds: float, q0: np.ndarray, events=(), **plant_options):  # type: ignore[no-untyped-def]
+    """(simulated s per wall s, log) of (66) at 3.33 kHz, plant dt = 1/3330 s."""
+    plant = vsa_pin.Plant(robot, 1 / 3330, on_deflection="ignore", **plant_options)
+    plant.reset(q0)
+    ctrl = C.LinkSideController(robot, kp=20.0, kd=3.0, q_des=q0)
+    t0 = time.perf_counter()
+    log = vsa_pin.simulate(plant, ctrl, seconds, 3330.0, events, progress=False, log_qbar=False)
+    return seconds / (time.perf_counter() - t0), log
 
-    def run(**kw):  # type: ignore[no-untyped-def]
-        plant = vsa_pin.Plant(robot, 1 / 3330, on_deflection="ignore", **kw)
-        plant.reset(Q0[: robot.nq])
-        ctrl = C.LinkSideController(robot, kp=20.0, kd=3.0, q_des=Q0[: robot.nq])
-        t0 = time.perf_counter()
-        log = vsa_pin.simulate(plant, ctrl, seconds, 3330.0, events, progress=False, log_qbar=False)
-        return seconds / (time.perf_counter() - t0), log
 
-    _, ref = run(atol=1e-11, rtol=1e-11)
-    out = {}
-    for name, kw in {"fixed (omega_max h <= 0.3)": {"integrator": "fixed"}, "adaptive (default)": {}}.items():
-        speed, log = run(**kw)
-        out[name] = (speed, float(np.max(np.abs(log.q - ref.q))))
+def closed_loop(robots: list[tuple[str, vsa_pin.VSARobot]], seconds: float) -> list[tuple[str, str, float, float]]:
+    """Per backend and integrator: × real time and max |q − q_ref| [rad] against a tight plant."""
+    q0 = Q0[: robots[0][1].nq]
+    events = [vsa_pin.Impulse(0.2, 0.25, np.full(len(q0), 3.0))]
+    _, ref = run_loop(robots[0][1], seconds, q0, events, atol=1e-11, rtol=1e-11)
+    out = []
+    for backend, robot in robots:
+        for name, kw in {"adaptive (default)": {}, "fixed (omega_max h <= 0.3)": {"integrator": "fixed"}}.items():
+            speed, log = run_loop(robot, seconds, q0, events, **kw)
+            out.append((backend, name, speed, float(np.max(np.abs(log.q - ref.q)))))
     return out
 
 
-def scaling(seconds: float = 0.3) -> list[tuple[str, int, float, float, float]]:
+def scaling(native: bool | None, seconds: float = 0.3) -> list[tuple[str, int, float, float, float]]:
     """Per shipped arm of 2, 7 and 15 joints: µs per (66) compute, per plant step, per closed-loop cycle."""
     out = []
     poses = {"vsa_arm2": np.array([2.8, -0.3]), "panda": Q0, "baxter": np.zeros(15)}
     for name, q0 in poses.items():
-        robot = vsa_pin.load_robot(ROOT / "robots" / f"{name}.yaml")
+        robot = vsa_pin.load_robot(ROOT / "robots" / f"{name}.yaml", native=native)
         step, _ = control_step(robot, seconds, q0)
-        plant = vsa_pin.Plant(robot, 1 / 3330, "fixed", on_deflection="ignore")
+        plant = vsa_pin.Plant(robot, 1 / 3330, on_deflection="ignore")
         plant.reset(q0)
         hold = robot.gravity(q0)
         n = int(seconds * 3330)
@@ -83,12 +100,8 @@ def scaling(seconds: float = 0.3) -> list[tuple[str, int, float, float, float]]:
         for _ in range(n):
             plant.step(hold)
         plant_us = (time.perf_counter() - t0) / n * 1e6
-        plant.reset(q0)
-        ctrl = C.LinkSideController(robot, kp=20.0, kd=3.0, q_des=q0)
-        t0 = time.perf_counter()
-        vsa_pin.simulate(plant, ctrl, seconds, 3330.0, progress=False, log_qbar=False)
-        cycle_us = (time.perf_counter() - t0) / n * 1e6
-        out.append((name, robot.nq, float(np.median(step)), plant_us, cycle_us))
+        speed, _ = run_loop(robot, seconds, q0)
+        out.append((name, robot.nq, float(np.median(step)), plant_us, 300.3 / speed))
     return out
 
 
@@ -97,20 +110,26 @@ def main() -> None:
     ap.add_argument("--spec", default=str(ROOT / "robots" / "panda.yaml"), help="VSA spec (default: the Panda)")
     ap.add_argument("--seconds", type=float, default=2.0, help="simulated time of each run [s]")
     args = ap.parse_args()
-    robot = vsa_pin.load_robot(args.spec)
-    print(f"robot: {args.spec} ({robot.nq} elastic joints)")
-    step, solve = control_step(robot, args.seconds, Q0[: robot.nq])
-    print(f"\n(66) LinkSideController.compute along a 3.33 kHz trajectory ({len(step)} calls)")
-    print(f"  median {np.median(step):6.1f} us   p99 {np.percentile(step, 99):6.1f} us   (budget at 3.33 kHz: 300 us; target 20 us)")
-    print(f"  of which solve_qbar: median {np.median(solve):6.1f} us")
-    print(f"\nclosed loop (66) at 3.33 kHz, plant dt = 1/3330 s, {args.seconds:g} s with a push")
-    print(f"  {'plant integrator':30s} {'x real time':>12s} {'max |q - q_ref| [rad]':>22s}")
-    for name, (speed, err) in closed_loop(robot, args.seconds).items():
-        print(f"  {name:30s} {speed:12.2f} {err:22.2e}")
-    print("\ncost per cycle by size (median (66) compute; fixed-RK4 plant step; closed-loop cycle incl. logging)")
-    print(f"  {'arm':10s} {'joints':>6s} {'(66) us':>9s} {'plant us':>9s} {'cycle us':>9s} {'x real time':>12s}")
-    for name, n, c, p, cyc in scaling():
-        print(f"  {name:10s} {n:6d} {c:9.1f} {p:9.1f} {cyc:9.1f} {300.3 / cyc:12.2f}")
+    robots = backends(args.spec)
+    print(f"robot: {args.spec} ({robots[0][1].nq} elastic joints)")
+    print("\n(66) LinkSideController.compute along a 3.33 kHz trajectory (budget at 3.33 kHz: 300 us; target 20 us)")
+    print(f"  {'backend':8s} {'median us':>10s} {'p99 us':>8s} {'solve_qbar us':>14s}")
+    medians = {}
+    for backend, robot in robots:
+        step, solve = control_step(robot, args.seconds, Q0[: robot.nq])
+        medians[backend] = np.median(step)
+        print(f"  {backend:8s} {np.median(step):10.1f} {np.percentile(step, 99):8.1f} {np.median(solve):14.1f}")
+    if len(medians) == 2:
+        print(f"  compiled / Python: {medians['python'] / medians['native']:.1f}x faster")
+    print(f"\nclosed loop (66) at 3.33 kHz, plant dt = 1/3330 s, {args.seconds:g} s with a push (target >= 10x real time)")
+    print(f"  {'backend':8s} {'plant integrator':28s} {'x real time':>12s} {'max |q - q_ref| [rad]':>22s}")
+    for backend, name, speed, err in closed_loop(robots, args.seconds):
+        print(f"  {backend:8s} {name:28s} {speed:12.2f} {err:22.2e}")
+    print("\ncost per cycle by size (median (66) compute; adaptive plant step; closed-loop cycle incl. logging)")
+    print(f"  {'backend':8s} {'arm':10s} {'joints':>6s} {'(66) us':>9s} {'plant us':>9s} {'cycle us':>9s} {'x real time':>12s}")
+    for backend, robot in robots:
+        for name, n, c, p, cyc in scaling(None if backend == "native" else False):
+            print(f"  {backend:8s} {name:10s} {n:6d} {c:9.1f} {p:9.1f} {cyc:9.1f} {300.3 / cyc:12.2f}")
 
 
 if __name__ == "__main__":

@@ -48,8 +48,15 @@ def trajectory(robot: vsa_pin.VSARobot, seconds: float, rate: float = 3330.0) ->
     return np.array([robot.motor_position_for(qi) for qi in q])
 
 
-def bench_qbar(robot: vsa_pin.VSARobot, thetas: np.ndarray, repeat: int) -> dict[str, tuple[float, float, float]]:
-    """Per method: µs per solve, mean and max iterations (function evaluations for scipy)."""
+def bench_qbar(robots: dict[str, vsa_pin.VSARobot], thetas: np.ndarray, repeat: int) -> dict[str, tuple[float, float, float]]:
+    """Per backend and method: µs per solve, mean and max iterations (function evaluations for scipy)."""
+    out = {}
+    for backend, robot in robots.items():
+        out.update({f"{backend:6s} {k}": v for k, v in _ours(robot, thetas, repeat).items()})
+    return out | _scipy(robots["python"], thetas, repeat)
+
+
+def _ours(robot: vsa_pin.VSARobot, thetas: np.ndarray, repeat: int) -> dict[str, tuple[float, float, float]]:
     n = len(thetas)
 
     def ours(method: str, chain: bool) -> Callable[[], list[int]]:
@@ -72,7 +79,12 @@ def bench_qbar(robot: vsa_pin.VSARobot, thetas: np.ndarray, repeat: int) -> dict
     }.items():
         wall, iters = best_of(1 if "fixed" in name else repeat, run)
         out[name] = (wall / n * 1e6, float(np.mean(iters)), float(np.max(iters)))
+    return out
 
+
+def _scipy(robot: vsa_pin.VSARobot, thetas: np.ndarray, repeat: int) -> dict[str, tuple[float, float, float]]:
+    n = len(thetas)
+    out = {}
     bank = robot.spring_bank()
 
     def fun(q: np.ndarray, th: np.ndarray) -> np.ndarray:
@@ -99,7 +111,7 @@ def bench_qbar(robot: vsa_pin.VSARobot, thetas: np.ndarray, repeat: int) -> dict
     def scipy_predicted() -> list[int]:
         return [root(fun, q0, args=(th,), jac=jac, method="hybr", tol=1e-12).nfev for th, q0 in zip(thetas, starts)]
 
-    for name, run in {"scipy root, q0 = previous x": scipy_chain, "scipy root, q0 = our prediction": scipy_predicted}.items():
+    for name, run in {"scipy  root, q0 = previous x": scipy_chain, "scipy  root, q0 = our prediction": scipy_predicted}.items():
         wall, nfev = best_of(repeat, run)
         out[name] = (wall / n * 1e6, float(np.mean(nfev)), float(np.max(nfev)))
     return out
@@ -145,20 +157,28 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=1.0, help="length of the q̄ trajectory [s]")
     ap.add_argument("--repeat", type=int, default=3, help="runs per timing; the best is kept")
     args = ap.parse_args()
-    robot = vsa_pin.load_robot(args.spec)
+    robots = {"python": vsa_pin.load_robot(args.spec, native=False)}
+    native = vsa_pin.load_robot(args.spec)
+    if native.backend == "native":
+        robots = {"native": native, **robots}
+    else:
+        print(f"(no compiled kernel: {native.native_reason})")
+    robot = robots["python"]
     print(f"robot: {args.spec} ({robot.nq} elastic joints)")
     thetas = trajectory(robot, args.seconds)
     print(f"\nq̄ solves warm-started along a 3.33 kHz trajectory ({len(thetas)} solves, tol 1e-10 N m)")
-    q = bench_qbar(robot, thetas, args.repeat)
-    base = q["scipy root, q0 = previous x"][0]
-    print(f"  {'method':34s} {'us/solve':>9s} {'mean it':>8s} {'max it':>7s} {'vs scipy':>9s}")
+    q = bench_qbar(robots, thetas, args.repeat)
+    base = q["scipy  root, q0 = previous x"][0]
+    print(f"  {'backend method':41s} {'us/solve':>9s} {'mean it':>8s} {'max it':>7s} {'vs scipy':>9s}")
     for name, (us, mean, mx) in q.items():
         label = " (function evaluations)" if "scipy" in name else ""
-        print(f"  {name:34s} {us:9.1f} {mean:8.2f} {mx:7.0f} {base / us:8.1f}x{label}")
+        print(f"  {name:41s} {us:9.1f} {mean:8.2f} {mx:7.0f} {base / us:8.1f}x{label}")
     print("\npassive plant, dt = 1 ms, 2 s, started deflected by 0.05 rad, tau_m = g(q0)")
-    print(f"  {'integrator':34s} {'us/step':>9s} {'x real time':>12s} {'max |q - q_ref| [rad]':>22s}")
-    for name, (us, rt, err) in bench_plant(robot, args.repeat).items():
-        print(f"  {name:34s} {us:9.1f} {rt:12.1f} {err:22.2e}")
+    print(f"  {'backend integrator':41s} {'us/step':>9s} {'x real time':>12s} {'max |q - q_ref| [rad]':>22s}")
+    for backend, r in robots.items():
+        for name, (us, rt, err) in bench_plant(r, args.repeat).items():
+            if backend == "python" or "reference" not in name:
+                print(f"  {backend:6s} {name:34s} {us:9.1f} {rt:12.1f} {err:22.2e}")
 
 
 if __name__ == "__main__":

@@ -7,8 +7,8 @@
 //   * Integrator: RK4 sub-steps of the plant (53)-(55), fixed or error-controlled (the
 //     embedded 3rd-order estimate through the first-same-as-last stage);
 //   * the spring laws psi, d psi / d phi of every built-in spring type.
-// Each mirrors, operation for operation, the Python code it replaces (vsa_pin/equilibrium.py,
-// vsa_pin/plant.py, vsa_pin/springs/), and the tests compare the two.
+// Each mirrors, operation for operation, the Python code it replaces (src/vsa_pin/equilibrium.py,
+// src/vsa_pin/plant.py, src/vsa_pin/springs/), and the tests compare the two.
 //
 // The Pinocchio model is rebuilt here from the joint data of the Python model (types, axes,
 // placements, inertias, armature, gravity): only header-only Pinocchio is used, so this

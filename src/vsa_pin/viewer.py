@@ -131,6 +131,7 @@ class Viewer:
         if frame_ids:
             self._viz["link"].displayFrames(True, frame_ids=frame_ids, axis_length=0.15, axis_width=3)
         self._latest: tuple | None = None
+        self._drawing = False  # the thread is drawing a state it took
         self._wake = threading.Condition()
         self._thread: threading.Thread | None = None
         self._stop = False
@@ -198,6 +199,7 @@ class Viewer:
                 if self._stop:
                     return
                 state, self._latest = self._latest, None
+                self._drawing = True
             t0 = time.perf_counter()
             try:
                 self.display(*state)
@@ -205,12 +207,17 @@ class Viewer:
             except Exception as e:  # a broken connection must not stop the simulation
                 self.errors.append(str(e))
                 return
+            finally:
+                self._drawing = False
             time.sleep(max(0.0, period - (time.perf_counter() - t0)))
 
     def flush(self, timeout: float = 5.0) -> None:
         """Wait until the drawing thread has drawn the last submitted state."""
         end = time.perf_counter() + timeout
-        while self._latest is not None and time.perf_counter() < end and self._thread is not None and self._thread.is_alive():
+        while (
+            (self._latest is not None or self._drawing)
+            and time.perf_counter() < end and self._thread is not None and self._thread.is_alive()
+        ):
             time.sleep(0.005)
 
     # ------------------------------------------------------------------ recording

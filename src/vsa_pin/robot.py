@@ -61,6 +61,7 @@ class VSARobot:
         lower_limit, upper_limit: Joint position limits [rad or m] (±inf for continuous joints).
         kernel: The compiled kernel's copy of the robot (:mod:`vsa_pin.native`), or None
             when the robot runs in pure Python; :attr:`backend` says which.
+        native_reason: Why there is no kernel (when ``kernel`` is None).
 
     Args:
         spec: The validated spec.

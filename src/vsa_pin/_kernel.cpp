@@ -98,6 +98,13 @@ inline const double *in(const Array &a, Eigen::Index n, const char *what) {
 
 inline Array out(Eigen::Index n) { return Array(static_cast<py::ssize_t>(n)); }
 
+// a new NumPy array holding v
+inline Array copy_of(const Vec &v) {
+  Array a = out(v.size());
+  Eigen::Map<Vec>(a.mutable_data(), v.size()) = v;
+  return a;
+}
+
 }  // namespace
 
 // The robot: links (Pinocchio), springs at the current sigma, motor inertia and damping.
@@ -126,29 +133,13 @@ class Robot {
     int unit = -1;
     for (int i = 0; i < 3; ++i)
       if (a == Eigen::Vector3d::Unit(i)) unit = i;
-    pin::JointIndex id = 0;
     const auto p = static_cast<pin::JointIndex>(parent);
+    pin::JointIndex id = 0;
     switch (kind) {
-      case 0:  // revolute
-        if (unit == 0) id = model.addJoint(p, pin::JointModelRevoluteTpl<double, 0, 0>(), M, name);
-        else if (unit == 1) id = model.addJoint(p, pin::JointModelRevoluteTpl<double, 0, 1>(), M, name);
-        else if (unit == 2) id = model.addJoint(p, pin::JointModelRevoluteTpl<double, 0, 2>(), M, name);
-        else id = model.addJoint(p, pin::JointModelRevoluteUnalignedTpl<double, 0>(a), M, name);
-        break;
-      case 1:  // continuous
-        if (unit == 0) id = model.addJoint(p, pin::JointModelRevoluteUnboundedTpl<double, 0, 0>(), M, name);
-        else if (unit == 1) id = model.addJoint(p, pin::JointModelRevoluteUnboundedTpl<double, 0, 1>(), M, name);
-        else if (unit == 2) id = model.addJoint(p, pin::JointModelRevoluteUnboundedTpl<double, 0, 2>(), M, name);
-        else id = model.addJoint(p, pin::JointModelRevoluteUnboundedUnalignedTpl<double, 0>(a), M, name);
-        break;
-      case 2:  // prismatic
-        if (unit == 0) id = model.addJoint(p, pin::JointModelPrismaticTpl<double, 0, 0>(), M, name);
-        else if (unit == 1) id = model.addJoint(p, pin::JointModelPrismaticTpl<double, 0, 1>(), M, name);
-        else if (unit == 2) id = model.addJoint(p, pin::JointModelPrismaticTpl<double, 0, 2>(), M, name);
-        else id = model.addJoint(p, pin::JointModelPrismaticUnalignedTpl<double, 0>(a), M, name);
-        break;
-      default:
-        throw std::invalid_argument("joint kind must be 0 (revolute), 1 (continuous) or 2 (prismatic)");
+      case 0: id = add<pin::JointModelRevoluteTpl, pin::JointModelRevoluteUnalignedTpl<double, 0>>(p, unit, a, M, name); break;
+      case 1: id = add<pin::JointModelRevoluteUnboundedTpl, pin::JointModelRevoluteUnboundedUnalignedTpl<double, 0>>(p, unit, a, M, name); break;
+      case 2: id = add<pin::JointModelPrismaticTpl, pin::JointModelPrismaticUnalignedTpl<double, 0>>(p, unit, a, M, name); break;
+      default: throw std::invalid_argument("joint kind must be 0 (revolute), 1 (continuous) or 2 (prismatic)");
     }
     const double *c = in(lever, 3, "lever");
     Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> I(inertia.data());
@@ -163,6 +154,18 @@ class Robot {
     inv_b = Vec::Zero(n);
     d_q = Vec::Zero(n);
     d_th = Vec::Zero(n);
+  }
+
+  // a joint of Pinocchio's type for an axis along x, y or z (`unit` 0, 1, 2), else its unaligned type
+  template <template <typename, int, int> class Aligned, class Unaligned>
+  pin::JointIndex add(pin::JointIndex parent, int unit, const Eigen::Vector3d &axis, const pin::SE3 &M,
+                      const std::string &name) {
+    switch (unit) {
+      case 0: return model.addJoint(parent, Aligned<double, 0, 0>(), M, name);
+      case 1: return model.addJoint(parent, Aligned<double, 0, 1>(), M, name);
+      case 2: return model.addJoint(parent, Aligned<double, 0, 2>(), M, name);
+      default: return model.addJoint(parent, Unaligned(axis), M, name);
+    }
   }
 
   void set_gravity(const Array &g) {
@@ -237,10 +240,7 @@ class Robot {
     pin::Data data(model);
     Vec qc(model.nq);
     configuration(in(q, n, "q"), qc);
-    const Vec &g = pin::computeGeneralizedGravity(model, data, qc);
-    Array r = out(n);
-    Eigen::Map<Vec>(r.mutable_data(), n) = g;
-    return r;
+    return copy_of(pin::computeGeneralizedGravity(model, data, qc));
   }
 
   // link kinetic energy 1/2 dq^T M(q) dq and gravity potential V_g(q) [J] per row of Q, DQ
@@ -264,11 +264,8 @@ class Robot {
     pin::Data data(model);
     Vec qc(model.nq);
     configuration(in(q, n, "q"), qc);
-    const Vec &a = pin::aba(model, data, qc, Eigen::Map<const Vec>(in(dq, n, "dq"), n),
-                            Eigen::Map<const Vec>(in(tau, n, "tau"), n));
-    Array r = out(n);
-    Eigen::Map<Vec>(r.mutable_data(), n) = a;
-    return r;
+    return copy_of(pin::aba(model, data, qc, Eigen::Map<const Vec>(in(dq, n, "dq"), n),
+                            Eigen::Map<const Vec>(in(tau, n, "tau"), n)));
   }
 };
 
@@ -405,26 +402,6 @@ class QbarSolver {
 
   void forget() { solved = have_factor = false; }
 
-  Array q_py() const {
-    Array a = out(n);
-    Eigen::Map<Vec>(a.mutable_data(), n) = q;
-    return a;
-  }
-  Array g_py() const {
-    Array a = out(n);
-    Eigen::Map<Vec>(a.mutable_data(), n) = g;
-    return a;
-  }
-  Array theta_py() const {
-    Array a = out(n);
-    Eigen::Map<Vec>(a.mutable_data(), n) = theta;
-    return a;
-  }
-  Array k_py() const {
-    Array a = out(n);
-    Eigen::Map<Vec>(a.mutable_data(), n) = k;
-    return a;
-  }
   // the upper Cholesky factor U (A = U^T U), column-major as LAPACK's dpotrf leaves it
   py::object factor_py() const {
     if (!have_factor) return py::none();
@@ -474,11 +451,7 @@ class Integrator {
     }
   }
 
-  Array x_out() const {
-    Array a = out(4 * n);
-    Eigen::Map<Vec>(a.mutable_data(), 4 * n) = x;
-    return a;
-  }
+  Array x_out() const { return copy_of(x); }
 
   Array rhs_py(const Array &x_, const Array &tm_b, py::object tau_ext) {
     Array ext_arr;
@@ -486,9 +459,7 @@ class Integrator {
     x = Eigen::Map<const Vec>(in(x_, 4 * n, "x"), 4 * n);
     rhs(x, k1);
     cached = false;
-    Array a = out(4 * n);
-    Eigen::Map<Vec>(a.mutable_data(), 4 * n) = k1;
-    return a;
+    return copy_of(k1);
   }
 
   // `substeps` equal RK4 sub-steps of size h; returns the new state
@@ -687,10 +658,10 @@ PYBIND11_MODULE(_kernel, m) {
       .def("solve", &QbarSolver::solve)
       .def("link_side", &QbarSolver::link_side)
       .def("forget", &QbarSolver::forget)
-      .def_property_readonly("q", &QbarSolver::q_py)
-      .def_property_readonly("gravity", &QbarSolver::g_py)
-      .def_property_readonly("theta", &QbarSolver::theta_py)
-      .def_property_readonly("stiffness", &QbarSolver::k_py)
+      .def_property_readonly("q", [](const QbarSolver &s) { return copy_of(s.q); })
+      .def_property_readonly("gravity", [](const QbarSolver &s) { return copy_of(s.g); })
+      .def_property_readonly("theta", [](const QbarSolver &s) { return copy_of(s.theta); })
+      .def_property_readonly("stiffness", [](const QbarSolver &s) { return copy_of(s.k); })
       .def_property_readonly("factor", &QbarSolver::factor_py)
       .def_readonly("iterations", &QbarSolver::iterations)
       .def_readonly("residual", &QbarSolver::residual)

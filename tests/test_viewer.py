@@ -54,7 +54,11 @@ def test_browser_draws_the_arm_and_its_ghosts(viewer, browser):
     outside = []
     page.on("request", lambda req: None if req.url.startswith(("http://127.0.0.1", "http://localhost", "ws://127.0.0.1", "data:", "blob:")) else outside.append(req.url))
     page.goto(viewer.url)
-    img = wait_for(page, lambda im: colour_mask(im, "orange").sum() > 1000 and colour_mask(im, "green").sum() > 1000)
+    img = wait_for(  # the ghosts' simple meshes may show before the arm's textured ones have loaded
+        page,
+        lambda im: colour_mask(im, "orange").sum() > 1000 and colour_mask(im, "green").sum() > 1000
+        and robot_mask(im)[150:500, 200:600].sum() > 2000,
+    )
     assert outside == [], f"the page loaded from outside localhost: {outside}"
     middle = robot_mask(img)[150:500, 200:600]
     assert middle.sum() > 2000, "the solid arm is not drawn"

@@ -223,6 +223,11 @@ class Plant:
             minv = np.maximum(minv, np.diagonal(Mi))
         return float(np.sqrt(np.max(kmax * (self._inv_b + minv))))
 
+    @property
+    def backend(self) -> str:
+        """``"native"`` when the compiled kernel takes the sub-steps, else ``"python"``."""
+        return "python" if self._native is None else "native"
+
     # ------------------------------------------------------------------ state
     @property
     def state(self) -> State:

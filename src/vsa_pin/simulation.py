@@ -375,7 +375,7 @@ def _fused_runs(plant, inner, period, viewer, realtime, log_t, cycles, timed, cu
     """
     kernel_setting = getattr(inner, "kernel_setting", None)
     if (
-        kernel_setting is None or kernel_setting() is None or plant._native is None
+        kernel_setting is None or kernel_setting() is None or plant.backend != "native"
         or viewer is not None or realtime or abs(plant.dt - period) > 1e-12 * period
     ):
         return None

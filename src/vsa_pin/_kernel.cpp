@@ -96,6 +96,13 @@ inline const double *in(const Array &a, Eigen::Index n, const char *what) {
   return a.data();
 }
 
+// the data of an optional argument of n values (nullptr for None); `keep` holds the array
+inline const double *optional_in(const py::object &obj, Array &keep, Eigen::Index n, const char *what) {
+  if (obj.is_none()) return nullptr;
+  keep = obj.cast<Array>();
+  return in(keep, n, what);
+}
+
 inline Array out(Eigen::Index n) { return Array(static_cast<py::ssize_t>(n)); }
 
 // a new NumPy array holding v
@@ -303,7 +310,6 @@ class QbarSolver {
   // Solve from the start already in q; the same steps as equilibrium._newton.
   void newton(double tol, int n_max) {
     double res = evaluate(q);
-    if (std::isnan(res)) res = NAN;
     int it = 0;
     while (res > tol && it < n_max && res < INFINITY) {
       A = G;
@@ -350,17 +356,10 @@ class QbarSolver {
     if (have_factor) q += llt.solve(k.cwiseProduct(th - theta));
   }
 
-  // solve(theta, q0, tol, max_iter, warm): start from q0, or (warm) from the prediction of
-  // the kept solution (from theta if there is none); returns (iterations, residual)
-  py::tuple solve(const Array &theta_, py::object q0, double tol, int max_iter, bool warm) {
+  // solve(theta, q0, tol, max_iter): Newton from q0; returns (iterations, residual)
+  py::tuple solve(const Array &theta_, const Array &q0, double tol, int max_iter) {
     const double *th = in(theta_, n, "theta");
-    if (warm && solved) {
-      predict_into_q(th);
-    } else if (!q0.is_none()) {
-      q = Eigen::Map<const Vec>(in(q0.cast<Array>(), n, "q0"), n);
-    } else {
-      q = Eigen::Map<const Vec>(th, n);
-    }
+    q = Eigen::Map<const Vec>(in(q0, n, "q0"), n);
     theta = Eigen::Map<const Vec>(th, n);
     newton(tol, max_iter);
     return py::make_tuple(iterations, residual);
@@ -444,23 +443,10 @@ class Integrator {
 
   void bind(const Array &tm_b, const py::object &tau_ext, Array &ext_arr) {
     tm = in(tm_b, n, "tau_m");
-    ext = nullptr;
-    if (!tau_ext.is_none()) {
-      ext_arr = tau_ext.cast<Array>();
-      ext = in(ext_arr, n, "tau_ext");
-    }
+    ext = optional_in(tau_ext, ext_arr, n, "tau_ext");
   }
 
   Array x_out() const { return copy_of(x); }
-
-  Array rhs_py(const Array &x_, const Array &tm_b, py::object tau_ext) {
-    Array ext_arr;
-    bind(tm_b, tau_ext, ext_arr);
-    x = Eigen::Map<const Vec>(in(x_, 4 * n, "x"), 4 * n);
-    rhs(x, k1);
-    cached = false;
-    return copy_of(k1);
-  }
 
   // `substeps` equal RK4 sub-steps of size h; returns the new state
   Array fixed(const Array &x_, const Array &tm_b, py::object tau_ext, double h, int substeps) {
@@ -573,18 +559,9 @@ class Integrator {
     const double *Kp = ctl.gain(kp, "kp"), *Kd = ctl.gain(kd, "kd");
     const double *limit = in(limit_, n, "limit");
     const bool *over = over_.data();
-    Array ratio_arr;
-    const double *ratio = nullptr;
-    if (!ratio_.is_none()) {
-      ratio_arr = ratio_.cast<Array>();
-      ratio = in(ratio_arr, n, "ratio");
-    }
-    Array ext_arr;
-    ext = nullptr;
-    if (!tau_ext.is_none()) {
-      ext_arr = tau_ext.cast<Array>();
-      ext = in(ext_arr, n, "tau_ext");
-    }
+    Array ratio_arr, ext_arr;
+    const double *ratio = optional_in(ratio_, ratio_arr, n, "ratio");
+    ext = optional_in(tau_ext, ext_arr, n, "tau_ext");
     for (auto *a : {&X, &U, &TM, &QB})
       if (a->ndim() != 2 || !(a->flags() & py::array::c_style) || a->shape(0) < row0 + cycles)
         throw std::invalid_argument("log arrays too short");
@@ -669,7 +646,6 @@ PYBIND11_MODULE(_kernel, m) {
       .def_readonly("has_factor", &QbarSolver::have_factor);
   py::class_<Integrator>(m, "Integrator")
       .def(py::init<std::shared_ptr<Robot>>())
-      .def("rhs", &Integrator::rhs_py)
       .def("fixed", &Integrator::fixed)
       .def("adaptive", &Integrator::adaptive)
       .def("forget", &Integrator::forget)

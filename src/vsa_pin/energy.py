@@ -70,6 +70,11 @@ def _link_energies(robot: VSARobot, q: FloatArray, dq: FloatArray | None) -> tup
     return np.array([pin.computeKineticEnergy(model, data, config(qi), vi) for qi, vi in zip(q, dq)]), v_g
 
 
+def _spring_potential(robot: VSARobot, q: FloatArray, theta: FloatArray) -> FloatArray:
+    """Σ_i V_ψ(θ_i − q_i, σ_i) [J] per row, σ = ``robot.sigma``."""
+    return robot.spring_bank().potential(theta - q).sum(axis=1)
+
+
 def _motor_kinetic(robot: VSARobot, dth: FloatArray, motor_inertia: ArrayLike | None) -> FloatArray:
     b = np.asarray(robot.motor_inertia if motor_inertia is None else motor_inertia, dtype=float)
     return 0.5 * np.einsum("ij,j,ij->i", dth, b * np.ones(robot.nq), dth)
@@ -87,16 +92,16 @@ def potential_energy(robot: VSARobot, q: ArrayLike, theta: ArrayLike):  # type: 
     single = np.ndim(q) == 1
     q, th = _rows(q), _rows(theta)
     _, v_g = _link_energies(robot, q, None)
-    return _out(v_g + robot.spring_bank().potential(th - q).sum(axis=1), single)
+    return _out(v_g + _spring_potential(robot, q, th), single)
 
 
 def plant_energy(robot: VSARobot, state, motor_inertia: ArrayLike | None = None):  # type: ignore[no-untyped-def]
     """H = T + U(θ, q) [J] (39) of a state (or states) with ``q, dq, theta, dtheta``."""
     single = np.ndim(state.q) == 1
     q, th = _rows(state.q), _rows(state.theta)
-    link, v_g = _link_energies(robot, q, _rows(state.dq))
-    spring = robot.spring_bank().potential(th - q).sum(axis=1)
-    return _out(link + _motor_kinetic(robot, _rows(state.dtheta), motor_inertia) + v_g + spring, single)  # type: ignore[operator]
+    link, v_g = _link_energies(robot, q, _rows(state.dq))  # one pass for T and V_g
+    kinetic = link + _motor_kinetic(robot, _rows(state.dtheta), motor_inertia)  # type: ignore[operator]
+    return _out(kinetic + v_g + _spring_potential(robot, q, th), single)
 
 
 def link_side_shaping(robot: VSARobot, theta: ArrayLike, qbar: ArrayLike, kp: ArrayLike, q_des: ArrayLike) -> FloatArray:
@@ -111,10 +116,10 @@ def motor_pd_shaping(robot: VSARobot, theta: ArrayLike, kp: ArrayLike, q_des: Ar
     q_des = np.broadcast_to(_rows(q_des), theta.shape)
     targets, which = unique_rows(q_des)  # targets change only at events
     g_des = np.array([robot.gravity(qd) for qd in targets])
-    th_des = np.array([robot.motor_position_for(qd) for qd in targets]) if theta_des is None else None
     if theta_des is None:
-        u_des = np.atleast_1d(potential_energy(robot, targets, th_des))[which]
-        theta_des = th_des[which]  # type: ignore[index]
+        th_targets = np.array([robot.motor_position_for(qd) for qd in targets])
+        u_des = np.atleast_1d(potential_energy(robot, targets, th_targets))[which]
+        theta_des = th_targets[which]
     else:
         theta_des = np.broadcast_to(_rows(theta_des), theta.shape)
         u_des = np.atleast_1d(potential_energy(robot, q_des, theta_des))

@@ -34,6 +34,7 @@ METHODS = ("fixed_point", "newton")
 """Methods accepted by :func:`solve_qbar`."""
 
 MAX_STEP = 0.5  # [rad] largest Newton step on any joint
+NEWTON_MAX_ITER = 50  # Newton updates at most, by default
 
 
 class QbarResult(NamedTuple):
@@ -144,10 +145,10 @@ def solve_qbar(
     factor = g = None
     if method == "newton" and sigma is None and robot.kernel is not None:  # the compiled solver
         solver = qbar_solver(robot)
-        solver.solve(theta, q, tol, 50 if max_iter is None else int(max_iter), False)
+        solver.solve(theta, q, tol, NEWTON_MAX_ITER if max_iter is None else int(max_iter))
         result = native_state(solver, tol)
     elif method == "newton":
-        q, it, res, G, k, g = _newton(robot, bank, theta, q, tol, 50 if max_iter is None else int(max_iter))
+        q, it, res, G, k, g = _newton(robot, bank, theta, q, tol, NEWTON_MAX_ITER if max_iter is None else int(max_iter))
         if res <= tol:
             factor = _factorize(G, k)
         result = QbarResult(q, it, res, res <= tol, method, theta.copy(), factor, g)

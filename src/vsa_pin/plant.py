@@ -145,8 +145,7 @@ class Plant:
         self._fixed_substeps = 0
         n = robot.nq
         self.n = n
-        # an unactuated joint's anchor does not move: no motor acceleration, no input
-        self._inv_b = np.where(robot.actuated, 1.0 / np.asarray(robot.motor_inertia), 0.0)
+        self._inv_b = robot.inverse_motor_inertia  # 0 on an unactuated joint: no motor acceleration, no input
         self._dq_damp = np.asarray(robot.link_damping)
         self._dth_damp = np.asarray(robot.motor_damping)
         self._limit = np.asarray(robot.max_deflection)

@@ -55,6 +55,8 @@ class VSARobot:
         actuated: Per joint, whether a motor drives it (``motor: false`` in the spec: the
             spring is anchored at θ = 0 and the motor torque does not reach it).
         motor_inertia: B [kg m^2] per joint, reflected to the joint side.
+        inverse_motor_inertia: B⁻¹ [1/(kg m^2)] per joint, 0 where no motor drives the joint
+            (its anchor does not move).
         link_damping: D_q [N m s/rad] per joint.
         motor_damping: D_θ [N m s/rad] per joint.
         max_deflection: Mechanical limit of |θ − q| [rad] per joint.
@@ -87,6 +89,7 @@ class VSARobot:
         self._passive = np.array([isinstance(j.spring, PassiveJoint) for j in self.joints])
         self.actuated = _frozen([j.motor for j in self.joints]).astype(bool)
         self.motor_inertia = _frozen([j.motor_inertia for j in self.joints])
+        self.inverse_motor_inertia = _frozen(np.where(self.actuated, 1.0 / self.motor_inertia, 0.0))
         self.link_damping = _frozen([j.link_damping for j in self.joints])
         self.motor_damping = _frozen([j.motor_damping for j in self.joints])
         self.max_deflection = _frozen([j.max_deflection for j in self.joints])
@@ -116,7 +119,7 @@ class VSARobot:
             try:
                 self.kernel = build_kernel(
                     model, self.joint_kinds, self._bank,
-                    np.where(self.actuated, 1.0 / self.motor_inertia, 0.0), self.link_damping, self.motor_damping,
+                    self.inverse_motor_inertia, self.link_damping, self.motor_damping,
                 )
             except NativeUnavailable as e:
                 if native:

@@ -7,16 +7,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..equilibrium import QbarResult, native_state, not_converged, solve_qbar
+from ..equilibrium import NEWTON_MAX_ITER, QbarResult, native_state, not_converged, solve_qbar
 from ..exceptions import ConvergenceError
 from ..native import load_kernel
 from ..robot import VectorLike, VSARobot
 from .base import Controller, FloatArray, Measurements
 
 __all__ = ["LinkSideController"]
-
-MAX_ITER = 50  # Newton updates per cycle at most (solve_qbar's default)
-
 
 class LinkSideController(Controller):
     """u = g(q̄) − J_q̄ᵀ K_P (q̄ − q_d) − K_D θ̇ (66), q̄ = q̄(θ) solving (61) every cycle.
@@ -55,7 +52,10 @@ class LinkSideController(Controller):
         """(kernel solver, (q_d, K_P, K_D, tol, max_iter)) for the compiled loop, or None in pure Python."""
         if self._solver is None:
             return None
-        return self._solver, (self.q_des, self.kp.matrix, self.kd.matrix, self.tol, MAX_ITER)
+        return self._solver, self._setting()
+
+    def _setting(self) -> tuple[Any, ...]:
+        return self.q_des, self.kp.matrix, self.kd.matrix, self.tol, NEWTON_MAX_ITER
 
     @property
     def last(self) -> QbarResult | None:
@@ -65,9 +65,7 @@ class LinkSideController(Controller):
 
     def compute(self, state: Measurements) -> FloatArray:
         if self._solver is not None:
-            u, _, res = self._solver.link_side(
-                state.theta, state.dtheta, self.q_des, self.kp.matrix, self.kd.matrix, self.tol, MAX_ITER
-            )
+            u, _, res = self._solver.link_side(state.theta, state.dtheta, *self._setting())
             if not res <= self.tol:
                 raise not_converged(native_state(self._solver, self.tol), self.tol)
             if not self._solver.has_factor:

@@ -3,6 +3,11 @@
 The kernel is optional: with no C++17 compiler, or with ``VSA_PIN_PURE_PYTHON=1`` set,
 vsa_pin installs without it and runs in pure Python. It compiles against the header-only
 Pinocchio, Eigen and Boost that the ``libpinocchio`` wheel and its dependencies ship.
+
+Its sources (``src/vsa_pin/cpp``) are one file per Pinocchio algorithm plus the bindings,
+compiled in parallel on every core (``VSA_PIN_BUILD_JOBS`` sets how many at once), each for
+the kernel's own small joint collection: about 45 s and under 1.5 GB per compiler on two
+cores (README, "Install").
 """
 
 from __future__ import annotations
@@ -14,7 +19,7 @@ from pathlib import Path
 from setuptools import Extension, setup
 from setuptools.command.build_ext import build_ext
 
-# as Pinocchio's own CMake targets define them (its joint variant has more than 20 types)
+# as Pinocchio's own CMake targets define them (its headers declare a variant of 25 joint types)
 DEFINES = [
     ("BOOST_MPL_LIMIT_LIST_SIZE", "30"),
     ("BOOST_MPL_LIMIT_VECTOR_SIZE", "30"),
@@ -22,6 +27,10 @@ DEFINES = [
     ("BOOST_FUSION_INVOKE_MAX_ARITY", "12"),
     ("NDEBUG", None),
 ]
+
+
+CPP = "src/vsa_pin/cpp"
+KERNEL_SOURCES = ("aba", "gravity", "kernel", "energy", "model")  # the longest compiles first
 
 
 def pinocchio_include() -> Path:
@@ -47,8 +56,11 @@ class BuildKernel(build_ext):
         except (ImportError, RuntimeError) as e:
             print(f"vsa_pin: installing without the compiled kernel: {e}")
             return
+        from pybind11.setup_helpers import ParallelCompile
+
+        ParallelCompile("VSA_PIN_BUILD_JOBS").install()  # the sources at once, one per core (0: all)
         for ext in self.extensions:
-            ext.include_dirs += [pybind11.get_include(), str(inc), str(inc / "eigen3")]
+            ext.include_dirs += [pybind11.get_include(), str(inc), str(inc / "eigen3"), CPP]
         super().build_extensions()
 
 
@@ -56,7 +68,7 @@ setup(
     ext_modules=[
         Extension(
             "vsa_pin._kernel",
-            ["src/vsa_pin/_kernel.cpp"],
+            [f"{CPP}/{name}.cpp" for name in KERNEL_SOURCES],
             language="c++",
             define_macros=DEFINES,
             extra_compile_args=["-std=c++17", "-O2", "-g0", "-fvisibility=hidden", "-w"],

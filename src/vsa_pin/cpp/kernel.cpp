@@ -12,7 +12,8 @@
 //
 // The Pinocchio model is rebuilt here from the joint data of the Python model (types, axes,
 // placements, inertias, armature, gravity): only header-only Pinocchio is used, so this
-// module does not link against the Pinocchio library of the Python package.
+// module does not link against the Pinocchio library of the Python package. Pinocchio's
+// algorithms sit behind pinocchio_bridge.hpp, each compiled in a file of its own.
 
 #include <algorithm>
 #include <cmath>
@@ -25,20 +26,15 @@
 #include <Eigen/Core>
 #include <Eigen/LU>
 
-#include <pinocchio/multibody.hpp>
-#include <pinocchio/algorithm/aba.hpp>
-#include <pinocchio/algorithm/energy.hpp>
-#include <pinocchio/algorithm/rnea.hpp>
-#include <pinocchio/algorithm/rnea-derivatives.hpp>
-
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 
-namespace py = pybind11;
-namespace pin = pinocchio;
+#include "pinocchio_bridge.hpp"
 
-using Vec = Eigen::VectorXd;
-using Mat = Eigen::MatrixXd;
+namespace py = pybind11;
+
+using vsa::Mat;
+using vsa::Vec;
 using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
 
 namespace {
@@ -117,15 +113,14 @@ inline Array copy_of(const Vec &v) {
 // The robot: links (Pinocchio), springs at the current sigma, motor inertia and damping.
 class Robot {
  public:
-  pin::Model model;
-  int n = 0;                      // elastic joints (= model.nv)
+  vsa::ModelPtr model = vsa::new_model();
+  int nq = 0;                     // Pinocchio configuration size
+  int n = 0;                      // elastic joints (Pinocchio's nv)
   std::vector<int> idx_q;         // per joint, its first index in Pinocchio's configuration
   std::vector<char> continuous;   // per joint: a (cos, sin) pair in Pinocchio
   bool any_continuous = false;
   std::vector<Spring> springs;
   Vec inv_b, d_q, d_th;           // 1/B (0 for joints without a motor), D_q, D_theta
-
-  Robot() { model.gravity.setZero(); }
 
   void add_joint(int kind, const Array &axis, int parent, const Array &placement, double mass,
                  const Array &lever, const Array &inertia, double armature, const std::string &name) {
@@ -135,49 +130,24 @@ class Robot {
     if (inertia.ndim() != 2 || inertia.shape(0) != 3 || inertia.shape(1) != 3)
       throw std::invalid_argument("inertia must be a 3x3 matrix");
     Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>> H(placement.data());
-    const pin::SE3 M(Eigen::Matrix3d(H.topLeftCorner<3, 3>()), Eigen::Vector3d(H.topRightCorner<3, 1>()));
-    const Eigen::Vector3d a(ax[0], ax[1], ax[2]);
-    int unit = -1;
-    for (int i = 0; i < 3; ++i)
-      if (a == Eigen::Vector3d::Unit(i)) unit = i;
-    const auto p = static_cast<pin::JointIndex>(parent);
-    pin::JointIndex id = 0;
-    switch (kind) {
-      case 0: id = add<pin::JointModelRevoluteTpl, pin::JointModelRevoluteUnalignedTpl<double, 0>>(p, unit, a, M, name); break;
-      case 1: id = add<pin::JointModelRevoluteUnboundedTpl, pin::JointModelRevoluteUnboundedUnalignedTpl<double, 0>>(p, unit, a, M, name); break;
-      case 2: id = add<pin::JointModelPrismaticTpl, pin::JointModelPrismaticUnalignedTpl<double, 0>>(p, unit, a, M, name); break;
-      default: throw std::invalid_argument("joint kind must be 0 (revolute), 1 (continuous) or 2 (prismatic)");
-    }
     const double *c = in(lever, 3, "lever");
     Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> I(inertia.data());
-    model.appendBodyToJoint(id, pin::Inertia(mass, Eigen::Vector3d(c[0], c[1], c[2]), Eigen::Matrix3d(I)),
-                            pin::SE3::Identity());
-    model.armature[model.nv - 1] = armature;
-    idx_q.push_back(model.joints[id].idx_q());
+    const int iq = vsa::add_joint(*model, kind, Eigen::Vector3d(ax[0], ax[1], ax[2]), parent, Eigen::Matrix4d(H), mass,
+                                  Eigen::Vector3d(c[0], c[1], c[2]), Eigen::Matrix3d(I), armature, name);
+    idx_q.push_back(iq);
     continuous.push_back(kind == 1);
     any_continuous = any_continuous || kind == 1;
-    n = model.nv;
+    ++n;
+    nq = vsa::config_size(*model);
     springs.resize(n);
     inv_b = Vec::Zero(n);
     d_q = Vec::Zero(n);
     d_th = Vec::Zero(n);
   }
 
-  // a joint of Pinocchio's type for an axis along x, y or z (`unit` 0, 1, 2), else its unaligned type
-  template <template <typename, int, int> class Aligned, class Unaligned>
-  pin::JointIndex add(pin::JointIndex parent, int unit, const Eigen::Vector3d &axis, const pin::SE3 &M,
-                      const std::string &name) {
-    switch (unit) {
-      case 0: return model.addJoint(parent, Aligned<double, 0, 0>(), M, name);
-      case 1: return model.addJoint(parent, Aligned<double, 0, 1>(), M, name);
-      case 2: return model.addJoint(parent, Aligned<double, 0, 2>(), M, name);
-      default: return model.addJoint(parent, Unaligned(axis), M, name);
-    }
-  }
-
   void set_gravity(const Array &g) {
     const double *v = in(g, 3, "gravity");
-    model.gravity.linear() = Eigen::Vector3d(v[0], v[1], v[2]);
+    vsa::set_gravity(*model, Eigen::Vector3d(v[0], v[1], v[2]));
   }
 
   void set_motors(const Array &inv_b_, const Array &d_q_, const Array &d_th_) {
@@ -244,10 +214,10 @@ class Robot {
   }
 
   Array gravity_py(const Array &q) const {
-    pin::Data data(model);
-    Vec qc(model.nq);
+    auto data = vsa::new_data(*model);
+    Vec qc(nq);
     configuration(in(q, n, "q"), qc);
-    return copy_of(pin::computeGeneralizedGravity(model, data, qc));
+    return copy_of(vsa::gravity(*model, *data, qc));
   }
 
   // link kinetic energy 1/2 dq^T M(q) dq and gravity potential V_g(q) [J] per row of Q, DQ
@@ -255,24 +225,25 @@ class Robot {
     if (Q.ndim() != 2 || Q.shape(1) != n || DQ.ndim() != 2 || DQ.shape(0) != Q.shape(0) || DQ.shape(1) != n)
       throw std::invalid_argument("q and dq need one row of " + std::to_string(n) + " values per sample");
     const auto m = Q.shape(0);
-    pin::Data data(model);
-    Vec qc(model.nq);
+    auto data = vsa::new_data(*model);
+    Vec qc(nq), v_i(n);
     Array T(m), V(m);
     double *t = T.mutable_data(), *v = V.mutable_data();
     for (py::ssize_t i = 0; i < m; ++i) {
       configuration(Q.data() + i * n, qc);
-      t[i] = pin::computeKineticEnergy(model, data, qc, Eigen::Map<const Vec>(DQ.data() + i * n, n));
-      v[i] = pin::computePotentialEnergy(model, data, qc);
+      v_i = Eigen::Map<const Vec>(DQ.data() + i * n, n);
+      t[i] = vsa::kinetic_energy(*model, *data, qc, v_i);
+      v[i] = vsa::potential_energy(*model, *data, qc);
     }
     return py::make_tuple(T, V);
   }
 
   Array aba_py(const Array &q, const Array &dq, const Array &tau) const {
-    pin::Data data(model);
-    Vec qc(model.nq);
+    auto data = vsa::new_data(*model);
+    Vec qc(nq);
     configuration(in(q, n, "q"), qc);
-    return copy_of(pin::aba(model, data, qc, Eigen::Map<const Vec>(in(dq, n, "dq"), n),
-                            Eigen::Map<const Vec>(in(tau, n, "tau"), n)));
+    const Vec v = Eigen::Map<const Vec>(in(dq, n, "dq"), n), t = Eigen::Map<const Vec>(in(tau, n, "tau"), n);
+    return copy_of(vsa::aba(*model, *data, qc, v, t));
   }
 };
 
@@ -281,15 +252,16 @@ class Robot {
 class QbarSolver {
  public:
   explicit QbarSolver(std::shared_ptr<Robot> robot)
-      : r(std::move(robot)), data(r->model), n(r->n), qc(r->model.nq), q(Vec::Zero(n)), q_new(n), theta(n),
+      : r(std::move(robot)), data(vsa::new_data(*r->model)), n(r->n), qc(r->nq), q(Vec::Zero(n)), q_new(n), theta(n),
         G(Mat::Zero(n, n)), A(n, n), g(n), tau(n), k(n), F(n), dq(n), phi(n), e(n), llt(n) {}
 
   std::shared_ptr<Robot> r;
-  pin::Data data;
+  vsa::DataPtr data;
   int n;
   Vec qc, q, q_new, theta;
   Mat G, A;
   Vec g, tau, k, F, dq, phi, e;
+  const Vec *grav = nullptr;  // g at the last evaluation (held in data)
   Eigen::LLT<Mat> llt;
   bool have_factor = false;  // a converged solve left its factor (warm start, J_qbar)
   bool solved = false;       // q holds a solve's result
@@ -299,11 +271,10 @@ class QbarSolver {
   // gravity, its derivative, spring torque and stiffness, residual at x; returns max|F|
   double evaluate(const Vec &x) {
     r->configuration(x.data(), qc);
-    G.setZero();
-    pin::computeGeneralizedGravityDerivatives(r->model, data, qc, G);
+    grav = &vsa::gravity_and_derivative(*r->model, *data, qc, G);
     phi = theta - x;
     r->spring_eval(phi.data(), tau.data(), k.data());
-    F = data.g - tau;
+    F = *grav - tau;
     return F.cwiseAbs().maxCoeff();
   }
 
@@ -337,7 +308,7 @@ class QbarSolver {
       q.swap(q_new);
       res = res_new;
     }
-    g = data.g;
+    g = *grav;
     iterations = it;
     residual = res;
     solved = true;
@@ -414,14 +385,14 @@ class QbarSolver {
 class Integrator {
  public:
   explicit Integrator(std::shared_ptr<Robot> robot)
-      : r(std::move(robot)), data(r->model), n(r->n), qc(r->model.nq), tau(n), k(n), phi(n), link(n),
+      : r(std::move(robot)), data(vsa::new_data(*r->model)), n(r->n), qc(r->nq), tau(n), k(n), phi(n), link(n), v(n),
         k1(4 * n), k2(4 * n), k3(4 * n), k4(4 * n), k5(4 * n), x(4 * n), xs(4 * n), xn(4 * n),
         cached_tm(n), cached_ext(n) {}
 
   std::shared_ptr<Robot> r;
-  pin::Data data;
+  vsa::DataPtr data;
   int n;
-  Vec qc, tau, k, phi, link;
+  Vec qc, tau, k, phi, link, v;
   Vec k1, k2, k3, k4, k5, x, xs, xn;
   Vec cached_tm, cached_ext;
   bool cached = false, cached_has_ext = false;
@@ -434,7 +405,8 @@ class Integrator {
     r->spring_eval(phi.data(), tau.data(), k.data());
     for (int j = 0; j < n; ++j) link[j] = tau[j] - r->d_q[j] * dq[j] + (ext ? ext[j] : 0.0);
     r->configuration(q, qc);
-    const Vec &ddq = pin::aba(r->model, data, qc, s.segment(n, n), link);
+    v = s.segment(n, n);
+    const Vec &ddq = vsa::aba(*r->model, *data, qc, v, link);
     d.segment(0, n) = s.segment(n, n);
     d.segment(n, n) = ddq;
     d.segment(2 * n, n) = s.segment(3 * n, n);
@@ -616,7 +588,7 @@ class Integrator {
 
 PYBIND11_MODULE(_kernel, m) {
   m.doc() = "vsa_pin's compiled inner loops (q-bar Newton solve, (66), RK4 plant steps) on Pinocchio";
-  m.attr("PINOCCHIO_VERSION") = PINOCCHIO_VERSION;
+  m.attr("PINOCCHIO_VERSION") = vsa::pinocchio_version();
   py::class_<Robot, std::shared_ptr<Robot>>(m, "Robot")
       .def(py::init<>())
       .def("add_joint", &Robot::add_joint, py::arg("kind"), py::arg("axis"), py::arg("parent"),

@@ -15,6 +15,7 @@ import pytest
 
 import vsa_pin
 from vsa_pin import controllers as C
+from vsa_pin.backends import LoopStatus
 from vsa_pin.native import NativeUnavailable, load_kernel
 from vsa_pin.plant import DeflectionLimitError, DeflectionLimitWarning
 
@@ -222,18 +223,18 @@ def test_compiled_loop_qbar_failure_raises_as_python_does() -> None:
 
 
 def test_compiled_loop_leaves_a_non_finite_step_undone() -> None:
-    """run_link_side stops before a step that ends non-finite (status 1), keeps the state, and Plant.step then raises."""
+    """run_link_side stops before a step that ends non-finite (NON_FINITE), keeps the state, and Plant.step then raises."""
     robot = pendulum(20.0)
     plant = vsa_pin.Plant(robot, 1 / 3330, "fixed", on_deflection="ignore")
     plant.reset([0.0])
     ctrl = C.LinkSideController(robot, 1.0, 0.0, [0.0])
-    solver, setting = ctrl.kernel_setting()
+    solver, setting = ctrl.loop_setting()
     logs = tuple(np.zeros((5, w)) for w in (4, 1, 1, 1))
     x0 = plant.x.copy()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         done, status = plant.run_link_side(solver, 4, np.array([1e300]), setting, None, logs, 0)
-        assert (done, status) == (1, 1)
+        assert (done, status) == (1, LoopStatus.NON_FINITE)
         assert np.array_equal(plant.x, x0) and np.array_equal(logs[0][0], x0)
         with pytest.raises(vsa_pin.NonFiniteStateError, match="the plant state stopped being finite after t = 0 s"):
             plant.step(logs[2][0], np.array([1e300]))

@@ -7,12 +7,17 @@ flexible-joint :class:`Plant`; the controllers (65), (66), (67) and the torque l
 :mod:`vsa_pin.energy`; the browser view :class:`Viewer` (optional, meshcat).
 """
 
-from . import controllers, energy
+from . import backends, controllers, energy
 from .conditions import ConditionReport, JointCondition, check_conditions
 from .equilibrium import QbarResult, qbar_jacobian, solve_qbar
+from .events import GainChange, Impulse, SigmaChange, TargetChange
 from .exceptions import (
     ConvergenceError,
+    DeflectionLimitError,
+    DeflectionLimitWarning,
+    NativeUnavailable,
     NonFiniteStateError,
+    PurePythonWarning,
     SimulationError,
     SpecError,
     UnknownJointError,
@@ -20,9 +25,10 @@ from .exceptions import (
     UrdfError,
     VsaPinError,
 )
+from .log import SimLog
 from .plant import Plant, PlantEvent, State
-from .simulation import GainChange, Impulse, SigmaChange, SimLog, TargetChange, simulate
 from .robot import VSARobot, load_robot
+from .simulation import simulate
 from .spec import JointSpec, VSASpec, load_spec
 
 __version__ = "0.1.0"
@@ -39,13 +45,17 @@ def __getattr__(name: str):  # type: ignore[no-untyped-def]
 __all__ = [
     "ConditionReport",
     "ConvergenceError",
+    "DeflectionLimitError",
+    "DeflectionLimitWarning",
     "GainChange",
     "Impulse",
     "JointCondition",
     "JointSpec",
+    "NativeUnavailable",
     "NonFiniteStateError",
     "Plant",
     "PlantEvent",
+    "PurePythonWarning",
     "QbarResult",
     "SigmaChange",
     "SimLog",
@@ -60,6 +70,7 @@ __all__ = [
     "VSASpec",
     "Viewer",
     "VsaPinError",
+    "backends",
     "check_conditions",
     "controllers",
     "energy",

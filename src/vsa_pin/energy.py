@@ -18,7 +18,6 @@ energy is ½ θ̇ᵀ B_θ θ̇ (57): pass ``motor_inertia=B_θ``.
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from .robot import VSARobot
@@ -59,15 +58,7 @@ def _quadratic(gain: ArrayLike, e: FloatArray) -> FloatArray:
 
 def _link_energies(robot: VSARobot, q: FloatArray, dq: FloatArray | None) -> tuple[FloatArray | None, FloatArray]:
     """Per row: link kinetic energy ½ q̇ᵀ M(q) q̇ (None without q̇) and gravity potential V_g(q) [J]."""
-    if robot.kernel is not None:  # one call for all rows
-        q = np.ascontiguousarray(q, dtype=float)
-        kin, v_g = robot.kernel.link_energies(q, q if dq is None else np.ascontiguousarray(dq, dtype=float))
-        return (None if dq is None else kin), v_g
-    model, data, config = robot.model, robot.data, robot.configuration
-    v_g = np.array([pin.computePotentialEnergy(model, data, config(qi)) for qi in q])
-    if dq is None:
-        return None, v_g
-    return np.array([pin.computeKineticEnergy(model, data, config(qi), vi) for qi, vi in zip(q, dq)]), v_g
+    return robot.engine.link_energies(np.asarray(q, dtype=float), None if dq is None else np.asarray(dq, dtype=float))
 
 
 def _spring_potential(robot: VSARobot, q: FloatArray, theta: FloatArray) -> FloatArray:

@@ -5,35 +5,36 @@ Two methods:
 * ``"newton"`` (default): Newton's method on f_q(q) = g(q) − ψ(θ − q, σ) with Jacobian
   ∂f_q/∂q = ∂g/∂q + K(θ − q) (62), globalised by backtracking on ½‖f_q‖² and a bounded
   step. Under (7) the Jacobian is positive definite everywhere, so the iteration converges
-  from any start; warm-started it needs one or two steps.
+  from any start; warm-started it needs one or two steps. It runs on the robot's backend
+  (:class:`~vsa_pin.backends.QbarSolver`).
 * ``"fixed_point"``: the paper's contraction q_i = q_{i-1} − f_q(θ, q_{i-1})/α₂ (44)–(48),
   with α₂ the largest eigenvalue of ∂²U/∂q² over the admissible deflection range (from
   :func:`~vsa_pin.conditions.check_conditions`, cached per σ). It converges linearly with
-  rate about 1 − α₁/α₂.
+  rate about 1 − α₁/α₂. A reference method: pure Python on every backend (about 30 µs an
+  iteration on the Panda).
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 from scipy.linalg import lapack
 
+from .backends import QbarSolver
 from .exceptions import ConvergenceError, VsaPinError
-from .native import load_kernel
-from .robot import VSARobot, VectorLike
+from .robot import VectorLike, VSARobot
 
-__all__ = ["METHODS", "QbarResult", "contraction_constant", "qbar_jacobian", "solve_qbar"]
+__all__ = ["METHODS", "QbarResult", "contraction_constant", "qbar_jacobian", "solve_qbar", "solver_result"]
 
 FloatArray = NDArray[np.float64]
 
 METHODS = ("fixed_point", "newton")
 """Methods accepted by :func:`solve_qbar`."""
 
-MAX_STEP = 0.5  # [rad] largest Newton step on any joint
 NEWTON_MAX_ITER = 50  # Newton updates at most, by default
 
 
@@ -97,11 +98,12 @@ def contraction_constant(robot: VSARobot, sigma: VectorLike | None = None) -> fl
     """α₂ of (45) at σ (default ``robot.sigma``) [N m/rad]: 1.05 × the largest eigenvalue of
     ∂²U/∂q² estimated by ``check_conditions``, cached per σ."""
     sigma = robot.sigma if sigma is None else robot.vector(sigma, "sigma")
-    key = ("alpha2", sigma.tobytes())
-    if key not in robot._cache:
+
+    def compute() -> float:
         with robot.at_sigma(sigma):
-            robot._cache[key] = 1.05 * robot.check_conditions().alpha2
-    return robot._cache[key]
+            return 1.05 * robot.check_conditions().alpha2
+
+    return float(robot.cached(("alpha2", sigma.tobytes()), compute))
 
 
 def solve_qbar(
@@ -141,21 +143,18 @@ def solve_qbar(
         q = q0.predict(theta)
     else:
         q = robot.vector(q0, "q0").copy()
-    bank = robot._bank if sigma is None else robot.spring_bank(sigma)
-    factor = g = None
-    if method == "newton" and sigma is None and robot.kernel is not None:  # the compiled solver
-        solver = qbar_solver(robot)
+    if method == "newton":
+        if sigma is None:
+            solver = robot.cached("qbar_solver", robot.engine.qbar_solver)
+        else:
+            solver = robot.engine.qbar_solver(robot.spring_bank(sigma))
         solver.solve(theta, q, tol, NEWTON_MAX_ITER if max_iter is None else int(max_iter))
-        result = native_state(solver, tol)
-    elif method == "newton":
-        q, it, res, G, k, g = _newton(robot, bank, theta, q, tol, NEWTON_MAX_ITER if max_iter is None else int(max_iter))
-        if res <= tol:
-            factor = _factorize(G, k)
-        result = QbarResult(q, it, res, res <= tol, method, theta.copy(), factor, g)
+        result = solver_result(solver, tol)
     else:
         n_max = 10_000 if max_iter is None else int(max_iter)
         if alpha2 is None:
             alpha2 = contraction_constant(robot, sigma)
+        bank = robot.spring_bank(sigma)
         q, it, res = _fixed_point(robot, bank, theta, q, tol, n_max, float(alpha2))
         result = QbarResult(q, it, res, res <= tol, method, theta.copy())
     if not result.converged and raise_on_failure:
@@ -173,72 +172,14 @@ def not_converged(result: QbarResult, tol: float) -> ConvergenceError:
     )
 
 
-def qbar_solver(robot: VSARobot) -> Any:
-    """The robot's compiled Newton solver of (61) for :func:`solve_qbar` (made on first use)."""
-    solver = robot._cache.get("qbar_solver")
-    if solver is None:
-        solver = robot._cache["qbar_solver"] = load_kernel().QbarSolver(robot.kernel)
-    return solver
-
-
-def native_state(solver: Any, tol: float) -> QbarResult:
-    """The :class:`QbarResult` of a compiled solver's last solve."""
+def solver_result(solver: QbarSolver, tol: float) -> QbarResult:
+    """The :class:`QbarResult` of a backend solver's last solve."""
     res = solver.residual
     factor = solver.factor
     return QbarResult(
         solver.q, solver.iterations, res, res <= tol, "newton", solver.theta,
         None if factor is None else (factor, solver.stiffness), solver.gravity,
     )
-
-
-def _lu_solve(J: FloatArray, b: FloatArray) -> FloatArray | None:
-    """x with J x = b for a square J, by LU (the fallback where Cholesky fails)."""
-    _, _, x, info = lapack.dgesv(J, b)
-    return x if info == 0 else None
-
-
-def _newton(robot, bank, theta, q, tol, n_max):  # type: ignore[no-untyped-def]
-    """Globalised Newton on f_q(q) = g(q) − ψ(θ − q); returns q, iterations, residual, ∂g/∂q, K, g.
-
-    The hot path of the link-side controller: few NumPy calls per iteration, the gravity
-    and its derivative from one Pinocchio call, Cholesky on the transposed (Fortran-ordered)
-    view of the symmetric C-ordered matrix Pinocchio returns, so nothing is copied.
-    """
-    model, data = robot.model, robot.data
-    gder = pin.computeGeneralizedGravityDerivatives
-    config = robot.configuration if robot._cont_v.size else None
-    evaluate = bank.evaluate if bank.single is None else bank.single.evaluate
-    posv = lapack.dposv
-    n1 = robot.nq + 1
-    G = gder(model, data, q if config is None else config(q))
-    tau, k = evaluate(theta - q)
-    F = data.g - tau
-    res = abs(F).max()
-    it = 0
-    while res > tol and it < n_max and res < math.inf:
-        G.ravel()[::n1] += k  # ∂²U/∂q² = ∂g/∂q + K (62); ravel is a view of the C-ordered G
-        _, dq, info = posv(G.T, F)
-        if info:
-            dq = _lu_solve(G, F)  # not positive definite here: (7) fails at q
-            if dq is None:
-                break
-        if res > 1.0:  # far from q̄: bound the step
-            big = abs(dq).max()
-            if big > MAX_STEP:
-                dq *= MAX_STEP / big
-        t = 1.0
-        while True:  # backtracking on max|f_q| (Armijo); the full step nearly always passes
-            q_new = q - dq if t == 1.0 else q - t * dq
-            G = gder(model, data, q_new if config is None else config(q_new))
-            tau, k = evaluate(theta - q_new)
-            F = data.g - tau
-            res_new = abs(F).max()
-            if res_new <= (1.0 - 1e-4 * t) * res or t < 1e-6:
-                break
-            t *= 0.5
-        it += 1
-        q, res = q_new, res_new
-    return q, it, float(res), G, k, data.g.copy()
 
 
 def _fixed_point(robot, bank, theta, q, tol, n_max, alpha2):  # type: ignore[no-untyped-def]
@@ -266,11 +207,3 @@ def qbar_jacobian(
     G = robot.gravity_jacobian(qbar)
     K = np.diag(k)
     return np.linalg.solve(G + K, K)
-
-
-def _factorize(G: FloatArray, k: FloatArray) -> tuple[FloatArray, FloatArray] | None:
-    """Cholesky factor of ∂g/∂q + K (G, C-ordered as Pinocchio returns it, is overwritten), or None."""
-    G.ravel()[:: G.shape[0] + 1] += k
-    c, info = lapack.dpotrf(G.T, overwrite_a=1, clean=0)
-    return (c, k) if info == 0 else None
-

@@ -1,7 +1,8 @@
 """Exceptions of vsa_pin: one root, :class:`VsaPinError`, and subclasses that keep context.
 
 Every exception raised because of user input is a :class:`VsaPinError`, so a program
-(or the command line) can catch them all at once and print one clear line.
+(or the command line) can catch them all at once and print one clear line. The warnings
+vsa_pin issues are here too.
 """
 
 from __future__ import annotations
@@ -11,12 +12,18 @@ from pathlib import Path
 
 __all__ = [
     "ConvergenceError",
+    "DeflectionLimitError",
+    "DeflectionLimitWarning",
+    "GainBelowBoundWarning",
+    "NativeUnavailable",
     "NonFiniteStateError",
+    "PurePythonWarning",
     "SimulationError",
     "SpecError",
     "UnknownJointError",
     "UnknownNameError",
     "UrdfError",
+    "ViewerUnavailable",
     "VsaPinError",
 ]
 
@@ -163,3 +170,39 @@ class NonFiniteStateError(SimulationError):
     def __init__(self, message: str, t: float) -> None:
         self.t = t
         super().__init__(message)
+
+
+class DeflectionLimitError(SimulationError):
+    """|θ − q| passed ``max_deflection`` and the plant was told to stop (``on_deflection="raise"``).
+
+    Attributes:
+        event: The :class:`~vsa_pin.PlantEvent` that stopped it.
+    """
+
+    def __init__(self, event: object) -> None:
+        self.event = event
+        super().__init__(str(event))
+
+
+class NativeUnavailable(VsaPinError):
+    """The compiled kernel cannot run this robot; ``reason`` says why."""
+
+    def __init__(self, reason: str) -> None:
+        self.reason = reason
+        super().__init__(f"the compiled kernel is not available: {reason}")
+
+
+class ViewerUnavailable(VsaPinError):
+    """The viewer cannot start (meshcat missing, no server): simulations run without it."""
+
+
+class DeflectionLimitWarning(UserWarning):
+    """|θ − q| passed ``max_deflection`` on a joint (the spring would hit its end stop)."""
+
+
+class GainBelowBoundWarning(UserWarning):
+    """K_P is below the lower bound above which the motor PD (65) is stable."""
+
+
+class PurePythonWarning(UserWarning):
+    """vsa_pin runs in pure Python because the compiled kernel cannot (issued once per process)."""

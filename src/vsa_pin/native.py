@@ -20,36 +20,47 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import VsaPinError
+from .exceptions import NativeUnavailable
 from .springs import PreparedBank
 
-__all__ = ["KERNEL_SPRINGS", "NativeUnavailable", "build_kernel", "load_kernel", "set_springs"]
+__all__ = ["CHECK_TOLERANCE", "KERNEL_SPRINGS", "NativeUnavailable", "build_kernel", "check_kernel", "load_kernel", "set_springs"]
 
 KERNEL_SPRINGS = {"linear": 0, "progressive": 1, "antagonistic": 2, "passive": 3, "table": 4}
-"""Spring types the kernel evaluates, with their codes in ``_kernel.cpp``."""
+"""Spring types the kernel evaluates, with their codes in ``cpp/kernel.cpp``."""
 
 JOINT_CODES = {"revolute": 0, "continuous": 1, "prismatic": 2}
+
+CHECK_TOLERANCE = 1e-9
+"""Relative agreement with Pinocchio that a kernel built for a robot must show (g and ABA)."""
+
+CHECK_CONFIGURATIONS = 3
+"""Seeded configurations at which a new kernel is checked against Pinocchio."""
 
 INSTALL_HINT = (
     "reinstall vsa_pin where a C++17 compiler is available (Debian: apt-get install g++), "
     "e.g. pip install --force-reinstall --no-deps ."
 )
 
-
-class NativeUnavailable(VsaPinError):
-    """The compiled kernel cannot run this robot; ``reason`` says why."""
-
-    def __init__(self, reason: str) -> None:
-        self.reason = reason
-        super().__init__(f"the compiled kernel is not available: {reason}")
+_loaded: list[ModuleType] = []
 
 
 def load_kernel() -> ModuleType:
-    """Import ``vsa_pin._kernel``, or raise :class:`NativeUnavailable` saying how to get it."""
+    """Import ``vsa_pin._kernel``, or raise :class:`NativeUnavailable` saying how to get it.
+
+    The kernel must have been compiled against the Pinocchio that runs (``pin.__version__``).
+    """
+    if _loaded:
+        return _loaded[0]
     try:
         from . import _kernel  # type: ignore[attr-defined]
     except ImportError as e:
         raise NativeUnavailable(f"vsa_pin._kernel was not built ({e}); {INSTALL_HINT}") from None
+    if _kernel.PINOCCHIO_VERSION != pin.__version__:
+        raise NativeUnavailable(
+            f"vsa_pin._kernel was built against Pinocchio {_kernel.PINOCCHIO_VERSION}, but pin "
+            f"{pin.__version__} runs; {INSTALL_HINT}"
+        )
+    _loaded.append(_kernel)
     return _kernel
 
 
@@ -71,23 +82,21 @@ def set_springs(kernel: Any, bank: PreparedBank) -> None:
         kernel.set_spring(j, KERNEL_SPRINGS[kind], np.asarray(p, dtype=float))
 
 
-def build_kernel(
-    model: pin.Model,
-    joint_kinds: tuple[str, ...],
-    bank: PreparedBank,
-    inv_motor_inertia: np.ndarray,
-    link_damping: np.ndarray,
-    motor_damping: np.ndarray,
-) -> Any:
-    """A ``_kernel.Robot``: ``model``'s links rebuilt in C++, the springs of ``bank``, 1/B, D_q, D_θ.
+def build_kernel(robot: Any) -> Any:
+    """A ``_kernel.Robot``: the robot's links rebuilt in C++, its springs at σ, 1/B, D_q, D_θ.
+
+    The rebuilt model is checked against Pinocchio's at :data:`CHECK_CONFIGURATIONS`
+    seeded configurations (g and ABA to :data:`CHECK_TOLERANCE`, relative).
 
     Raises:
-        NativeUnavailable: No kernel was built, or the robot has what it does not handle.
+        NativeUnavailable: No kernel was built, or the robot has what it does not handle,
+            or the rebuilt model differs from Pinocchio's (naming the first joint that does).
     """
     kernel_module = load_kernel()
+    model = robot.model
     kernel = kernel_module.Robot()
     for i in range(1, model.njoints):
-        kind = joint_kinds[i - 1]
+        kind = robot.joint_kinds[i - 1]
         if kind not in JOINT_CODES:
             raise NativeUnavailable(f"joint '{model.names[i]}' is {kind or 'of an unsupported type'}")
         inertia = model.inertias[i]
@@ -104,9 +113,31 @@ def build_kernel(
         )
     kernel.set_gravity(np.ascontiguousarray(model.gravity.linear))
     kernel.set_motors(
-        np.ascontiguousarray(inv_motor_inertia, dtype=float),
-        np.ascontiguousarray(link_damping, dtype=float),
-        np.ascontiguousarray(motor_damping, dtype=float),
+        np.ascontiguousarray(robot.inverse_motor_inertia, dtype=float),
+        np.ascontiguousarray(robot.link_damping, dtype=float),
+        np.ascontiguousarray(robot.motor_damping, dtype=float),
     )
-    set_springs(kernel, bank)
+    set_springs(kernel, robot.spring_bank())
+    check_kernel(kernel, robot)
     return kernel
+
+
+def check_kernel(kernel: Any, robot: Any, tolerance: float = CHECK_TOLERANCE) -> None:
+    """Raise :class:`NativeUnavailable` unless the kernel's g(q) and ABA match Pinocchio's for ``robot``."""
+    rng = np.random.default_rng(0)
+    lo, hi = robot.sampling_range()
+    for q in lo + (hi - lo) * rng.random((CHECK_CONFIGURATIONS, robot.nq)):
+        dq = rng.normal(size=robot.nq)
+        tau = rng.normal(size=robot.nq)
+        pairs = (
+            ("gravity", kernel.gravity(q), robot.gravity(q)),
+            ("ABA", kernel.aba(q, dq, tau), robot.link_acceleration(q, dq, tau)),
+        )
+        for what, got, ref in pairs:
+            bad = np.abs(got - ref) > tolerance * max(1.0, float(np.max(np.abs(ref))))
+            if bad.any():
+                j = int(np.flatnonzero(bad)[0])
+                raise NativeUnavailable(
+                    f"its model of the robot differs from Pinocchio's at joint '{robot.joint_names[j]}' "
+                    f"({what}: {got[j]:.10g} against {ref[j]:.10g} at q = {np.array2string(q, precision=3)})"
+                )

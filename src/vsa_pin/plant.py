@@ -18,8 +18,8 @@ sub-step size comes from the stiffest mode, ω_max h = 0.3.
 lightest joint inertia, :meth:`Plant.highest_frequency`). ``benchmarks/`` measures both
 against a tight reference.
 
-On a robot with the compiled kernel (``robot.backend == "native"``) the sub-steps of one
-:meth:`Plant.step` run in it, in one call, by the same rules.
+The sub-steps run on the robot's backend (:class:`~vsa_pin.backends.Integrator`): in
+NumPy, or in the compiled kernel in one call per :meth:`Plant.step`, by the same rules.
 """
 
 from __future__ import annotations
@@ -33,9 +33,15 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from .exceptions import ConvergenceError, NonFiniteStateError, SimulationError, VsaPinError
-from .native import load_kernel
-from .robot import VSARobot, VectorLike
+from .backends import LoopStatus, QbarSolver
+from .exceptions import (
+    ConvergenceError,
+    DeflectionLimitError,
+    DeflectionLimitWarning,
+    NonFiniteStateError,
+    VsaPinError,
+)
+from .robot import VectorLike, VSARobot
 
 __all__ = ["DeflectionLimitError", "DeflectionLimitWarning", "Plant", "PlantEvent", "State"]
 
@@ -81,18 +87,6 @@ class PlantEvent:
                 f"max_deflection {self.limit:.4g} rad"
             )
         return f"t = {self.t:.4f} s: the state stopped being finite"
-
-
-class DeflectionLimitWarning(UserWarning):
-    """|θ − q| passed ``max_deflection`` on a joint (the spring would hit its end stop)."""
-
-
-class DeflectionLimitError(SimulationError):
-    """|θ − q| passed ``max_deflection`` and the plant was told to stop (``on_deflection="raise"``)."""
-
-    def __init__(self, event: PlantEvent) -> None:
-        self.event = event
-        super().__init__(str(event))
 
 
 class Plant:
@@ -193,14 +187,12 @@ class Plant:
         self._over[:] = False
         self._any_over = False
         self._bank = r.spring_bank()
-        self._rhs = self._make_rhs()
-        self._native = None if r.kernel is None else load_kernel().Integrator(r.kernel)
+        self._integrator = r.engine.integrator()
         h = 0.3 / self.highest_frequency(q)
         if self.integrator == "fixed":
             self._fixed_substeps = self._substeps_given or max(1, math.ceil(self.dt / h - 1e-9))
             h = self.dt / self._fixed_substeps
         self._h = h
-        self._k1 = None  # (k₁, the inputs it was computed with) for first-same-as-last reuse
         self.substeps = 0
         self.rejected = 0
         return self.state
@@ -224,8 +216,8 @@ class Plant:
 
     @property
     def backend(self) -> str:
-        """``"native"`` when the compiled kernel takes the sub-steps, else ``"python"``."""
-        return "python" if self._native is None else "native"
+        """The name of the robot's backend, which takes the sub-steps (``"native"`` or ``"python"``)."""
+        return self.robot.backend
 
     # ------------------------------------------------------------------ state
     @property
@@ -252,27 +244,10 @@ class Plant:
         return kin + r.gravity_potential(q) + float(np.sum(self._bank.potential(th - q)))
 
     # ------------------------------------------------------------------ dynamics
-    def _make_rhs(self):  # type: ignore[no-untyped-def]
-        """ẋ(x, τ_m B⁻¹, τ_ext) as a closure over locals: the hot loop of the simulator."""
-        r, n = self.robot, self.n
-        model, data, aba, cat = r.model, r.data, pin.aba, np.concatenate
-        config = r.configuration if r._cont_v.size else None
-        torque = self._bank.torque
-        d_q, d_th, inv_b = self._dq_damp, self._dth_damp, self._inv_b
-        n2, n3 = 2 * n, 3 * n
-
-        def rhs(x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None) -> FloatArray:
-            q, dq, th, dth = x[:n], x[n:n2], x[n2:n3], x[n3:]
-            tau = torque(th - q)
-            link = tau - d_q * dq if tau_ext is None else tau + tau_ext - d_q * dq
-            ddq = aba(model, data, q if config is None else config(q), dq, link)
-            return cat((dq, ddq, dth, tm_b - (tau + d_th * dth) * inv_b))
-
-        return rhs
-
     def dynamics(self, x: FloatArray, tau_m: FloatArray, tau_ext: FloatArray | None = None) -> FloatArray:
         """ẋ for the state vector x = (q, q̇, θ, θ̇) under motor torque τ_m and external τ_ext [N m]."""
-        return self._rhs(np.asarray(x, dtype=float), np.asarray(tau_m) * self._inv_b, tau_ext)
+        tau_ext = None if tau_ext is None else np.asarray(tau_ext, dtype=float)
+        return self._integrator.rhs(np.asarray(x, dtype=float), np.asarray(tau_m, dtype=float) * self._inv_b, tau_ext)
 
     def step(self, tau_m: VectorLike, tau_ext: VectorLike | None = None, dt: float | None = None) -> None:
         """Advance by ``dt`` [s] (default ``plant.dt``) with τ_m [N m] and external link torque τ_ext [N m] held.
@@ -283,8 +258,7 @@ class Plant:
         r = self.robot
         if r.spring_bank() is not self._bank:  # σ was changed since the last step
             self._bank = r.spring_bank()
-            self._rhs = self._make_rhs()
-            self._forget_k1()
+            self._integrator.forget()
         tm_b = r.vector(tau_m, "tau_m") * self._inv_b
         tau_ext = None if tau_ext is None else r.vector(tau_ext, "tau_ext")
         if self.integrator == "fixed":
@@ -293,7 +267,7 @@ class Plant:
             x = self._adaptive(self._x, tm_b, tau_ext, dt)
         if not math.isfinite(x @ x):  # one reduction: NaN or inf anywhere makes it non-finite
             self.events.append(PlantEvent("non_finite", self.t, None, math.nan, math.nan))
-            self._forget_k1()
+            self._integrator.forget()
             raise NonFiniteStateError(
                 f"the plant state stopped being finite after t = {self.t:.6g} s "
                 "(a spring beyond its range, or a torque too large?)",
@@ -306,86 +280,46 @@ class Plant:
             self._check_deflection()
 
     def _fixed(self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None, dt: float) -> FloatArray:
-        f, h, n = self._rhs, self._h, self._fixed_substeps
+        h, n = self._h, self._fixed_substeps
         if dt != self.dt:  # a shorter or longer step: sub-steps no longer than the usual ones
             n = max(1, math.ceil(dt / h - 1e-9))
             h = dt / n
         self.substeps += n
-        if self._native is not None:
-            return self._native.fixed(x, tm_b, tau_ext, h, n)
-        h2, h6 = 0.5 * h, h / 6.0
-        for _ in range(n):
-            k1 = f(x, tm_b, tau_ext)
-            k2 = f(x + h2 * k1, tm_b, tau_ext)
-            k3 = f(x + h2 * k2, tm_b, tau_ext)
-            k4 = f(x + h * k3, tm_b, tau_ext)
-            x = x + h6 * (k1 + 2.0 * (k2 + k3) + k4)
-        return x
+        return self._integrator.fixed(x, tm_b, tau_ext, h, n)
 
     def _adaptive(self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None, dt: float) -> FloatArray:
-        f, atol, rtol = self._rhs, self.atol, self.rtol
-        if self._native is not None:  # the same sub-steps, first-same-as-last kept inside
-            x, self._h, accepted, rejected = self._native.adaptive(x, tm_b, tau_ext, dt, self._h, atol, rtol)
-            self.substeps += accepted
-            self.rejected += rejected
-            return x
-        cached = self._k1
-        if (
-            cached is not None
-            and np.array_equal(cached[1], tm_b)
-            and (cached[2] is tau_ext or (tau_ext is not None and cached[2] is not None and np.array_equal(cached[2], tau_ext)))
-        ):
-            k1 = cached[0]
-        else:
-            k1 = f(x, tm_b, tau_ext)
-        left = dt
-        while left > 0.0:
-            n = math.ceil(left / self._h - 1e-9)
-            h = left / n  # equal sub-steps over what is left of the step
-            k2 = f(x + (0.5 * h) * k1, tm_b, tau_ext)
-            k3 = f(x + (0.5 * h) * k2, tm_b, tau_ext)
-            k4 = f(x + h * k3, tm_b, tau_ext)
-            x_new = x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
-            k5 = f(x_new, tm_b, tau_ext)
-            err = float(np.max(np.abs(k4 - k5) / (atol + rtol * np.abs(x_new)))) * (h / 6.0)
-            if not math.isfinite(err):
-                return x_new  # the caller reports the non-finite state
-            # 3rd-order estimate: error ∝ h⁴; aim at half the tolerance, change h by ≤ ×5
-            self._h = h * min(5.0, max(0.2, 0.9 * (0.5 / max(err, 1e-12)) ** 0.25))
-            if err <= 1.0:
-                x, k1 = x_new, k5
-                left -= h
-                self.substeps += 1
-                if n == 1:
-                    break
-            else:
-                self.rejected += 1
-        self._k1 = (k1, tm_b, tau_ext)
+        x, self._h, accepted, rejected = self._integrator.adaptive(x, tm_b, tau_ext, dt, self._h, self.atol, self.rtol)
+        self.substeps += accepted
+        self.rejected += rejected
         return x
 
     def run_link_side(
-        self, solver: Any, cycles: int, tau_ext: FloatArray | None, setting: tuple[Any, ...],
+        self, solver: QbarSolver, cycles: int, tau_ext: FloatArray | None, setting: dict[str, Any],
         ratio: FloatArray | None, logs: tuple[FloatArray, ...], row: int,
-    ) -> tuple[int, int]:
-        """Run ``cycles`` control periods of ``plant.dt`` of the compiled (66) in one kernel call.
+    ) -> tuple[int, LoopStatus]:
+        """Run ``cycles`` control periods of ``plant.dt`` of (66) in one backend call.
 
-        For :func:`~vsa_pin.simulate` on a native robot: ``solver`` is the controller's
-        kernel solver, ``setting`` its (q_d, K_P, K_D matrices, tol, max_iter), ``ratio``
-        B B_θ⁻¹ of a torque loop (56) around it (or None), ``logs`` the (x, u, τ_m, q̄)
-        arrays written from ``row`` on; τ_ext [N m] is held over the whole run. A cycle whose step would
-        change which springs are past ``max_deflection``, or end non-finite, is logged but
-        not stepped (status 2, 1), and one whose q̄ solve fails is not logged past x
-        (status 3): the caller redoes it on the usual path, which reports it.
+        For :func:`~vsa_pin.simulate` on a backend that :attr:`~vsa_pin.backends.Backend.fuses_link_side`:
+        ``solver`` and ``setting`` are the controller's
+        (:meth:`~vsa_pin.controllers.LinkSideController.loop_setting`), ``ratio`` B B_θ⁻¹
+        of a torque loop (56) around it (or None), ``logs`` the (x, u, τ_m, q̄) arrays
+        written from ``row`` on; τ_ext [N m] is held over the whole run. A cycle whose step
+        would change which springs are past ``max_deflection``, or end non-finite, is
+        logged but not stepped, and one whose q̄ solve fails is not logged past x: the
+        caller redoes it cycle by cycle, which reports it.
 
         Returns:
-            (cycles logged, status): status 0 when all ran.
+            (cycles logged, :class:`~vsa_pin.backends.LoopStatus`).
         """
         limit = self._limit if self.on_deflection != "ignore" else np.full(self.n, np.inf)
-        done, x, h, accepted, rejected, status = self._native.run_link_side(
-            solver, self._x, cycles, self.dt, tau_ext, *setting, ratio, self.integrator == "adaptive",
-            self._h, self._fixed_substeps, self.atol, self.rtol, limit, self._over, *logs, row,
+        x_log, u_log, tm_log, qb_log = logs
+        done, x, h, accepted, rejected, status = self.robot.engine.run_link_side(
+            self._integrator, solver, x0=self._x, cycles=cycles, period=self.dt, tau_ext=tau_ext, ratio=ratio,
+            adaptive=self.integrator == "adaptive", h=self._h, substeps=self._fixed_substeps, atol=self.atol,
+            rtol=self.rtol, limit=limit, over=self._over, x_log=x_log, u_log=u_log, tau_m_log=tm_log,
+            qbar_log=qb_log, row=row, **setting,
         )
-        steps = done - 1 if status in (1, 2) else done
+        steps = done - 1 if status in (LoopStatus.NON_FINITE, LoopStatus.DEFLECTION_LIMIT) else done
         x.flags.writeable = False
         self._x = x
         self._h = h
@@ -393,12 +327,6 @@ class Plant:
         self.rejected += rejected
         self.t += steps * self.dt
         return done, status
-
-    def _forget_k1(self) -> None:
-        """The next step starts with a fresh k₁ (σ changed, or the state stopped being finite)."""
-        self._k1 = None
-        if self._native is not None:
-            self._native.forget()
 
     def _check_deflection(self) -> None:
         n, x = self.n, self._x

@@ -17,8 +17,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from .backends import Backend, select_backend
 from .exceptions import ConvergenceError, SpecError, UnknownJointError, VsaPinError
-from .native import NativeUnavailable, build_kernel, set_springs
 from .spec import JointSpec, VSASpec, load_spec
 from .springs import PassiveJoint, PreparedBank, SpringBank
 from .urdf import RobotDescription, build_model, joint_kind, resolve_urdf
@@ -61,15 +61,16 @@ class VSARobot:
         motor_damping: D_θ [N m s/rad] per joint.
         max_deflection: Mechanical limit of |θ − q| [rad] per joint.
         lower_limit, upper_limit: Joint position limits [rad or m] (±inf for continuous joints).
-        kernel: The compiled kernel's copy of the robot (:mod:`vsa_pin.native`), or None
-            when the robot runs in pure Python; :attr:`backend` says which.
-        native_reason: Why there is no kernel (when ``kernel`` is None).
+        engine: The robot's :class:`~vsa_pin.backends.Backend`, chosen once here: where the
+            q̄ solve, (66), the plant's steps and batch energies run. :attr:`backend` names it.
+        native_reason: Why the backend is not the compiled kernel ("" when it is).
 
     Args:
         spec: The validated spec.
         native: Use the compiled kernel for the q̄ solve, (66) and the plant: None (the
-            default) when it is built and knows every spring, True to require it
-            (:class:`~vsa_pin.native.NativeUnavailable` says why not), False for pure Python.
+            default, see :func:`~vsa_pin.backends.set_default_backend`) when it is built and
+            knows every spring, True to require it (:class:`~vsa_pin.NativeUnavailable`
+            says why not), False for pure Python.
     """
 
     def __init__(self, spec: VSASpec, native: bool | None = None) -> None:
@@ -113,23 +114,29 @@ class VSARobot:
         self._cache: dict[Any, Any] = {}
         self._sigma = _frozen([j.sigma for j in self.joints])
         self._bank = self.springs.prepare(self._sigma)
-        self.kernel: Any = None
-        self.native_reason = "pure Python was asked for (native=False)"
-        if native is not False:
-            try:
-                self.kernel = build_kernel(
-                    model, self.joint_kinds, self._bank,
-                    self.inverse_motor_inertia, self.link_damping, self.motor_damping,
-                )
-            except NativeUnavailable as e:
-                if native:
-                    raise
-                self.native_reason = e.reason
+        self.engine: Backend
+        self.engine, self.native_reason = select_backend(self, native)
 
     @property
     def backend(self) -> str:
-        """``"native"`` (the compiled kernel runs the hot loops) or ``"python"``."""
-        return "python" if self.kernel is None else "native"
+        """``"native"`` (the compiled kernel runs the hot loops) or ``"python"``: the name of :attr:`engine`."""
+        return self.engine.name
+
+    @property
+    def kernel(self) -> Any:
+        """The compiled kernel's copy of the robot (:mod:`vsa_pin.native`), or None in pure Python."""
+        return getattr(self.engine, "kernel", None)
+
+    @property
+    def has_continuous_joints(self) -> bool:
+        """Whether a joint is continuous (its Pinocchio configuration is a (cos, sin) pair)."""
+        return bool(self._cont_v.size)
+
+    def cached(self, key: Any, compute: Any) -> Any:
+        """A value derived from the model, computed once by ``compute()`` and kept under ``key``."""
+        if key not in self._cache:
+            self._cache[key] = compute()
+        return self._cache[key]
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -235,8 +242,7 @@ class VSARobot:
         sigma = self.springs.check_sigma(self.vector(value, "sigma", fill=self._sigma))
         self._bank = self.springs.prepare(sigma)
         self._sigma = _frozen(sigma)
-        if self.kernel is not None:
-            set_springs(self.kernel, self._bank)
+        self.engine.springs_changed(self._bank)
 
     @contextlib.contextmanager
     def at_sigma(self, sigma: VectorLike) -> Iterator[VSARobot]:

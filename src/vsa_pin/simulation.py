@@ -1,181 +1,42 @@
 """Closed-loop simulation: a controller at its own rate (zero-order hold) on a plant at its own dt.
 
-``simulate`` owns time. Each control cycle it applies the events due, reads the plant's
-state, computes the command, holds it over the control period while the plant integrates
-(in steps of ``plant.dt``, split where the period or an impulse starts or ends), and logs.
+``simulate`` owns time. Each control cycle it applies the events due (:mod:`vsa_pin.events`),
+reads the plant's state, computes the command, holds it over the control period while the
+plant integrates (in steps of ``plant.dt``, split where the period or an impulse starts or
+ends), and logs (:mod:`vsa_pin.log`). Where the robot's backend runs stretches of (66)
+cycles in one call, it hands them over between events.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import time
-from collections.abc import Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
+from .backends import LoopStatus
 from .controllers import Controller, TorqueFeedback
-from .energy import link_side_shaping, motor_pd_shaping, plant_energy, unique_rows
 from .equilibrium import QbarResult, solve_qbar
-from .exceptions import ConvergenceError, VsaPinError
-from .plant import DeflectionLimitError, Plant, State
+from .events import (
+    GainChange,
+    Impulse,
+    SigmaChange,
+    TargetChange,
+    apply_event,
+    external_torque,
+    sort_events,
+)
+from .exceptions import DeflectionLimitError, VsaPinError
+from .log import SimLog, expand_log, log_energies
+from .plant import Plant
 
 __all__ = ["GainChange", "Impulse", "SigmaChange", "SimLog", "TargetChange", "simulate"]
 
 FloatArray = NDArray[np.float64]
-
-
-@dataclass(frozen=True)
-class Impulse:
-    """An external torque on the links, held over [t0, t1) [s]: a push by a person.
-
-    ``torque`` [N m] is a scalar for ``joint`` (a name), or a per-joint vector/mapping
-    when ``joint`` is None.
-    """
-
-    t0: float
-    t1: float
-    torque: float | Sequence[float] | Mapping[str, float]
-    joint: str | None = None
-
-    def vector(self, robot) -> FloatArray:  # type: ignore[no-untyped-def]
-        """The external torque as a per-joint vector [N m]."""
-        if self.joint is None:
-            return robot.vector(self.torque, "torque")
-        return robot.vector({self.joint: float(self.torque)}, "torque", fill=0.0)  # type: ignore[arg-type]
-
-
-@dataclass(frozen=True)
-class GainChange:
-    """Set K_P [N m/rad] and/or K_D [N m s/rad] at time ``t`` [s]."""
-
-    t: float
-    kp: Any = None
-    kd: Any = None
-
-
-@dataclass(frozen=True)
-class TargetChange:
-    """Set q_d [rad] at time ``t`` [s]."""
-
-    t: float
-    q_des: Any
-
-
-@dataclass(frozen=True)
-class SigmaChange:
-    """Set the stiffness adjusters σ [rad] at time ``t`` [s]."""
-
-    t: float
-    sigma: Any
-
-
-LOG_ARRAYS = ("t", "q", "dq", "theta", "dtheta", "u", "tau_m", "tau", "tau_ext", "qbar", "q_des", "sigma", "kp", "kd")
-ENERGY_ARRAYS = ("H", "V", "V1")
-
-
-@dataclass
-class SimLog:
-    """What a run did, sampled at every control cycle (and at the end).
-
-    Arrays (first axis: samples): ``t`` [s]; ``q, dq, theta, dtheta`` the state; ``u`` the
-    controller's command [N m]; ``tau_m`` the motor torque applied [N m] (u itself unless a
-    torque loop (56) is used); ``tau`` the spring torque ψ(θ − q) [N m]; ``tau_ext`` [N m];
-    ``qbar`` q̄(θ) [rad]; ``q_des`` [rad]; ``sigma`` [rad]; ``kp``, ``kd`` gain matrices; energies ``H``
-    (39), ``V`` (28) and ``V1`` (11) [J] (computed with the motor inertia the controller
-    sees: B_θ under a torque loop).
-    """
-
-    t: FloatArray
-    q: FloatArray
-    dq: FloatArray
-    theta: FloatArray
-    dtheta: FloatArray
-    u: FloatArray
-    tau_m: FloatArray
-    tau: FloatArray
-    tau_ext: FloatArray
-    qbar: FloatArray
-    q_des: FloatArray
-    sigma: FloatArray
-    kp: FloatArray
-    kd: FloatArray
-    H: FloatArray
-    V: FloatArray
-    V1: FloatArray
-    meta: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def joint_names(self) -> tuple[str, ...]:
-        """The joints, in the order of the columns."""
-        return tuple(self.meta.get("joint_names", ()))
-
-    def save(self, path: str | Path) -> Path:
-        """Write the log as a compressed ``.npz`` (arrays by name, ``meta`` as JSON)."""
-        path = Path(path)
-        arrays = {name: getattr(self, name) for name in LOG_ARRAYS + ENERGY_ARRAYS}
-        np.savez_compressed(path, meta=np.array(json.dumps(self.meta)), **arrays)
-        return path
-
-    @classmethod
-    def load(cls, path: str | Path) -> SimLog:
-        """Read a log written by :meth:`save`."""
-        try:
-            with np.load(Path(path), allow_pickle=False) as data:
-                arrays = {name: data[name] for name in LOG_ARRAYS + ENERGY_ARRAYS}
-                meta = json.loads(str(data["meta"]))
-        except (OSError, KeyError, ValueError) as e:
-            raise VsaPinError(f"{path}: not a vsa_pin log ({e})") from None
-        return cls(**arrays, meta=meta)
-
-    def plot(self, path: str | Path | None = None, **options: Any):  # type: ignore[no-untyped-def]
-        """Plot the run (matplotlib); saved as PNG when ``path`` is given. See :func:`vsa_pin.plotting.plot_log`."""
-        from .plotting import plot_log
-
-        return plot_log(self, path, **options)
-
-    def to_html(self, path: str | Path, robot: Any = None, fps: float = 30.0) -> Path:
-        """Write a self-contained HTML replay of the run (meshcat animation; no server, no network).
-
-        ``robot`` defaults to the one loaded from the spec file the run used.
-        """
-        from .viewer import Viewer
-
-        if robot is None:
-            spec = self.meta.get("spec_file")
-            if not spec or not Path(spec).is_file():
-                raise VsaPinError("to_html needs the robot: pass robot=..., the run's spec file is not known")
-            from .robot import load_robot
-
-            robot = load_robot(spec)
-        with Viewer(robot, quiet=True) as viewer:
-            viewer.record(self, path, fps=fps)
-        return Path(path)
-
-    def final_error(self) -> float:
-        """max |q − q_d| [rad] at the last sample."""
-        return float(np.max(np.abs(self.q[-1] - self.q_des[-1])))
-
-
-def _events_sorted(events: Iterable[object]) -> tuple[list[object], list[Impulse]]:
-    timed, impulses = [], []
-    for ev in events:
-        if isinstance(ev, Impulse):
-            if not ev.t1 > ev.t0:
-                raise VsaPinError(f"impulse needs t1 > t0 (got {ev.t0}, {ev.t1})")
-            impulses.append(ev)
-        elif isinstance(ev, (GainChange, TargetChange, SigmaChange)):
-            timed.append(ev)
-        else:
-            raise VsaPinError(
-                f"unknown event {ev!r}; events are: GainChange, Impulse, SigmaChange, TargetChange"
-            )
-    timed.sort(key=lambda e: e.t)  # type: ignore[attr-defined]
-    return timed, impulses
 
 
 def simulate(
@@ -219,7 +80,7 @@ def simulate(
         raise VsaPinError("the controller and the plant must use the same VSARobot")
     n, period = robot.nq, 1.0 / control_rate
     cycles = int(round(duration * control_rate))
-    timed, impulses = _events_sorted(events)
+    timed, impulses = sort_events(events)
     feedback = controller if isinstance(controller, TorqueFeedback) else None
     inner = feedback.inner if feedback is not None else controller
     t0 = plant.t
@@ -241,32 +102,33 @@ def simulate(
     fused = _fused_runs(plant, inner, period, viewer, realtime, log_t, cycles, timed, cuts)
     ratio = feedback.ratio if feedback is not None else None
     wall0 = time.perf_counter()
-    redo = False  # the next cycle goes through Python: the compiled loop stopped before it
+    redo = False  # the next cycle runs cycle by cycle: the fused loop stopped before it
     try:
         i = 0
         while i < samples:
             t = log_t[i]
             changed = i == 0
             while next_event < len(timed) and t0 + timed[next_event].t <= t + 1e-12:  # type: ignore[attr-defined]
-                _apply(timed[next_event], controller, robot)
+                apply_event(timed[next_event], controller, robot)
                 next_event += 1
                 changed = True
             if changed:
                 settings.append((i, inner.q_des.copy(), robot.sigma.copy(), inner.kp.matrix.copy(), inner.kd.matrix.copy()))
             run = fused(i) if fused is not None and not redo else 0
             redo = False
-            if run:  # the compiled loop, up to the next event, impulse edge or bar update
-                solver, setting = inner.kernel_setting()  # type: ignore[union-attr]
-                tau_ext = _external(ext_of, t)
+            if run:  # the fused loop, up to the next event, impulse edge or bar update
+                solver, setting = inner.loop_setting()  # type: ignore[union-attr]
+                tau_ext = external_torque(ext_of, t)
                 done, status = plant.run_link_side(
                     solver, run, tau_ext, setting, ratio, (log_x, log_u, log_tau_m, qbar_rows), i
                 )
-                plant.t = log_t[i + done - (status in (1, 2))]
+                stepped_last = status not in (LoopStatus.NON_FINITE, LoopStatus.DEFLECTION_LIMIT)
+                plant.t = log_t[i + done - (not stepped_last)]
                 if bar is not None:
                     bar.update(min(done, cycles - bar.n))
-                if status not in (1, 2):  # 3: the q̄ solve of cycle i + done failed; Python redoes it and reports
+                if stepped_last:  # QBAR_FAILED: cycle i + done failed its q̄ solve; it is redone cycle by cycle, which reports
                     i += done
-                    redo = status == 3
+                    redo = status == LoopStatus.QBAR_FAILED
                     continue
                 i += done - 1  # its step is redone below, where the plant reports what happened
                 tau_m, t = log_tau_m[i], log_t[i]
@@ -301,11 +163,11 @@ def simulate(
             bar.close()
     wall = time.perf_counter() - wall0
     log_t, log_x, log_u, log_tau_m, qbar_rows = (a[:samples] for a in (log_t, log_x, log_u, log_tau_m, qbar_rows))
-    log = _expand(robot, log_x, log_t, settings, ext_of)
+    log = expand_log(robot, log_x, log_t, settings, ext_of)
     log.update(u=log_u, tau_m=log_tau_m, qbar=qbar_rows)
     log_kp, log_kd = log.pop("kp"), log.pop("kd")
     b_seen = feedback.motor_inertia_scaled if feedback is not None else np.asarray(robot.motor_inertia)
-    H, V, V1 = _energies(robot, log_t, log, log_kp, b_seen)
+    H, V, V1 = log_energies(robot, log_t, log, log_kp, b_seen)
     meta = {
         "joint_names": list(robot.joint_names),
         "controller": repr(controller),
@@ -324,44 +186,6 @@ def simulate(
     return SimLog(t=log_t, **log, kp=log_kp, kd=log_kd, H=H, V=V, V1=V1, meta=meta)
 
 
-def _expand(robot, x, t, settings, ext_of) -> dict[str, FloatArray]:  # type: ignore[no-untyped-def]
-    """Split the logged states, and spread the settings (which change at events) over the samples."""
-    n = robot.nq
-    out = {"q": x[:, :n], "dq": x[:, n : 2 * n], "theta": x[:, 2 * n : 3 * n], "dtheta": x[:, 3 * n :]}
-    starts = [s[0] for s in settings if s[0] < len(t)] + [len(t)]
-    settings = settings[: len(starts) - 1]
-    counts = np.diff(starts)
-    for j, name in enumerate(("q_des", "sigma", "kp", "kd"), start=1):
-        out[name] = np.repeat(np.stack([s[j] for s in settings]), counts, axis=0)
-    tau_ext = np.zeros((len(t), n))
-    for a, b, vec in ext_of:
-        tau_ext[(t >= a - 1e-12) & (t < b - 1e-12)] += vec
-    out["tau_ext"] = tau_ext
-    tau = np.empty((len(t), n))
-    for rows in _sigma_groups(robot, out["sigma"]):
-        tau[rows] = robot.spring_bank().torque(out["theta"][rows] - out["q"][rows])
-    out["tau"] = tau
-    return out
-
-
-def _sigma_groups(robot, sigma_rows: FloatArray) -> Iterator[FloatArray]:  # type: ignore[no-untyped-def]
-    """The rows logged at each σ (it changes only at events), with the robot at that σ meanwhile."""
-    values, which = unique_rows(sigma_rows)
-    for k, sigma in enumerate(values):
-        with robot.at_sigma(sigma):
-            yield np.flatnonzero(which == k)
-
-
-def _apply(event: object, controller: Controller | TorqueFeedback, robot) -> None:  # type: ignore[no-untyped-def]
-    if isinstance(event, GainChange):
-        controller.set_gains(event.kp, event.kd)
-    elif isinstance(event, TargetChange):
-        controller.set_target(event.q_des)
-    elif isinstance(event, SigmaChange):
-        robot.sigma = event.sigma
-        controller.reset()
-
-
 FUSED_RUN = 1000
 """Most cycles per call of the compiled loop (the progress bar moves between calls)."""
 
@@ -369,13 +193,12 @@ FUSED_RUN = 1000
 def _fused_runs(plant, inner, period, viewer, realtime, log_t, cycles, timed, cuts):  # type: ignore[no-untyped-def]
     """For cycle i, how many cycles from i the compiled loop may run (0: this one in Python); None if never.
 
-    It runs (66) on a native robot with one plant step per control period and no viewer,
+    It runs (66) where the robot's backend fuses it, with one plant step per control period and no viewer,
     between the cycles where timed events apply and around the cycles an impulse edge
     falls in or next to (those take the Python path, which splits the plant step).
     """
-    kernel_setting = getattr(inner, "kernel_setting", None)
     if (
-        kernel_setting is None or kernel_setting() is None or plant.backend != "native"
+        not hasattr(inner, "loop_setting") or not plant.robot.engine.fuses_link_side
         or viewer is not None or realtime or abs(plant.dt - period) > 1e-12 * period
     ):
         return None
@@ -398,15 +221,6 @@ def _fused_runs(plant, inner, period, viewer, realtime, log_t, cycles, timed, cu
     return run
 
 
-def _external(ext_of, t: float) -> FloatArray | None:  # type: ignore[no-untyped-def]
-    """The external torque [N m] of the impulses acting at time t [s], or None."""
-    tau_ext = None
-    for a, b, vec in ext_of:
-        if a <= t + 1e-12 and t + 1e-12 < b:
-            tau_ext = vec if tau_ext is None else tau_ext + vec
-    return tau_ext
-
-
 def _advance(plant: Plant, tau_m: FloatArray, t: float, t_end: float, ext_of, cuts) -> None:  # type: ignore[no-untyped-def]
     """Integrate from t to t_end with τ_m held, in plant steps, split at impulse edges."""
     dt = plant.dt
@@ -420,30 +234,9 @@ def _advance(plant: Plant, tau_m: FloatArray, t: float, t_end: float, ext_of, cu
             if t + 1e-12 < c < t + h:
                 h = c - t
                 break
-        plant.step(tau_m, _external(ext_of, t), dt=None if h == dt else h)
+        plant.step(tau_m, external_torque(ext_of, t), dt=None if h == dt else h)
         t += h
     plant.t = t_end  # keep the control grid free of rounding drift
-
-
-def _energies(robot, t, log, kp, b_seen):  # type: ignore[no-untyped-def]
-    """H (39), V (28), V₁ (11) per sample, with the motor inertia the controller sees.
-
-    Samples are grouped by σ (it changes only at events) so each group uses its springs.
-    """
-    samples = len(t)
-    H, V, V1 = np.empty(samples), np.full(samples, np.nan), np.full(samples, np.nan)
-    for rows in _sigma_groups(robot, log["sigma"]):
-        s = State(0.0, log["q"][rows], log["dq"][rows], log["theta"][rows], log["dtheta"][rows])
-        H[rows] = h = plant_energy(robot, s, b_seen)
-        try:
-            V1[rows] = h + motor_pd_shaping(robot, s.theta, kp[rows], log["q_des"][rows])
-        except ConvergenceError:  # no θ_d holds q_d (a passive joint): V₁ stays NaN
-            pass
-        ok = ~np.isnan(log["qbar"][rows]).any(axis=1)
-        if ok.any():
-            r_ok = rows[ok]
-            V[r_ok] = h[ok] + link_side_shaping(robot, s.theta[ok], log["qbar"][r_ok], kp[r_ok], log["q_des"][r_ok])
-    return H, V, V1
 
 
 def _progress_bar(cycles: int, progress: bool | None):  # type: ignore[no-untyped-def]

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import VsaPinError
+from .exceptions import ViewerUnavailable, VsaPinError
 from .robot import VectorLike, VSARobot
 
 __all__ = ["GHOSTS", "Viewer", "ViewerUnavailable"]
@@ -44,10 +44,6 @@ GHOSTS: dict[str, tuple[float, float, float, float]] = {
 
 ROOT = "vsa_pin"
 REPLAY_REPETITIONS = 1_000_000  # the replay loops (three.js keeps the last pose only while looping)
-
-
-class ViewerUnavailable(VsaPinError):
-    """The viewer cannot start (meshcat missing, no server): simulations run without it."""
 
 
 def _meshcat():  # type: ignore[no-untyped-def]

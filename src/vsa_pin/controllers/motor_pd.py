@@ -6,13 +6,10 @@ import warnings
 
 import numpy as np
 
+from ..exceptions import GainBelowBoundWarning
 from .base import Controller, FloatArray, Measurements
 
 __all__ = ["GainBelowBoundWarning", "MotorPDController"]
-
-
-class GainBelowBoundWarning(UserWarning):
-    """K_P is below the lower bound above which the motor PD (65) is stable."""
 
 
 class MotorPDController(Controller):

@@ -39,7 +39,10 @@ using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
 
 namespace {
 
-constexpr double MAX_STEP = 0.5;  // [rad] largest Newton step on any joint (equilibrium.py)
+constexpr double MAX_STEP = 0.5;  // [rad] largest Newton step on any joint (backends/python.py)
+
+// why run_link_side stopped; exported as LOOP_STATUS, the names and values of backends.LoopStatus
+enum LoopStatus { DONE = 0, NON_FINITE = 1, DEFLECTION_LIMIT = 2, QBAR_FAILED = 3 };
 
 enum SpringKind { LINEAR = 0, PROGRESSIVE = 1, ANTAGONISTIC = 2, PASSIVE = 3, TABLE = 4 };
 
@@ -420,6 +423,16 @@ class Integrator {
 
   Array x_out() const { return copy_of(x); }
 
+  // xdot at x_ under tau_m / B and tau_ext (for Plant.dynamics and the tests)
+  Array rhs_py(const Array &x_, const Array &tm_b, py::object tau_ext) {
+    Array ext_arr;
+    bind(tm_b, tau_ext, ext_arr);
+    xs = Eigen::Map<const Vec>(in(x_, 4 * n, "x"), 4 * n);
+    rhs(xs, k5);
+    cached = false;  // k5 held the next sub-step's k1
+    return copy_of(k5);
+  }
+
   // `substeps` equal RK4 sub-steps of size h; returns the new state
   Array fixed(const Array &x_, const Array &tm_b, py::object tau_ext, double h, int substeps) {
     Array ext_arr;
@@ -519,8 +532,8 @@ class Integrator {
   // adaptive: from sub-step size h) and tau_ext held over the whole run. A cycle that would
   // change which springs are past `limit`, end in a non-finite state or fail the qbar solve
   // is left undone (its row is logged when it got as far as u) so that the caller redoes it
-  // on its own path, which reports it. Returns (cycles done, x, h, accepted, rejected, why
-  // it stopped: 0 all done, 1 non-finite, 2 deflection limit, 3 qbar solve).
+  // on its own path, which reports it. Returns (cycles done, x, h, accepted, rejected, the
+  // LoopStatus it stopped with).
   py::tuple run_link_side(QbarSolver &ctl, const Array &x0, int cycles, double period, py::object tau_ext,
                           const Array &q_des, const Array &kp, const Array &kd, double tol, int max_iter,
                           py::object ratio_, bool adaptive_, double h, int substeps, double atol, double rtol,
@@ -540,12 +553,12 @@ class Integrator {
     x = Eigen::Map<const Vec>(in(x0, 4 * n, "x"), 4 * n);
     Vec u(n), tmv(n), tm_b(n), x_prev(4 * n);
     tm = tm_b.data();
-    int accepted = 0, rejected = 0, status = 0, done = 0;
+    int accepted = 0, rejected = 0, status = DONE, done = 0;
     for (; done < cycles; ++done) {
       const py::ssize_t row = row0 + done;
       std::copy(x.data(), x.data() + 4 * n, X.mutable_data(row, 0));
       if (!ctl.link_side_core(x.data() + 2 * n, x.data() + 3 * n, qd, Kp, Kd, tol, max_iter, u.data())) {
-        status = 3;
+        status = QBAR_FAILED;
         break;
       }
       if (ratio) {  // (56): tau_m = B B_theta^-1 u + (I - B B_theta^-1) tau
@@ -565,11 +578,11 @@ class Integrator {
       if (adaptive_) h = adaptive_core(period, h, atol, rtol, acc, rej);
       else fixed_core(h, substeps);
       bool stop = !std::isfinite(x.squaredNorm());
-      if (stop) status = 1;
+      if (stop) status = NON_FINITE;
       for (int j = 0; j < n && !stop; ++j) {
         if ((std::abs(x[2 * n + j] - x[j]) > limit[j]) != over[j]) {
           stop = true;
-          status = 2;
+          status = DEFLECTION_LIMIT;
         }
       }
       if (stop) {  // undo: the caller redoes this cycle's step and reports what happened
@@ -589,6 +602,12 @@ class Integrator {
 PYBIND11_MODULE(_kernel, m) {
   m.doc() = "vsa_pin's compiled inner loops (q-bar Newton solve, (66), RK4 plant steps) on Pinocchio";
   m.attr("PINOCCHIO_VERSION") = vsa::pinocchio_version();
+  py::dict status;
+  status["DONE"] = static_cast<int>(DONE);
+  status["NON_FINITE"] = static_cast<int>(NON_FINITE);
+  status["DEFLECTION_LIMIT"] = static_cast<int>(DEFLECTION_LIMIT);
+  status["QBAR_FAILED"] = static_cast<int>(QBAR_FAILED);
+  m.attr("LOOP_STATUS") = status;
   py::class_<Robot, std::shared_ptr<Robot>>(m, "Robot")
       .def(py::init<>())
       .def("add_joint", &Robot::add_joint, py::arg("kind"), py::arg("axis"), py::arg("parent"),
@@ -618,8 +637,13 @@ PYBIND11_MODULE(_kernel, m) {
       .def_readonly("has_factor", &QbarSolver::have_factor);
   py::class_<Integrator>(m, "Integrator")
       .def(py::init<std::shared_ptr<Robot>>())
+      .def("rhs", &Integrator::rhs_py)
       .def("fixed", &Integrator::fixed)
       .def("adaptive", &Integrator::adaptive)
       .def("forget", &Integrator::forget)
-      .def("run_link_side", &Integrator::run_link_side);
+      .def("run_link_side", &Integrator::run_link_side, py::arg("solver"), py::arg("x0"), py::arg("cycles"),
+           py::arg("period"), py::arg("tau_ext"), py::arg("q_des"), py::arg("kp"), py::arg("kd"), py::arg("tol"),
+           py::arg("max_iter"), py::arg("ratio"), py::arg("adaptive"), py::arg("h"), py::arg("substeps"),
+           py::arg("atol"), py::arg("rtol"), py::arg("limit"), py::arg("over"), py::arg("x_log"), py::arg("u_log"),
+           py::arg("tau_m_log"), py::arg("qbar_log"), py::arg("row"));
 }

@@ -1,0 +1,127 @@
+"""The backend protocol: what every backend provides (see :mod:`vsa_pin.backends`)."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from enum import IntEnum
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["Backend", "Integrator", "LoopStatus", "QbarSolver"]
+
+FloatArray = NDArray[np.float64]
+
+
+class LoopStatus(IntEnum):
+    """Why a fused stretch of closed-loop cycles stopped; the compiled kernel uses the same names and values."""
+
+    DONE = 0
+    """Every cycle asked for ran."""
+    NON_FINITE = 1
+    """The last cycle's step would leave a non-finite state (logged, not stepped)."""
+    DEFLECTION_LIMIT = 2
+    """The last cycle's step would change which springs are past ``max_deflection`` (logged, not stepped)."""
+    QBAR_FAILED = 3
+    """The q̄ solve of the next cycle did not converge (its state is logged, nothing else)."""
+
+
+class QbarSolver(ABC):
+    """Globalised Newton on f_q(q) = g(q) − ψ(θ − q, σ) (61), keeping its last solution.
+
+    After a solve: ``q`` q̄ [rad], ``theta`` θ [rad], ``gravity`` g(q̄) [N m], ``stiffness``
+    K [N m/rad], ``factor`` the upper Cholesky factor of ∂g/∂q + K (62) (column-major, None
+    if the solve did not converge), ``iterations``, ``residual`` [N m]; ``solved`` and
+    ``has_factor`` say whether they are set.
+    """
+
+    q: FloatArray
+    theta: FloatArray
+    gravity: FloatArray
+    stiffness: FloatArray
+    factor: FloatArray | None
+    iterations: int
+    residual: float
+    solved: bool
+    has_factor: bool
+
+    @abstractmethod
+    def solve(self, theta: FloatArray, q0: FloatArray, tol: float, max_iter: int) -> tuple[int, float]:
+        """Newton from q0 [rad] at θ [rad] to max|f_q| ≤ tol [N m]; returns (iterations, residual)."""
+
+    @abstractmethod
+    def link_side(
+        self, theta: FloatArray, dtheta: FloatArray, q_des: FloatArray, kp: Any, kd: Any, tol: float, max_iter: int
+    ) -> tuple[FloatArray, int, float]:
+        """(66): u = g(q̄) − J_q̄ᵀ K_P (q̄ − q_d) − K_D θ̇ [N m], q̄ warm-started from the kept solution.
+
+        ``kp``, ``kd`` are :class:`~vsa_pin.controllers.Gain` s. Returns (u, iterations,
+        residual); u is NaN where the solve did not converge.
+        """
+
+    @abstractmethod
+    def forget(self) -> None:
+        """The next solve starts cold (σ changed, or a new run)."""
+
+
+class Integrator(ABC):
+    """RK4 sub-steps of x = (q, q̇, θ, θ̇) under τ_m B⁻¹ and τ_ext [N m] held (plant (53)–(55))."""
+
+    @abstractmethod
+    def rhs(self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None) -> FloatArray:
+        """ẋ at x for τ_m B⁻¹ [1/s²] and τ_ext [N m]."""
+
+    @abstractmethod
+    def fixed(self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None, h: float, substeps: int) -> FloatArray:
+        """``substeps`` equal RK4 sub-steps of h [s]; the new state."""
+
+    @abstractmethod
+    def adaptive(
+        self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None, dt: float, h: float, atol: float, rtol: float
+    ) -> tuple[FloatArray, float, int, int]:
+        """Error-controlled RK4 over dt [s] from sub-step size h [s]; (x, next h, accepted, rejected).
+
+        The embedded 3rd-order estimate through the first-same-as-last stage, k₁ of the
+        next call reused when its inputs are the same.
+        """
+
+    @abstractmethod
+    def forget(self) -> None:
+        """The next step computes a fresh k₁ (σ changed, or the state stopped being finite)."""
+
+
+class Backend(ABC):
+    """One robot's implementation of the hot loops.
+
+    Attributes:
+        name: ``"python"`` or ``"native"`` (the registry's key).
+        fuses_link_side: Whether :meth:`run_link_side` runs stretches of (66) cycles.
+    """
+
+    name: str = ""
+    fuses_link_side: bool = False
+
+    @abstractmethod
+    def springs_changed(self, bank: Any) -> None:
+        """The robot's springs are now ``bank`` (σ was set)."""
+
+    @abstractmethod
+    def qbar_solver(self, bank: Any = None) -> QbarSolver:
+        """A new solver of (61) at the robot's springs, or at those of ``bank`` (another σ)."""
+
+    @abstractmethod
+    def integrator(self) -> Integrator:
+        """A new integrator of the plant."""
+
+    @abstractmethod
+    def link_energies(self, q: FloatArray, dq: FloatArray | None) -> tuple[FloatArray | None, FloatArray]:
+        """Per row of q, q̇: link kinetic energy ½ q̇ᵀ M q̇ (None without q̇) and gravity potential V_g(q) [J]."""
+
+    def run_link_side(self, integrator: Integrator, solver: QbarSolver, **loop: Any) -> tuple[int, FloatArray, float, int, int, LoopStatus]:
+        """Up to ``cycles`` control periods of (66) in one call (only where :attr:`fuses_link_side`).
+
+        Returns (cycles done, x, h, accepted, rejected, :class:`LoopStatus`); see
+        :meth:`vsa_pin.Plant.run_link_side`.
+        """
+        raise NotImplementedError(f"the {self.name} backend runs (66) cycle by cycle")

@@ -1,0 +1,106 @@
+"""The compiled backend: the hot loops in ``vsa_pin._kernel`` (C++ on header-only Pinocchio).
+
+Each class here forwards to its kernel twin, which repeats the Python backend
+(:mod:`vsa_pin.backends.python`) operation for operation; the kernel is built for the
+robot, and checked against Pinocchio, by :func:`vsa_pin.native.build_kernel`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..exceptions import NativeUnavailable
+from ..native import INSTALL_HINT, build_kernel, load_kernel, set_springs
+from .base import Backend, Integrator, LoopStatus, QbarSolver
+from .python import PythonQbarSolver
+
+__all__ = ["CompiledBackend", "CompiledIntegrator", "CompiledQbarSolver"]
+
+FloatArray = NDArray[np.float64]
+
+
+class CompiledQbarSolver(QbarSolver):
+    """The kernel's Newton solver of (61) and (66) (``_kernel.QbarSolver``)."""
+
+    def __init__(self, kernel: Any) -> None:
+        self.raw = load_kernel().QbarSolver(kernel)
+
+    q = property(lambda self: self.raw.q)  # type: ignore[assignment]
+    theta = property(lambda self: self.raw.theta)  # type: ignore[assignment]
+    gravity = property(lambda self: self.raw.gravity)  # type: ignore[assignment]
+    stiffness = property(lambda self: self.raw.stiffness)  # type: ignore[assignment]
+    factor = property(lambda self: self.raw.factor)  # type: ignore[assignment]
+    iterations = property(lambda self: self.raw.iterations)  # type: ignore[assignment]
+    residual = property(lambda self: self.raw.residual)  # type: ignore[assignment]
+    solved = property(lambda self: self.raw.solved)  # type: ignore[assignment]
+    has_factor = property(lambda self: self.raw.has_factor)  # type: ignore[assignment]
+
+    def solve(self, theta: FloatArray, q0: FloatArray, tol: float, max_iter: int) -> tuple[int, float]:
+        return self.raw.solve(theta, q0, tol, max_iter)  # type: ignore[no-any-return]
+
+    def link_side(
+        self, theta: FloatArray, dtheta: FloatArray, q_des: FloatArray, kp: Any, kd: Any, tol: float, max_iter: int
+    ) -> tuple[FloatArray, int, float]:
+        return self.raw.link_side(theta, dtheta, q_des, kp.matrix, kd.matrix, tol, max_iter)  # type: ignore[no-any-return]
+
+    def forget(self) -> None:
+        self.raw.forget()
+
+
+class CompiledIntegrator(Integrator):
+    """The kernel's RK4 integrator of the plant (``_kernel.Integrator``)."""
+
+    def __init__(self, kernel: Any) -> None:
+        self.raw = load_kernel().Integrator(kernel)
+
+    def rhs(self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None) -> FloatArray:
+        return self.raw.rhs(x, tm_b, tau_ext)  # type: ignore[no-any-return]
+
+    def fixed(self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None, h: float, substeps: int) -> FloatArray:
+        return self.raw.fixed(x, tm_b, tau_ext, h, substeps)  # type: ignore[no-any-return]
+
+    def adaptive(
+        self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None, dt: float, h: float, atol: float, rtol: float
+    ) -> tuple[FloatArray, float, int, int]:
+        return self.raw.adaptive(x, tm_b, tau_ext, dt, h, atol, rtol)  # type: ignore[no-any-return]
+
+    def forget(self) -> None:
+        self.raw.forget()
+
+
+class CompiledBackend(Backend):
+    """The robot rebuilt in the compiled kernel; raises :class:`~vsa_pin.NativeUnavailable` if it cannot be."""
+
+    name = "native"
+    fuses_link_side = True
+
+    def __init__(self, robot: Any) -> None:
+        statuses = dict(load_kernel().LOOP_STATUS)
+        if statuses != {s.name: s.value for s in LoopStatus}:
+            raise NativeUnavailable(f"vsa_pin._kernel has other loop statuses ({statuses}); {INSTALL_HINT}")
+        self.robot = robot
+        self.kernel = build_kernel(robot)
+
+    def springs_changed(self, bank: Any) -> None:
+        set_springs(self.kernel, bank)
+
+    def qbar_solver(self, bank: Any = None) -> QbarSolver:
+        if bank is not None and bank is not self.robot.spring_bank():  # springs at another σ: the reference solver
+            return PythonQbarSolver(self.robot, bank)
+        return CompiledQbarSolver(self.kernel)
+
+    def integrator(self) -> CompiledIntegrator:
+        return CompiledIntegrator(self.kernel)
+
+    def link_energies(self, q: FloatArray, dq: FloatArray | None) -> tuple[FloatArray | None, FloatArray]:
+        q = np.ascontiguousarray(q, dtype=float)
+        kin, v_g = self.kernel.link_energies(q, q if dq is None else np.ascontiguousarray(dq, dtype=float))
+        return (None if dq is None else kin), v_g
+
+    def run_link_side(self, integrator: Integrator, solver: QbarSolver, **loop: Any) -> tuple[int, FloatArray, float, int, int, LoopStatus]:
+        raw: Any = integrator.raw  # type: ignore[attr-defined]
+        done, x, h, accepted, rejected, status = raw.run_link_side(solver=solver.raw, **loop)  # type: ignore[attr-defined]
+        return done, x, h, accepted, rejected, LoopStatus(status)

@@ -1,0 +1,250 @@
+"""The pure-Python backend: the readable reference of every hot loop, in NumPy and Pinocchio's bindings.
+
+The compiled backend (:mod:`vsa_pin.backends.compiled`) repeats these algorithms operation
+for operation; ``tests/test_native.py`` compares the two.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+from scipy.linalg import lapack
+
+from .base import Backend, Integrator, QbarSolver
+
+__all__ = ["MAX_STEP", "PythonBackend", "PythonIntegrator", "PythonQbarSolver"]
+
+FloatArray = NDArray[np.float64]
+
+MAX_STEP = 0.5  # [rad] largest Newton step on any joint (the kernel's MAX_STEP too)
+
+
+def _lu_solve(J: FloatArray, b: FloatArray) -> FloatArray | None:
+    """x with J x = b for a square J, by LU (the fallback where Cholesky fails)."""
+    _, _, x, info = lapack.dgesv(J, b)
+    return x if info == 0 else None
+
+
+class PythonQbarSolver(QbarSolver):
+    """Newton on (61) in NumPy: ∂f_q/∂q = ∂g/∂q + K(θ − q) (62), globalised by a bounded step
+    and backtracking on max|f_q|; g and ∂g/∂q from one Pinocchio call per iterate.
+
+    ``bank`` gives the springs (default: the robot's, followed when σ changes).
+    """
+
+    def __init__(self, robot: Any, bank: Any = None) -> None:
+        self.robot = robot
+        self._fixed_bank = bank
+        n = robot.nq
+        self.q = np.zeros(n)
+        self.theta = np.zeros(n)
+        self.gravity = np.zeros(n)
+        self.stiffness = np.zeros(n)
+        self.factor: FloatArray | None = None
+        self.iterations = 0
+        self.residual = math.nan
+        self.solved = False
+
+    @property
+    def has_factor(self) -> bool:  # type: ignore[override]
+        return self.factor is not None
+
+    def forget(self) -> None:
+        self.solved = False
+        self.factor = None
+
+    def solve(self, theta: FloatArray, q0: FloatArray, tol: float, max_iter: int) -> tuple[int, float]:
+        self._newton(theta, np.array(q0, dtype=float), tol, max_iter)
+        return self.iterations, self.residual
+
+    def link_side(
+        self, theta: FloatArray, dtheta: FloatArray, q_des: FloatArray, kp: Any, kd: Any, tol: float, max_iter: int
+    ) -> tuple[FloatArray, int, float]:
+        if not self.solved:
+            q = np.array(theta, dtype=float)
+        elif self.factor is not None:  # first-order prediction q̄ + J_q̄ (θ − θ_prev)
+            q = self.q + lapack.dpotrs(self.factor, self.stiffness * (theta - self.theta))[0]
+        else:
+            q = self.q.copy()
+        self._newton(theta, q, tol, max_iter)
+        if not self.residual <= tol or self.factor is None:
+            return np.full(self.robot.nq, np.nan), self.iterations, self.residual
+        e = self.q - q_des
+        u = self.gravity - self.stiffness * lapack.dpotrs(self.factor, kp @ e)[0] - kd @ dtheta
+        return u, self.iterations, self.residual
+
+    def _newton(self, theta: FloatArray, q: FloatArray, tol: float, n_max: int) -> None:
+        """Globalised Newton from q: the hot path of (66), few NumPy calls per iteration.
+
+        Cholesky runs on the transposed (Fortran-ordered) view of the symmetric C-ordered
+        matrix Pinocchio returns, so nothing is copied.
+        """
+        robot = self.robot
+        bank = robot.spring_bank() if self._fixed_bank is None else self._fixed_bank
+        model, data = robot.model, robot.data
+        gder = pin.computeGeneralizedGravityDerivatives
+        config = robot.configuration if robot.has_continuous_joints else None
+        evaluate = bank.evaluate if bank.single is None else bank.single.evaluate
+        posv = lapack.dposv
+        n1 = robot.nq + 1
+        G = gder(model, data, q if config is None else config(q))
+        tau, k = evaluate(theta - q)
+        F = data.g - tau
+        res = abs(F).max()
+        it = 0
+        while res > tol and it < n_max and res < math.inf:
+            G.ravel()[::n1] += k  # ∂²U/∂q² = ∂g/∂q + K (62); ravel is a view of the C-ordered G
+            _, dq, info = posv(G.T, F)
+            if info:
+                dq = _lu_solve(G, F)  # not positive definite here: (7) fails at q
+                if dq is None:
+                    break
+            if res > 1.0:  # far from q̄: bound the step
+                big = abs(dq).max()
+                if big > MAX_STEP:
+                    dq *= MAX_STEP / big
+            t = 1.0
+            while True:  # backtracking on max|f_q| (Armijo); the full step nearly always passes
+                q_new = q - dq if t == 1.0 else q - t * dq
+                G = gder(model, data, q_new if config is None else config(q_new))
+                tau, k = evaluate(theta - q_new)
+                F = data.g - tau
+                res_new = abs(F).max()
+                if res_new <= (1.0 - 1e-4 * t) * res or t < 1e-6:
+                    break
+                t *= 0.5
+            it += 1
+            q, res = q_new, res_new
+        self.q, self.theta, self.gravity, self.stiffness = q, np.array(theta, dtype=float), data.g.copy(), k
+        self.iterations, self.residual, self.solved = it, float(res), True
+        self.factor = None
+        if res <= tol:  # Cholesky factor of ∂g/∂q + K for J_q̄ and the warm start (G is overwritten)
+            G.ravel()[::n1] += k
+            c, info = lapack.dpotrf(G.T, overwrite_a=1, clean=0)
+            self.factor = c if info == 0 else None
+
+
+class PythonIntegrator(Integrator):
+    """RK4 of the plant in NumPy, ẋ from Pinocchio's ABA; follows the robot's springs."""
+
+    def __init__(self, robot: Any) -> None:
+        self.robot = robot
+        self._bank = None
+        self._f: Any = None
+        self._k1: tuple[FloatArray, FloatArray, FloatArray | None] | None = None
+
+    def _rhs(self) -> Any:
+        bank = self.robot.spring_bank()
+        if bank is not self._bank:  # σ changed: a new closure over the new springs
+            self._bank = bank
+            self._f = self._make_rhs(bank)
+            self._k1 = None
+        return self._f
+
+    def _make_rhs(self, bank: Any) -> Any:
+        """ẋ(x, τ_m B⁻¹, τ_ext) as a closure over locals: the hot loop of the simulator."""
+        r = self.robot
+        n = r.nq
+        model, data, aba, cat = r.model, r.data, pin.aba, np.concatenate
+        config = r.configuration if r.has_continuous_joints else None
+        torque = bank.torque
+        d_q, d_th, inv_b = np.asarray(r.link_damping), np.asarray(r.motor_damping), r.inverse_motor_inertia
+        n2, n3 = 2 * n, 3 * n
+
+        def rhs(x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None) -> FloatArray:
+            q, dq, th, dth = x[:n], x[n:n2], x[n2:n3], x[n3:]
+            tau = torque(th - q)
+            link = tau - d_q * dq if tau_ext is None else tau + tau_ext - d_q * dq
+            ddq = aba(model, data, q if config is None else config(q), dq, link)
+            return cat((dq, ddq, dth, tm_b - (tau + d_th * dth) * inv_b))
+
+        return rhs
+
+    def rhs(self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None) -> FloatArray:
+        return self._rhs()(x, tm_b, tau_ext)
+
+    def forget(self) -> None:
+        self._k1 = None
+
+    def fixed(self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None, h: float, substeps: int) -> FloatArray:
+        f = self._rhs()
+        h2, h6 = 0.5 * h, h / 6.0
+        for _ in range(substeps):
+            k1 = f(x, tm_b, tau_ext)
+            k2 = f(x + h2 * k1, tm_b, tau_ext)
+            k3 = f(x + h2 * k2, tm_b, tau_ext)
+            k4 = f(x + h * k3, tm_b, tau_ext)
+            x = x + h6 * (k1 + 2.0 * (k2 + k3) + k4)
+        self._k1 = None
+        return x
+
+    def adaptive(
+        self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None, dt: float, h_ctl: float, atol: float, rtol: float
+    ) -> tuple[FloatArray, float, int, int]:
+        f = self._rhs()
+        cached = self._k1
+        if (
+            cached is not None
+            and np.array_equal(cached[1], tm_b)
+            and (cached[2] is tau_ext or (tau_ext is not None and cached[2] is not None and np.array_equal(cached[2], tau_ext)))
+        ):
+            k1 = cached[0]
+        else:
+            k1 = f(x, tm_b, tau_ext)
+        accepted = rejected = 0
+        left = dt
+        while left > 0.0:
+            m = math.ceil(left / h_ctl - 1e-9)
+            h = left / m  # equal sub-steps over what is left of the step
+            k2 = f(x + (0.5 * h) * k1, tm_b, tau_ext)
+            k3 = f(x + (0.5 * h) * k2, tm_b, tau_ext)
+            k4 = f(x + h * k3, tm_b, tau_ext)
+            x_new = x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+            k5 = f(x_new, tm_b, tau_ext)
+            err = float(np.max(np.abs(k4 - k5) / (atol + rtol * np.abs(x_new)))) * (h / 6.0)
+            if not math.isfinite(err):
+                self._k1 = None
+                return x_new, h_ctl, accepted, rejected  # the caller reports the non-finite state
+            # 3rd-order estimate: error ∝ h⁴; aim at half the tolerance, change h by ≤ ×5
+            h_ctl = h * min(5.0, max(0.2, 0.9 * (0.5 / max(err, 1e-12)) ** 0.25))
+            if err <= 1.0:
+                x, k1 = x_new, k5
+                left -= h
+                accepted += 1
+                if m == 1:
+                    break
+            else:
+                rejected += 1
+        self._k1 = (k1, tm_b, tau_ext)
+        return x, h_ctl, accepted, rejected
+
+
+class PythonBackend(Backend):
+    """The reference backend: every algorithm in NumPy over Pinocchio's Python bindings."""
+
+    name = "python"
+
+    def __init__(self, robot: Any) -> None:
+        self.robot = robot
+
+    def springs_changed(self, bank: Any) -> None:
+        """Nothing to reload: the solvers and integrators read ``robot.spring_bank()``."""
+
+    def qbar_solver(self, bank: Any = None) -> PythonQbarSolver:
+        return PythonQbarSolver(self.robot, bank)
+
+    def integrator(self) -> PythonIntegrator:
+        return PythonIntegrator(self.robot)
+
+    def link_energies(self, q: FloatArray, dq: FloatArray | None) -> tuple[FloatArray | None, FloatArray]:
+        r = self.robot
+        model, data, config = r.model, r.data, r.configuration
+        v_g = np.array([pin.computePotentialEnergy(model, data, config(qi)) for qi in q])
+        if dq is None:
+            return None, v_g
+        kin = np.array([pin.computeKineticEnergy(model, data, config(qi), vi) for qi, vi in zip(q, dq)])
+        return kin, v_g

@@ -1,0 +1,106 @@
+"""What happens during a run, and when: pushes, gain, target and σ changes.
+
+Times are seconds from the start of the run (the clock of :func:`~vsa_pin.simulate`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .exceptions import VsaPinError
+
+__all__ = ["Event", "GainChange", "Impulse", "SigmaChange", "TargetChange", "apply_event", "external_torque", "sort_events"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Impulse:
+    """An external torque on the links, held over [t0, t1) [s]: a push by a person.
+
+    ``torque`` [N m] is a scalar for ``joint`` (a name), or a per-joint vector/mapping
+    when ``joint`` is None.
+    """
+
+    t0: float
+    t1: float
+    torque: float | Sequence[float] | Mapping[str, float]
+    joint: str | None = None
+
+    def vector(self, robot) -> FloatArray:  # type: ignore[no-untyped-def]
+        """The external torque as a per-joint vector [N m]."""
+        if self.joint is None:
+            return robot.vector(self.torque, "torque")
+        return robot.vector({self.joint: float(self.torque)}, "torque", fill=0.0)  # type: ignore[arg-type]
+
+
+@dataclass(frozen=True)
+class GainChange:
+    """Set K_P [N m/rad] and/or K_D [N m s/rad] at time ``t`` [s]."""
+
+    t: float
+    kp: Any = None
+    kd: Any = None
+
+
+@dataclass(frozen=True)
+class TargetChange:
+    """Set q_d [rad] at time ``t`` [s]."""
+
+    t: float
+    q_des: Any
+
+
+@dataclass(frozen=True)
+class SigmaChange:
+    """Set the stiffness adjusters σ [rad] at time ``t`` [s]."""
+
+    t: float
+    sigma: Any
+
+
+Event = Impulse | GainChange | TargetChange | SigmaChange
+"""Any event :func:`~vsa_pin.simulate` takes."""
+
+
+def sort_events(events: Iterable[object]) -> tuple[list[object], list[Impulse]]:
+    """The timed events in time order, and the impulses; an unknown event is refused."""
+    timed, impulses = [], []
+    for ev in events:
+        if isinstance(ev, Impulse):
+            if not ev.t1 > ev.t0:
+                raise VsaPinError(f"impulse needs t1 > t0 (got {ev.t0}, {ev.t1})")
+            impulses.append(ev)
+        elif isinstance(ev, (GainChange, TargetChange, SigmaChange)):
+            timed.append(ev)
+        else:
+            raise VsaPinError(
+                f"unknown event {ev!r}; events are: GainChange, Impulse, SigmaChange, TargetChange"
+            )
+    timed.sort(key=lambda e: e.t)  # type: ignore[attr-defined]
+    return timed, impulses
+
+
+def apply_event(event: object, controller: Any, robot: Any) -> None:
+    """Apply a timed event to the controller (gains, target) or the robot (σ)."""
+    if isinstance(event, GainChange):
+        controller.set_gains(event.kp, event.kd)
+    elif isinstance(event, TargetChange):
+        controller.set_target(event.q_des)
+    elif isinstance(event, SigmaChange):
+        robot.sigma = event.sigma
+        controller.reset()
+
+
+def external_torque(ext_of: Sequence[tuple[float, float, FloatArray]], t: float) -> FloatArray | None:
+    """The external torque [N m] of the impulses acting at time t [s], or None."""
+    tau_ext = None
+    for a, b, vec in ext_of:
+        if a <= t + 1e-12 and t + 1e-12 < b:
+            tau_ext = vec if tau_ext is None else tau_ext + vec
+    return tau_ext

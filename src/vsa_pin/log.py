@@ -1,0 +1,160 @@
+"""What a run recorded: :class:`SimLog`, its file format, and the energies of its samples."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .energy import link_side_shaping, motor_pd_shaping, plant_energy, unique_rows
+from .exceptions import ConvergenceError, VsaPinError
+from .plant import State
+
+__all__ = ["ENERGY_ARRAYS", "LOG_ARRAYS", "SimLog", "expand_log", "log_energies", "sigma_groups"]
+
+FloatArray = NDArray[np.float64]
+
+
+LOG_ARRAYS = ("t", "q", "dq", "theta", "dtheta", "u", "tau_m", "tau", "tau_ext", "qbar", "q_des", "sigma", "kp", "kd")
+ENERGY_ARRAYS = ("H", "V", "V1")
+
+
+@dataclass
+class SimLog:
+    """What a run did, sampled at every control cycle (and at the end).
+
+    Arrays (first axis: samples): ``t`` [s]; ``q, dq, theta, dtheta`` the state; ``u`` the
+    controller's command [N m]; ``tau_m`` the motor torque applied [N m] (u itself unless a
+    torque loop (56) is used); ``tau`` the spring torque ψ(θ − q) [N m]; ``tau_ext`` [N m];
+    ``qbar`` q̄(θ) [rad]; ``q_des`` [rad]; ``sigma`` [rad]; ``kp``, ``kd`` gain matrices; energies ``H``
+    (39), ``V`` (28) and ``V1`` (11) [J] (computed with the motor inertia the controller
+    sees: B_θ under a torque loop).
+    """
+
+    t: FloatArray
+    q: FloatArray
+    dq: FloatArray
+    theta: FloatArray
+    dtheta: FloatArray
+    u: FloatArray
+    tau_m: FloatArray
+    tau: FloatArray
+    tau_ext: FloatArray
+    qbar: FloatArray
+    q_des: FloatArray
+    sigma: FloatArray
+    kp: FloatArray
+    kd: FloatArray
+    H: FloatArray
+    V: FloatArray
+    V1: FloatArray
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """The joints, in the order of the columns."""
+        return tuple(self.meta.get("joint_names", ()))
+
+    def save(self, path: str | Path) -> Path:
+        """Write the log as a compressed ``.npz`` (arrays by name, ``meta`` as JSON)."""
+        path = Path(path)
+        arrays = {name: getattr(self, name) for name in LOG_ARRAYS + ENERGY_ARRAYS}
+        np.savez_compressed(path, meta=np.array(json.dumps(self.meta)), **arrays)
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> SimLog:
+        """Read a log written by :meth:`save`."""
+        try:
+            with np.load(Path(path), allow_pickle=False) as data:
+                arrays = {name: data[name] for name in LOG_ARRAYS + ENERGY_ARRAYS}
+                meta = json.loads(str(data["meta"]))
+        except (OSError, KeyError, ValueError) as e:
+            raise VsaPinError(f"{path}: not a vsa_pin log ({e})") from None
+        return cls(**arrays, meta=meta)
+
+    def plot(self, path: str | Path | None = None, **options: Any):  # type: ignore[no-untyped-def]
+        """Plot the run (matplotlib); saved as PNG when ``path`` is given. See :func:`vsa_pin.plotting.plot_log`."""
+        from .plotting import plot_log
+
+        return plot_log(self, path, **options)
+
+    def to_html(self, path: str | Path, robot: Any = None, fps: float = 30.0) -> Path:
+        """Write a self-contained HTML replay of the run (meshcat animation; no server, no network).
+
+        ``robot`` defaults to the one loaded from the spec file the run used.
+        """
+        from .viewer import Viewer
+
+        if robot is None:
+            spec = self.meta.get("spec_file")
+            if not spec or not Path(spec).is_file():
+                raise VsaPinError("to_html needs the robot: pass robot=..., the run's spec file is not known")
+            from .robot import load_robot
+
+            robot = load_robot(spec)
+        with Viewer(robot, quiet=True) as viewer:
+            viewer.record(self, path, fps=fps)
+        return Path(path)
+
+    def final_error(self) -> float:
+        """max |q − q_d| [rad] at the last sample."""
+        return float(np.max(np.abs(self.q[-1] - self.q_des[-1])))
+
+
+def expand_log(
+    robot: Any, x: FloatArray, t: FloatArray, settings: Sequence[tuple[Any, ...]], ext_of: Sequence[tuple[float, float, FloatArray]]
+) -> dict[str, FloatArray]:
+    """Split the logged states, and spread the settings (which change at events) over the samples."""
+    n = robot.nq
+    out = {"q": x[:, :n], "dq": x[:, n : 2 * n], "theta": x[:, 2 * n : 3 * n], "dtheta": x[:, 3 * n :]}
+    starts = [s[0] for s in settings if s[0] < len(t)] + [len(t)]
+    settings = settings[: len(starts) - 1]
+    counts = np.diff(starts)
+    for j, name in enumerate(("q_des", "sigma", "kp", "kd"), start=1):
+        out[name] = np.repeat(np.stack([s[j] for s in settings]), counts, axis=0)
+    tau_ext = np.zeros((len(t), n))
+    for a, b, vec in ext_of:
+        tau_ext[(t >= a - 1e-12) & (t < b - 1e-12)] += vec
+    out["tau_ext"] = tau_ext
+    tau = np.empty((len(t), n))
+    for rows in sigma_groups(robot, out["sigma"]):
+        tau[rows] = robot.spring_bank().torque(out["theta"][rows] - out["q"][rows])
+    out["tau"] = tau
+    return out
+
+
+def sigma_groups(robot: Any, sigma_rows: FloatArray) -> Iterator[FloatArray]:
+    """The rows logged at each σ (it changes only at events), with the robot at that σ meanwhile."""
+    values, which = unique_rows(sigma_rows)
+    for k, sigma in enumerate(values):
+        with robot.at_sigma(sigma):
+            yield np.flatnonzero(which == k)
+
+
+def log_energies(
+    robot: Any, t: FloatArray, log: dict[str, FloatArray], kp: FloatArray, b_seen: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """H (39), V (28), V₁ (11) per sample, with the motor inertia the controller sees.
+
+    Samples are grouped by σ (it changes only at events) so each group uses its springs.
+    """
+    samples = len(t)
+    H, V, V1 = np.empty(samples), np.full(samples, np.nan), np.full(samples, np.nan)
+    for rows in sigma_groups(robot, log["sigma"]):
+        s = State(0.0, log["q"][rows], log["dq"][rows], log["theta"][rows], log["dtheta"][rows])
+        H[rows] = h = plant_energy(robot, s, b_seen)
+        try:
+            V1[rows] = h + motor_pd_shaping(robot, s.theta, kp[rows], log["q_des"][rows])
+        except ConvergenceError:  # no θ_d holds q_d (a passive joint): V₁ stays NaN
+            pass
+        ok = ~np.isnan(log["qbar"][rows]).any(axis=1)
+        if ok.any():
+            r_ok = rows[ok]
+            V[r_ok] = h[ok] + link_side_shaping(robot, s.theta[ok], log["qbar"][r_ok], kp[r_ok], log["q_des"][r_ok])
+    return H, V, V1

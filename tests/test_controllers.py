@@ -14,6 +14,8 @@ from vsa_pin.plant import State
 
 from .helpers import MGL, ROBOTS, pendulum
 
+pytestmark = pytest.mark.usefixtures("backend")  # each test runs on both backends
+
 UP = np.pi  # the pendulum upright: gravity pulls away from it
 
 

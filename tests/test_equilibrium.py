@@ -11,6 +11,8 @@ from vsa_pin import ConvergenceError, qbar_jacobian, solve_qbar
 
 from .helpers import MGL, pendulum, random_configurations
 
+pytestmark = pytest.mark.usefixtures("backend")  # each test runs on both backends
+
 
 @pytest.mark.parametrize("method", ["newton", "fixed_point"])
 def test_pendulum_qbar_matches_scalar_root(method):

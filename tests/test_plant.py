@@ -14,6 +14,8 @@ from vsa_pin.plant import DeflectionLimitError, DeflectionLimitWarning
 
 from .helpers import MGL, ROBOTS, pendulum
 
+pytestmark = pytest.mark.usefixtures("backend")  # each test runs on both backends
+
 Q0 = np.array([0.0, 0.3, 0.0, -1.5, 0.0, 1.8, 0.8])
 KICK = np.array([0.1, -0.1, 0.1, -0.1, 0.1, -0.1, 0.1])
 

@@ -11,6 +11,8 @@ from vsa_pin import controllers as C
 
 from .helpers import DATA, MGL, pendulum
 
+pytestmark = pytest.mark.usefixtures("backend")  # each test runs on both backends
+
 Q = np.array([0.0, 0.3, 0.0, -1.5, 0.0, 1.8, 0.8])
 
 

@@ -29,6 +29,7 @@ def test_demo_headless(tmp_path):
     p = run("demo", "--no-view", "--duration", "0.6", "--out", str(tmp_path / "demo"))
     assert p.returncode == 0, p.stderr
     assert "summary: final |q - q_d| = " in p.stdout and "µs (median)" in p.stdout
+    assert "backend: native (compiled kernel)" in p.stdout or "backend: python (" in p.stdout
     assert (tmp_path / "demo" / "demo.png").read_bytes()[:4] == b"\x89PNG"
     assert "vsaPinCommands" in (tmp_path / "demo" / "demo.html").read_text()
 
@@ -96,3 +97,52 @@ def test_help_shows_units():
     for cmd, unit in (("simulate", "[N m/rad]"), ("demo", "[s]"), ("check", "N m/rad"), ("init", "[N m/rad]")):
         p = run(cmd, "--help")
         assert p.returncode == 0 and unit in p.stdout, cmd
+
+
+def test_shipped_names_in_python_and_cli():
+    """A shipped arm's name loads in Python as on the command line; an unknown one lists the shipped arms."""
+    assert vsa_pin.load_robot("vsa_arm2").joint_names == vsa_pin.load_robot(ROBOTS / "vsa_arm2.yaml").joint_names
+    try:
+        vsa_pin.load_robot("no_such_arm")
+    except vsa_pin.UnknownNameError as e:
+        assert str(e).startswith("unknown shipped arm 'no_such_arm'; shipped arms are: ") and "panda" in e.valid
+    else:
+        raise AssertionError("an unknown arm name loaded")
+
+
+def test_init_to_stdout_works_from_any_folder(tmp_path):
+    """A spec printed by `init` and saved in another folder loads there: its URDF path is absolute."""
+    p = run("init", str(ROBOTS / "vsa_arm2.urdf"), cwd=ROBOTS)
+    assert p.returncode == 0, p.stderr
+    (tmp_path / "sub").mkdir()
+    spec = tmp_path / "sub" / "spec.yaml"
+    spec.write_text(p.stdout)
+    assert f"urdf: {(ROBOTS / 'vsa_arm2.urdf').resolve()}" in p.stdout
+    assert vsa_pin.load_robot(spec).nq == 2
+
+
+def test_degenerate_limits_are_flagged(tmp_path):
+    """A joint with lower = upper and effort 0: `init` writes a WARNING comment and says so; `check` warns."""
+    urdf = (ROBOTS / "pendulum.urdf").read_text()
+    import re
+
+    urdf = re.sub(r"<limit[^>]*/>", "", urdf).replace(
+        'type="continuous">', 'type="revolute">\n    <limit lower="0.5" upper="0.5" effort="0" velocity="1"/>'
+    )
+    path = tmp_path / "flat.urdf"
+    path.write_text(urdf)
+    p = run("init", str(path), "-o", str(tmp_path / "flat.yaml"))
+    assert p.returncode == 0, p.stderr
+    assert "warning: joint 'hinge': the URDF's range [0.5, 0.5] has no width and effort limit is 0" in p.stderr
+    assert "# WARNING: joint 'hinge'" in (tmp_path / "flat.yaml").read_text()
+    c = run("check", str(tmp_path / "flat.yaml"))
+    assert "warning: joint 'hinge': its URDF range [0.5, 0.5] has no width" in c.stderr
+
+
+def test_missing_output_folder_is_refused_before_the_run(tmp_path):
+    """`simulate --out nodir/run.npz` fails at once, before simulating, naming the folder."""
+    p = run("simulate", "vsa_arm2", "--controller", "link-side", "--duration", "100", "--no-view",
+            "--out", str(tmp_path / "nodir" / "run.npz"), timeout=60)
+    assert p.returncode == 1 and "Traceback" not in p.stderr
+    assert f"the folder {tmp_path / 'nodir'} does not exist" in p.stderr
+    assert "simulated" not in p.stdout

@@ -12,10 +12,15 @@ import time
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .exceptions import VsaPinError
+
+if TYPE_CHECKING:
+    from .log import SimLog
+    from .robot import VSARobot
 
 __all__ = ["main"]
 
@@ -24,12 +29,9 @@ CONTROLLERS = {"motor-pd": "MotorPDController", "link-side": "LinkSideController
 
 def _spec_path(value: str) -> Path:
     """A spec file path, or the name of a shipped arm (``panda``)."""
-    p = Path(value)
-    if p.suffix in {".yaml", ".yml"} or p.exists() or "/" in value:
-        return p
-    from . import robots
+    from .robots import resolve
 
-    return robots.path(value)
+    return resolve(value)
 
 
 def _vector(robot, text: str | None, name: str, default):  # type: ignore[no-untyped-def]
@@ -97,10 +99,17 @@ def _run(args: argparse.Namespace, robot, controller, q0, events, duration) -> o
     return log
 
 
-def _outputs(log, robot, npz: Path | None, png: Path | None, html: Path | None) -> None:  # type: ignore[no-untyped-def]
-    for target in (npz, png, html):
+def _check_outputs(*targets: Path | None) -> None:
+    """Refuse, before anything runs, an output whose folder does not exist."""
+    for target in targets:
         if target is not None and not target.parent.exists():
             raise VsaPinError(f"{target}: the folder {target.parent} does not exist")
+
+
+def _outputs(log: SimLog, robot: VSARobot, npz: Path | None, png: Path | None, html: Path | None) -> int:
+    """Write what was asked; 1 when one of them could not be written (said on stderr), else 0."""
+    _check_outputs(npz, png, html)
+    status = 0
     if npz is not None:
         log.save(npz)
         print(f"log:    {npz}")
@@ -113,6 +122,15 @@ def _outputs(log, robot, npz: Path | None, png: Path | None, html: Path | None) 
             print(f"replay: {html} (opens offline in a browser)")
         except VsaPinError as e:
             print(f"replay: not written: {e}", file=sys.stderr)
+            status = 1
+    return status
+
+
+def _backend_line(robot: VSARobot) -> str:
+    """Which backend runs, and why not the compiled kernel where it is not."""
+    if robot.native_reason:
+        return f"{robot.backend} ({robot.native_reason})"
+    return f"{robot.backend} (compiled kernel)"
 
 
 # ---------------------------------------------------------------------- commands
@@ -128,24 +146,23 @@ def cmd_demo(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     rep = robot.check_conditions()
     print(f"{robot.spec.name or args.arm}: {robot.nq} elastic joints; conditions (7), (8) {'hold' if rep.ok else 'FAIL'}")
+    print(f"backend: {_backend_line(robot)}")
     ctrl = C.LinkSideController(robot, kp=200.0, kd=5.0, q_des=q_des)
     d = args.duration
     push = np.where(np.arange(robot.nq) % 2, -1.0, 1.0) * np.maximum(2.0, 0.1 * np.abs(robot.gravity(q_des)).max())
     events = [GainChange(0.5 * d, kp=20.0), Impulse(0.2 * d, 0.2 * d + 0.05, push), Impulse(0.7 * d, 0.7 * d + 0.05, -push)]
     print(f"link-side controller (66): K_P = 200 N m/rad, then 20 at t = {0.5 * d:g} s; pushes at {0.2 * d:g} s and {0.7 * d:g} s")
     args.realtime = args.realtime or not (args.no_view or args.fast)  # a person is watching: real speed
-    t0 = time.perf_counter()
     log = _run(args, robot, ctrl, q_des, events, d)
-    wall = time.perf_counter() - t0
-    _outputs(log, robot, None, out / "demo.png", None if args.no_html else out / "demo.html")
+    status = _outputs(log, robot, None, out / "demo.png", None if args.no_html else out / "demo.html")
     steps = np.array(_control_step_us(robot, ctrl, log))
     print(
         f"summary: final |q - q_d| = {log.final_error():.2e} rad; last q̄: residual "
         f"{ctrl.last.residual if ctrl.last else float('nan'):.1e} N m after "
         f"{ctrl.last.iterations if ctrl.last else 0} Newton iteration(s); "
-        f"control step {np.median(steps):.1f} µs (median); simulated {d:g} s in {wall:.1f} s"
+        f"control step {np.median(steps):.1f} µs (median); simulated {d:g} s in {log.meta['wall_time']:.1f} s"
     )
-    return 0
+    return status
 
 
 def _control_step_us(robot, ctrl, log) -> list[float]:  # type: ignore[no-untyped-def]
@@ -181,16 +198,15 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.torque_feedback is not None:
         ctrl = C.TorqueFeedback(ctrl, _vector(robot, args.torque_feedback, "motor_inertia_scaled", None))
     events = [_impulse(robot, text) for text in args.impulse or []]
-    t0 = time.perf_counter()
+    _check_outputs(args.out, args.plot, args.html)
     log = _run(args, robot, ctrl, q0, events, args.duration)
     print(
         f"{args.controller} {getattr(ctrl, 'equation', '')}: simulated {args.duration:g} s at {args.control_rate:g} Hz "
-        f"in {time.perf_counter() - t0:.1f} s; final |q - q_d| = {log.final_error():.2e} rad"
+        f"in {log.meta['wall_time']:.1f} s ({_backend_line(robot)}); final |q - q_d| = {log.final_error():.2e} rad"
     )
     for e in log.meta["plant_events"][:5]:
         print(f"event: {e}")
-    _outputs(log, robot, args.out, args.plot, args.html)
-    return 0
+    return _outputs(log, robot, args.out, args.plot, args.html)
 
 
 def cmd_check(args: argparse.Namespace) -> int:
@@ -199,6 +215,12 @@ def cmd_check(args: argparse.Namespace) -> int:
 
     robot = load_robot(_spec_path(args.spec))
     print(f"{args.spec}: {robot.nq} elastic joints ({', '.join(robot.joint_names)})")
+    for name, lo, hi in zip(robot.joint_names, robot.lower_limit, robot.upper_limit):
+        if hi <= lo:
+            print(
+                f"warning: joint '{name}': its URDF range [{lo:g}, {hi:g}] has no width; "
+                "the conditions were checked at that one position only", file=sys.stderr,
+            )
     rep = robot.check_conditions(samples=args.samples)
     print(rep)
     return 0 if rep.ok else 1
@@ -208,7 +230,11 @@ def cmd_init(args: argparse.Namespace) -> int:
     """`vsa-pin init`: a commented starting spec, to stdout or a new file."""
     from .spec_template import spec_text
 
-    text = spec_text(args.urdf, spring=args.spring, stiffness=args.stiffness, output=args.output)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", UserWarning)
+        text = spec_text(args.urdf, spring=args.spring, stiffness=args.stiffness, output=args.output)
+    for w in caught:
+        print(f"warning: {w.message}", file=sys.stderr)
     if args.output is None:
         sys.stdout.write(text)
         return 0

@@ -306,8 +306,11 @@ class VSASpec:
 
 
 def load_spec(path: str | Path) -> VSASpec:
-    """Read a spec file (YAML) and validate it; relative paths in it are relative to its folder."""
-    path = Path(path)
+    """Read a spec file (YAML), or a shipped arm's by name (``"panda"``, :mod:`vsa_pin.robots`),
+    and validate it; relative paths in it are relative to its folder."""
+    from .robots import resolve
+
+    path = resolve(path)
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 
 from .exceptions import UrdfError
@@ -24,6 +25,17 @@ def _read(urdf_file: Path, source: str):  # type: ignore[no-untyped-def]
         raise UrdfError(source, f"yourdfpy cannot read it: {e}") from None
 
 
+def _degenerate(kind: str, limit: object, effort: float) -> list[str]:
+    """What is degenerate in a joint's URDF limits: a range of zero width, an effort of 0."""
+    out = []
+    lower, upper = getattr(limit, "lower", None), getattr(limit, "upper", None)
+    if kind != "continuous" and lower is not None and upper is not None and upper <= lower:
+        out.append(f"range [{lower:g}, {upper:g}] has no width")
+    if effort <= 0:
+        out.append("effort limit is 0 (the spring stiffness defaults to 100)")
+    return out
+
+
 def spec_text(urdf: str, spring: str = "linear", stiffness: float | None = None, output: str | os.PathLike | None = None) -> str:
     """YAML text of a starting spec: every movable joint with a spring sized from its effort limit.
 
@@ -32,19 +44,26 @@ def spec_text(urdf: str, spring: str = "linear", stiffness: float | None = None,
         spring: ``"linear"`` or ``"progressive"``.
         stiffness: One stiffness [N m/rad] for every joint; default effort / 0.1 rad per joint.
         output: Where the spec will be written (the URDF path is made relative to it);
-            default: the current folder.
+            default: standard output, whose file is not known: the URDF path is then
+            absolute, so the spec works wherever it is saved.
+
+    A joint whose URDF limits are degenerate (lower = upper, or effort 0) gets a
+    ``# WARNING`` comment, and a :class:`UserWarning` says so.
     """
     desc = resolve_urdf(urdf, Path.cwd())
     model = _read(desc.urdf_path, urdf)
     if urdf.startswith(ERD_PREFIX):
         urdf_ref = urdf
     else:
-        base = Path(output).resolve().parent if output is not None else Path.cwd()
-        urdf_ref = os.path.relpath(desc.urdf_path, base)
+        if output is not None:
+            urdf_ref = os.path.relpath(desc.urdf_path, Path(output).resolve().parent)
+        else:
+            urdf_ref = str(Path(desc.urdf_path).resolve())
     lines = [
         f"# VSA spec for {model.robot.name}, written by `vsa-pin init` from {urdf}.",
         "# Units: rad, N m, N m/rad, kg m^2 (prismatic joints: m, N, N/m, kg). Reference: docs/spec.md.",
         "# Next: set real values, then run `vsa-pin check THIS_FILE` (can the springs hold the arm?).",
+        *(["# The URDF path is absolute: this spec was printed, not written to a known file."] if output is None and not urdf.startswith(ERD_PREFIX) else []),
         f"urdf: {urdf_ref}",
         f"name: {model.robot.name}-vsa",
     ]
@@ -76,6 +95,11 @@ def spec_text(urdf: str, spring: str = "linear", stiffness: float | None = None,
         unit = "N/m" if joint.type == "prismatic" else "N m/rad"
         rng = "continuous" if joint.type == "continuous" or lim is None or lim.lower is None else f"[{lim.lower:g}, {lim.upper:g}]"
         lines.append(f"  {name}:  # {joint.type}, range {rng}, effort {effort:g}")
+        problems = _degenerate(joint.type, lim, effort)
+        if problems:
+            text = f"joint '{name}': the URDF's {' and '.join(problems)}; set real values"
+            lines.append(f"    # WARNING: {text}")
+            warnings.warn(text, UserWarning, stacklevel=2)
         if spring == "progressive":
             lines.append(
                 f"    spring: {{type: progressive, stiffness_min: {0.25 * k:.6g}, stiffness_max: {k:.6g}, deflection_scale: 0.05}}  # [{unit}]"

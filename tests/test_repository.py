@@ -109,3 +109,14 @@ def test_arm_examples_run(tmp_path):
         assert p.returncode == 0, p.stderr[-2000:]
         assert "conditions (7), (8) hold" in p.stdout, arm
         assert (tmp_path / f"{arm}.png").read_bytes()[:4] == b"\x89PNG", arm
+
+
+def test_mypy_finds_no_error_in_src():
+    """mypy type-checks src/ with no error (and no blanket ignore of untyped functions)."""
+    import subprocess
+    import sys
+
+    src = ROOT / "src" / "vsa_pin"
+    assert not [p for p in src.rglob("*.py") if "ignore[no-untyped-def]" in p.read_text()]
+    p = subprocess.run([sys.executable, "-m", "mypy", str(src)], capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert p.returncode == 0, p.stdout + p.stderr

@@ -7,6 +7,8 @@ flexible-joint :class:`Plant`; the controllers (65), (66), (67) and the torque l
 :mod:`vsa_pin.energy`; the browser view :class:`Viewer` (optional, meshcat).
 """
 
+from typing import Any
+
 from . import backends, controllers, energy
 from .conditions import ConditionReport, JointCondition, check_conditions
 from .equilibrium import QbarResult, qbar_jacobian, solve_qbar
@@ -34,7 +36,7 @@ from .spec import JointSpec, VSASpec, load_spec
 __version__ = "0.1.0"
 
 
-def __getattr__(name: str):  # type: ignore[no-untyped-def]
+def __getattr__(name: str) -> Any:
     """The viewer is optional (meshcat): imported on first use of ``vsa_pin.Viewer``."""
     if name == "Viewer":
         from .viewer import Viewer

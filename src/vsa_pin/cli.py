@@ -12,7 +12,7 @@ import time
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -34,7 +34,7 @@ def _spec_path(value: str) -> Path:
     return resolve(value)
 
 
-def _vector(robot, text: str | None, name: str, default):  # type: ignore[no-untyped-def]
+def _vector(robot: VSARobot, text: str | None, name: str, default: Any) -> Any:
     """A per-joint vector from 'a,b,c', 'x' (every joint) or 'joint=x,joint=y' (others default)."""
     if text is None:
         return default
@@ -49,7 +49,7 @@ def _vector(robot, text: str | None, name: str, default):  # type: ignore[no-unt
     return robot.vector(values[0] if len(values) == 1 else values, name)
 
 
-def _impulse(robot, text: str):  # type: ignore[no-untyped-def]
+def _impulse(robot: VSARobot, text: str) -> Any:
     from .simulation import Impulse
 
     try:
@@ -61,7 +61,7 @@ def _impulse(robot, text: str):  # type: ignore[no-untyped-def]
     return ev
 
 
-def _viewer(robot, no_view: bool):  # type: ignore[no-untyped-def]
+def _viewer(robot: VSARobot, no_view: bool) -> Any:
     if no_view:
         return None
     from .viewer import Viewer
@@ -69,7 +69,7 @@ def _viewer(robot, no_view: bool):  # type: ignore[no-untyped-def]
     return Viewer.try_start(robot)
 
 
-def _default_pose(robot) -> np.ndarray:  # type: ignore[no-untyped-def]
+def _default_pose(robot: VSARobot) -> np.ndarray:
     """A pose away from the limits: the middle of the range, the Panda's 'ready' pose if it is one."""
     lo, hi = robot.sampling_range()
     q = np.clip(0.0, lo, hi)
@@ -78,7 +78,7 @@ def _default_pose(robot) -> np.ndarray:  # type: ignore[no-untyped-def]
     return np.clip(q, lo + 0.05, hi - 0.05)
 
 
-def _run(args: argparse.Namespace, robot, controller, q0, events, duration) -> object:  # type: ignore[no-untyped-def]
+def _run(args: argparse.Namespace, robot: VSARobot, controller: Any, q0: Any, events: list[Any], duration: float) -> SimLog:
     from .plant import Plant
     from .simulation import simulate
 
@@ -165,7 +165,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return status
 
 
-def _control_step_us(robot, ctrl, log) -> list[float]:  # type: ignore[no-untyped-def]
+def _control_step_us(robot: VSARobot, ctrl: Any, log: SimLog) -> list[float]:
     """µs of the controller on the last 200 logged states (re-run, warm-started along them)."""
     from .plant import State
 

@@ -17,6 +17,8 @@ energy is ½ θ̇ᵀ B_θ θ̇ (57): pass ``motor_inertia=B_θ``.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -71,14 +73,14 @@ def _motor_kinetic(robot: VSARobot, dth: FloatArray, motor_inertia: ArrayLike | 
     return 0.5 * np.einsum("ij,j,ij->i", dth, b * np.ones(robot.nq), dth)
 
 
-def kinetic_energy(robot: VSARobot, q: ArrayLike, dq: ArrayLike, dtheta: ArrayLike, motor_inertia: ArrayLike | None = None):  # type: ignore[no-untyped-def]
+def kinetic_energy(robot: VSARobot, q: ArrayLike, dq: ArrayLike, dtheta: ArrayLike, motor_inertia: ArrayLike | None = None) -> Any:
     """T = ½ q̇ᵀ M(q) q̇ + ½ θ̇ᵀ B θ̇ [J] (58); ``motor_inertia`` replaces B (e.g. B_θ of (57))."""
     single = np.ndim(q) == 1
     link, _ = _link_energies(robot, _rows(q), _rows(dq))
     return _out(link + _motor_kinetic(robot, _rows(dtheta), motor_inertia), single)  # type: ignore[operator]
 
 
-def potential_energy(robot: VSARobot, q: ArrayLike, theta: ArrayLike):  # type: ignore[no-untyped-def]
+def potential_energy(robot: VSARobot, q: ArrayLike, theta: ArrayLike) -> Any:
     """U(θ, q) = V_ψ(θ − q, σ) + V_g(q) [J] (59), σ = ``robot.sigma``."""
     single = np.ndim(q) == 1
     q, th = _rows(q), _rows(theta)
@@ -86,7 +88,7 @@ def potential_energy(robot: VSARobot, q: ArrayLike, theta: ArrayLike):  # type: 
     return _out(v_g + _spring_potential(robot, q, th), single)
 
 
-def plant_energy(robot: VSARobot, state, motor_inertia: ArrayLike | None = None):  # type: ignore[no-untyped-def]
+def plant_energy(robot: VSARobot, state: Any, motor_inertia: ArrayLike | None = None) -> Any:
     """H = T + U(θ, q) [J] (39) of a state (or states) with ``q, dq, theta, dtheta``."""
     single = np.ndim(state.q) == 1
     q, th = _rows(state.q), _rows(state.theta)
@@ -110,24 +112,24 @@ def motor_pd_shaping(robot: VSARobot, theta: ArrayLike, kp: ArrayLike, q_des: Ar
     if theta_des is None:
         th_targets = np.array([robot.motor_position_for(qd) for qd in targets])
         u_des = np.atleast_1d(potential_energy(robot, targets, th_targets))[which]
-        theta_des = th_targets[which]
+        th_des = th_targets[which]
     else:
-        theta_des = np.broadcast_to(_rows(theta_des), theta.shape)
-        u_des = np.atleast_1d(potential_energy(robot, q_des, theta_des))
-    d_theta = theta - theta_des
+        th_des = np.broadcast_to(_rows(theta_des), theta.shape)
+        u_des = np.atleast_1d(potential_energy(robot, q_des, th_des))
+    d_theta = theta - th_des
     return -u_des - np.einsum("ij,ij->i", g_des[which], d_theta) + _quadratic(kp, d_theta)
 
 
-def link_side_energy(robot: VSARobot, state, qbar: ArrayLike, kp: ArrayLike, q_des: ArrayLike, motor_inertia: ArrayLike | None = None):  # type: ignore[no-untyped-def]
+def link_side_energy(robot: VSARobot, state: Any, qbar: ArrayLike, kp: ArrayLike, q_des: ArrayLike, motor_inertia: ArrayLike | None = None) -> Any:
     """V of (28)–(29) [J]: a state, its q̄(θ) [rad], the gain K_P [N m/rad] and target q_d [rad]."""
     single = np.ndim(state.q) == 1
     v_c = link_side_shaping(robot, state.theta, qbar, kp, q_des)
     return _out(np.atleast_1d(plant_energy(robot, state, motor_inertia)) + v_c, single)
 
 
-def motor_pd_energy(  # type: ignore[no-untyped-def]
-    robot: VSARobot, state, kp: ArrayLike, q_des: ArrayLike, motor_inertia: ArrayLike | None = None, theta_des: ArrayLike | None = None
-):
+def motor_pd_energy(
+    robot: VSARobot, state: Any, kp: ArrayLike, q_des: ArrayLike, motor_inertia: ArrayLike | None = None, theta_des: ArrayLike | None = None
+) -> Any:
     """V₁ of (11)–(12) [J] for the motor PD (65) at gain K_P [N m/rad] and target q_d [rad]."""
     single = np.ndim(state.q) == 1
     v_c1 = motor_pd_shaping(robot, state.theta, kp, q_des, theta_des)

@@ -17,7 +17,7 @@ Two methods:
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -182,7 +182,9 @@ def solver_result(solver: QbarSolver, tol: float) -> QbarResult:
     )
 
 
-def _fixed_point(robot, bank, theta, q, tol, n_max, alpha2):  # type: ignore[no-untyped-def]
+def _fixed_point(
+    robot: VSARobot, bank: Any, theta: FloatArray, q: FloatArray, tol: float, n_max: int, alpha2: float
+) -> tuple[FloatArray, int, float]:
     model, data, config = robot.model, robot.data, robot.configuration
     gravity = pin.computeGeneralizedGravity
     inv = 1.0 / alpha2
@@ -206,4 +208,4 @@ def qbar_jacobian(
     k = robot.spring_bank(sigma).stiffness(theta - qbar)
     G = robot.gravity_jacobian(qbar)
     K = np.diag(k)
-    return np.linalg.solve(G + K, K)
+    return np.asarray(np.linalg.solve(G + K, K), dtype=float)

@@ -32,7 +32,7 @@ class Impulse:
     torque: float | Sequence[float] | Mapping[str, float]
     joint: str | None = None
 
-    def vector(self, robot) -> FloatArray:  # type: ignore[no-untyped-def]
+    def vector(self, robot: Any) -> FloatArray:
         """The external torque as a per-joint vector [N m]."""
         if self.joint is None:
             return robot.vector(self.torque, "torque")
@@ -68,7 +68,7 @@ Event = Impulse | GainChange | TargetChange | SigmaChange
 """Any event :func:`~vsa_pin.simulate` takes."""
 
 
-def sort_events(events: Iterable[object]) -> tuple[list[object], list[Impulse]]:
+def sort_events(events: Iterable[object]) -> tuple[list[GainChange | TargetChange | SigmaChange], list[Impulse]]:
     """The timed events in time order, and the impulses; an unknown event is refused."""
     timed, impulses = [], []
     for ev in events:
@@ -82,7 +82,7 @@ def sort_events(events: Iterable[object]) -> tuple[list[object], list[Impulse]]:
             raise VsaPinError(
                 f"unknown event {ev!r}; events are: GainChange, Impulse, SigmaChange, TargetChange"
             )
-    timed.sort(key=lambda e: e.t)  # type: ignore[attr-defined]
+    timed.sort(key=lambda e: e.t)
     return timed, impulses
 
 

@@ -78,7 +78,7 @@ class SimLog:
             raise VsaPinError(f"{path}: not a vsa_pin log ({e})") from None
         return cls(**arrays, meta=meta)
 
-    def plot(self, path: str | Path | None = None, **options: Any):  # type: ignore[no-untyped-def]
+    def plot(self, path: str | Path | None = None, **options: Any) -> Any:
         """Plot the run (matplotlib); saved as PNG when ``path`` is given. See :func:`vsa_pin.plotting.plot_log`."""
         from .plotting import plot_log
 
@@ -129,7 +129,7 @@ def expand_log(
     return out
 
 
-def sigma_groups(robot: Any, sigma_rows: FloatArray) -> Iterator[FloatArray]:
+def sigma_groups(robot: Any, sigma_rows: FloatArray) -> Iterator[NDArray[np.intp]]:
     """The rows logged at each σ (it changes only at events), with the robot at that σ meanwhile."""
     values, which = unique_rows(sigma_rows)
     for k, sigma in enumerate(values):

@@ -52,7 +52,9 @@ def load_kernel() -> ModuleType:
     if _loaded:
         return _loaded[0]
     try:
-        from . import _kernel  # type: ignore[attr-defined]
+        import importlib
+
+        _kernel: Any = importlib.import_module("vsa_pin._kernel")
     except ImportError as e:
         raise NativeUnavailable(f"vsa_pin._kernel was not built ({e}); {INSTALL_HINT}") from None
     if _kernel.PINOCCHIO_VERSION != pin.__version__:

@@ -13,7 +13,7 @@ from .exceptions import VsaPinError
 __all__ = ["plot_log"]
 
 
-def _pyplot():  # type: ignore[no-untyped-def]
+def _pyplot() -> Any:
     try:
         import matplotlib
 

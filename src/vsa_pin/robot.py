@@ -32,7 +32,7 @@ FloatArray = NDArray[np.float64]
 VectorLike = ArrayLike | Mapping[str, float]
 
 
-def _frozen(values: Sequence[float]) -> FloatArray:
+def _frozen(values: Sequence[float] | FloatArray) -> FloatArray:
     a = np.array(values, dtype=float)
     a.flags.writeable = False
     return a

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -81,12 +81,16 @@ def simulate(
     n, period = robot.nq, 1.0 / control_rate
     cycles = int(round(duration * control_rate))
     timed, impulses = sort_events(events)
-    feedback = controller if isinstance(controller, TorqueFeedback) else None
-    inner = feedback.inner if feedback is not None else controller
+    feedback: TorqueFeedback | None
+    inner: Controller
+    if isinstance(controller, TorqueFeedback):
+        feedback, inner = controller, controller.inner
+    else:
+        feedback, inner = None, controller
     t0 = plant.t
 
     samples = cycles + 1
-    log_t = t0 + period * np.arange(samples)
+    log_t: FloatArray = t0 + period * np.arange(samples, dtype=float)
     log_x = np.empty((samples, 4 * n))
     log_u = np.empty((samples, n))
     log_tau_m = np.empty((samples, n)) if feedback is not None else log_u
@@ -108,7 +112,7 @@ def simulate(
         while i < samples:
             t = log_t[i]
             changed = i == 0
-            while next_event < len(timed) and t0 + timed[next_event].t <= t + 1e-12:  # type: ignore[attr-defined]
+            while next_event < len(timed) and t0 + timed[next_event].t <= t + 1e-12:
                 apply_event(timed[next_event], controller, robot)
                 next_event += 1
                 changed = True
@@ -117,7 +121,7 @@ def simulate(
             run = fused(i) if fused is not None and not redo else 0
             redo = False
             if run:  # the fused loop, up to the next event, impulse edge or bar update
-                solver, setting = inner.loop_setting()  # type: ignore[union-attr]
+                solver, setting = inner.loop_setting()  # type: ignore[attr-defined]  # _fused_runs checked it has one
                 tau_ext = external_torque(ext_of, t)
                 done, status = plant.run_link_side(
                     solver, run, tau_ext, setting, ratio, (log_x, log_u, log_tau_m, qbar_rows), i
@@ -162,7 +166,7 @@ def simulate(
         if bar is not None:
             bar.close()
     wall = time.perf_counter() - wall0
-    log_t, log_x, log_u, log_tau_m, qbar_rows = (a[:samples] for a in (log_t, log_x, log_u, log_tau_m, qbar_rows))
+    log_t, log_x, log_u, log_tau_m, qbar_rows = (a[:samples] for a in (log_t, log_x, log_u, log_tau_m, qbar_rows))  # noqa: E501
     log = expand_log(robot, log_x, log_t, settings, ext_of)
     log.update(u=log_u, tau_m=log_tau_m, qbar=qbar_rows)
     log_kp, log_kd = log.pop("kp"), log.pop("kd")
@@ -190,7 +194,10 @@ FUSED_RUN = 1000
 """Most cycles per call of the compiled loop (the progress bar moves between calls)."""
 
 
-def _fused_runs(plant, inner, period, viewer, realtime, log_t, cycles, timed, cuts):  # type: ignore[no-untyped-def]
+def _fused_runs(
+    plant: Plant, inner: Any, period: float, viewer: Any, realtime: bool, log_t: FloatArray, cycles: int,
+    timed: list[Any], cuts: list[float],
+) -> Callable[[int], int] | None:
     """For cycle i, how many cycles from i the compiled loop may run (0: this one in Python); None if never.
 
     It runs (66) where the robot's backend fuses it, with one plant step per control period and no viewer,
@@ -221,7 +228,9 @@ def _fused_runs(plant, inner, period, viewer, realtime, log_t, cycles, timed, cu
     return run
 
 
-def _advance(plant: Plant, tau_m: FloatArray, t: float, t_end: float, ext_of, cuts) -> None:  # type: ignore[no-untyped-def]
+def _advance(
+    plant: Plant, tau_m: FloatArray, t: float, t_end: float, ext_of: list[tuple[float, float, FloatArray]], cuts: list[float]
+) -> None:
     """Integrate from t to t_end with τ_m held, in plant steps, split at impulse edges."""
     dt = plant.dt
     if not cuts and abs(t_end - t - dt) < 1e-12:  # the usual case: one plant step per control period
@@ -239,7 +248,7 @@ def _advance(plant: Plant, tau_m: FloatArray, t: float, t_end: float, ext_of, cu
     plant.t = t_end  # keep the control grid free of rounding drift
 
 
-def _progress_bar(cycles: int, progress: bool | None):  # type: ignore[no-untyped-def]
+def _progress_bar(cycles: int, progress: bool | None) -> Any:
     if progress is False or cycles < 200:
         return None
     try:
@@ -264,7 +273,7 @@ class _Frames:
         self.period = 1.0 / fps
         self.next_wall = self.wall0
 
-    def show(self, plant: Plant, controller: Controller) -> None:
+    def show(self, plant: Plant, controller: Any) -> None:
         if self.viewer is None and not self.realtime:
             return
         now = time.perf_counter()

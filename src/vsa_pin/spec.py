@@ -310,18 +310,18 @@ def load_spec(path: str | Path) -> VSASpec:
     and validate it; relative paths in it are relative to its folder."""
     from .robots import resolve
 
-    path = resolve(path)
+    file = resolve(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = file.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise SpecError("spec file not found", file=path) from None
+        raise SpecError("spec file not found", file=file) from None
     except (OSError, UnicodeDecodeError) as e:
-        raise SpecError(f"cannot read the spec file ({e})", file=path) from None
+        raise SpecError(f"cannot read the spec file ({e})", file=file) from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
         problem = getattr(e, "problem", None) or str(e)
-        raise SpecError(f"YAML syntax error{where}: {problem}", file=path) from None
-    return VSASpec.from_dict(data, base_dir=path.resolve().parent, file=path)
+        raise SpecError(f"YAML syntax error{where}: {problem}", file=file) from None
+    return VSASpec.from_dict(data, base_dir=file.resolve().parent, file=file)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import warnings
 from pathlib import Path
+from typing import Any
 
 from .exceptions import UrdfError
 from .urdf import ERD_PREFIX, resolve_urdf
@@ -14,7 +15,7 @@ __all__ = ["spec_text"]
 DEFAULT_DEFLECTION = 0.1  # [rad] at which a default spring carries the joint's rated effort
 
 
-def _read(urdf_file: Path, source: str):  # type: ignore[no-untyped-def]
+def _read(urdf_file: Path, source: str) -> Any:
     try:
         import yourdfpy
     except ImportError:
@@ -67,7 +68,8 @@ def spec_text(urdf: str, spring: str = "linear", stiffness: float | None = None,
         f"urdf: {urdf_ref}",
         f"name: {model.robot.name}-vsa",
     ]
-    movable, locked = [], []
+    movable: list[tuple[str, Any]] = []
+    locked: list[tuple[str, Any]] = []
     for name, joint in model.joint_map.items():
         if joint.type in ("fixed",):
             continue

@@ -11,6 +11,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import pinocchio as pin
 
@@ -79,7 +80,7 @@ def resolve_urdf(source: str, base_dir: str | Path, *, file: str | Path | None =
             raise UnknownNameError(name, sorted(loaders), what="robot", key="urdf", file=file)
         from example_robot_data.robots_loader import getModelPath
 
-        cls = loaders[name]
+        cls: Any = loaders[name]
         sub = str(Path(cls.path) / cls.urdf_subpath / cls.urdf_filename)
         try:
             root = Path(getModelPath(sub))

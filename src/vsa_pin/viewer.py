@@ -46,7 +46,7 @@ ROOT = "vsa_pin"
 REPLAY_REPETITIONS = 1_000_000  # the replay loops (three.js keeps the last pose only while looping)
 
 
-def _meshcat():  # type: ignore[no-untyped-def]
+def _meshcat() -> Any:
     try:
         import meshcat
         import meshcat.animation
@@ -126,7 +126,7 @@ class Viewer:
         self._frame_camera()
         if frame_ids:
             self._viz["link"].displayFrames(True, frame_ids=frame_ids, axis_length=0.15, axis_width=3)
-        self._latest: tuple | None = None
+        self._latest: tuple[Any, ...] | None = None
         self._drawing = False  # the thread is drawing a state it took
         self._wake = threading.Condition()
         self._thread: threading.Thread | None = None
@@ -148,7 +148,7 @@ class Viewer:
         if not frames:
             return []
         names = [f.name for f in self.robot.model.frames]
-        wanted = [names[-1]] if frames is True else list(frames)  # type: ignore[arg-type]
+        wanted = [names[-1]] if frames is True else list(frames)
         for name in wanted:
             if name not in names:
                 raise VsaPinError(f"unknown frame '{name}'; frames are: {', '.join(names)}")
@@ -176,7 +176,7 @@ class Viewer:
                 self._viz[name].display(r.configuration(r.vector(value, name)))
 
     # ------------------------------------------------------------------ live
-    def submit(self, q: VectorLike, theta=None, qbar=None, q_des=None) -> None:  # type: ignore[no-untyped-def]
+    def submit(self, q: VectorLike, theta: Any = None, qbar: Any = None, q_des: Any = None) -> None:
         """Hand a state to the drawing thread; returns at once (older undrawn states are dropped)."""
         copy = [None if v is None else np.array(v, dtype=float) for v in (q, theta, qbar, q_des)]
         with self._wake:
@@ -194,7 +194,8 @@ class Viewer:
                     self._wake.wait()
                 if self._stop:
                     return
-                state, self._latest = self._latest, None
+                state: tuple[Any, ...] = self._latest or ()
+                self._latest = None
                 self._drawing = True
             t0 = time.perf_counter()
             try:

@@ -28,23 +28,23 @@ class CompiledQbarSolver(QbarSolver):
     def __init__(self, kernel: Any) -> None:
         self.raw = load_kernel().QbarSolver(kernel)
 
-    q = property(lambda self: self.raw.q)  # type: ignore[assignment]
-    theta = property(lambda self: self.raw.theta)  # type: ignore[assignment]
-    gravity = property(lambda self: self.raw.gravity)  # type: ignore[assignment]
-    stiffness = property(lambda self: self.raw.stiffness)  # type: ignore[assignment]
-    factor = property(lambda self: self.raw.factor)  # type: ignore[assignment]
-    iterations = property(lambda self: self.raw.iterations)  # type: ignore[assignment]
-    residual = property(lambda self: self.raw.residual)  # type: ignore[assignment]
-    solved = property(lambda self: self.raw.solved)  # type: ignore[assignment]
-    has_factor = property(lambda self: self.raw.has_factor)  # type: ignore[assignment]
+    q = property(lambda self: self.raw.q)
+    theta = property(lambda self: self.raw.theta)
+    gravity = property(lambda self: self.raw.gravity)
+    stiffness = property(lambda self: self.raw.stiffness)
+    factor = property(lambda self: self.raw.factor)
+    iterations = property(lambda self: self.raw.iterations)
+    residual = property(lambda self: self.raw.residual)
+    solved = property(lambda self: self.raw.solved)
+    has_factor = property(lambda self: self.raw.has_factor)
 
     def solve(self, theta: FloatArray, q0: FloatArray, tol: float, max_iter: int) -> tuple[int, float]:
-        return self.raw.solve(theta, q0, tol, max_iter)  # type: ignore[no-any-return]
+        return self.raw.solve(theta, q0, tol, max_iter)
 
     def link_side(
         self, theta: FloatArray, dtheta: FloatArray, q_des: FloatArray, kp: Any, kd: Any, tol: float, max_iter: int
     ) -> tuple[FloatArray, int, float]:
-        return self.raw.link_side(theta, dtheta, q_des, kp.matrix, kd.matrix, tol, max_iter)  # type: ignore[no-any-return]
+        return self.raw.link_side(theta, dtheta, q_des, kp.matrix, kd.matrix, tol, max_iter)
 
     def forget(self) -> None:
         self.raw.forget()
@@ -57,15 +57,15 @@ class CompiledIntegrator(Integrator):
         self.raw = load_kernel().Integrator(kernel)
 
     def rhs(self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None) -> FloatArray:
-        return self.raw.rhs(x, tm_b, tau_ext)  # type: ignore[no-any-return]
+        return self.raw.rhs(x, tm_b, tau_ext)
 
     def fixed(self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None, h: float, substeps: int) -> FloatArray:
-        return self.raw.fixed(x, tm_b, tau_ext, h, substeps)  # type: ignore[no-any-return]
+        return self.raw.fixed(x, tm_b, tau_ext, h, substeps)
 
     def adaptive(
         self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None, dt: float, h: float, atol: float, rtol: float
     ) -> tuple[FloatArray, float, int, int]:
-        return self.raw.adaptive(x, tm_b, tau_ext, dt, h, atol, rtol)  # type: ignore[no-any-return]
+        return self.raw.adaptive(x, tm_b, tau_ext, dt, h, atol, rtol)
 
     def forget(self) -> None:
         self.raw.forget()

@@ -26,10 +26,14 @@ FloatArray = NDArray[np.float64]
 class Measurements(Protocol):
     """What a controller may read: link q [rad], q̇ [rad/s], motor θ [rad], θ̇ [rad/s]."""
 
-    q: FloatArray
-    dq: FloatArray
-    theta: FloatArray
-    dtheta: FloatArray
+    @property
+    def q(self) -> FloatArray: ...
+    @property
+    def dq(self) -> FloatArray: ...
+    @property
+    def theta(self) -> FloatArray: ...
+    @property
+    def dtheta(self) -> FloatArray: ...
 
 
 class Gain:

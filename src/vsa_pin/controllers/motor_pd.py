@@ -26,7 +26,7 @@ class MotorPDController(Controller):
         r = self.robot
         self.g_des = r.gravity(self.q_des)
         self.theta_des = r.motor_position_for(self.q_des)
-        self._bound = None
+        self._bound: float | None = None
         self._check_gain()
 
     def _gains_changed(self) -> None:

@@ -11,7 +11,7 @@ from __future__ import annotations
 from bisect import bisect_right
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -158,7 +158,7 @@ class _TableGroup(SpringGroup):
             for b, c, p, w in zip(breaks, coef, pcum, width)
         ]
 
-    def _pieces(self, phi: FloatArray):  # type: ignore[no-untyped-def]
+    def _pieces(self, phi: FloatArray) -> Any:
         """(sign, s, c, P0) per deflection: joints along the last axis, or any shape for one joint."""
         phi = np.asarray(phi, dtype=float)
         if len(self._rows) == 1:
@@ -172,7 +172,7 @@ class _TableGroup(SpringGroup):
             i = bisect_right(b, ax) - 1
             yield (-1.0 if x < 0.0 else 1.0), ax - b[i], c[i], p[i]
 
-    def _map(self, phi: FloatArray, fn) -> FloatArray:  # type: ignore[no-untyped-def]
+    def _map(self, phi: FloatArray, fn: Any) -> FloatArray:
         out = np.array([fn(*piece) for piece in self._pieces(phi)])
         return out.reshape(np.shape(phi))
 

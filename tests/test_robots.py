@@ -10,6 +10,8 @@ from vsa_pin import controllers as C
 
 from .helpers import ROBOTS
 
+pytestmark = pytest.mark.usefixtures("backend")  # each test runs on both backends
+
 FAILING = {"pendulum_soft", "acrobot", "chain_right"}  # the paper's k < mgl pendulum and acrobot, shipped to show (7) failing
 SPECS = sorted(p.stem for p in ROBOTS.glob("*.yaml"))
 

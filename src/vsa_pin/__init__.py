@@ -25,6 +25,7 @@ from .exceptions import (
     UnknownJointError,
     UnknownNameError,
     UrdfError,
+    ViewerUnavailable,
     VsaPinError,
 )
 from .log import SimLog
@@ -71,6 +72,7 @@ __all__ = [
     "VSARobot",
     "VSASpec",
     "Viewer",
+    "ViewerUnavailable",
     "VsaPinError",
     "backends",
     "check_conditions",

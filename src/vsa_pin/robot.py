@@ -75,7 +75,9 @@ class VSARobot:
 
     def __init__(self, spec: VSASpec, native: bool | None = None) -> None:
         self.spec = spec
-        self.description: RobotDescription = resolve_urdf(spec.urdf, spec.base_dir, file=spec.file)
+        self.description: RobotDescription = resolve_urdf(
+            spec.urdf, spec.base_dir, file=spec.file, package_dirs=spec.package_dirs
+        )
         self.model, movable = build_model(self.description, spec.locked_joints, file=spec.file)
         if spec.gravity is not None:
             self.model.gravity.linear = np.array(spec.gravity)

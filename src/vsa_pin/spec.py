@@ -28,7 +28,7 @@ __all__ = [
     "parse_spring",
 ]
 
-TOP_KEYS = ("defaults", "description", "gravity", "joints", "locked_joints", "name", "urdf")
+TOP_KEYS = ("defaults", "description", "gravity", "joints", "locked_joints", "name", "package_dirs", "urdf")
 """Keys accepted at the top level of a spec."""
 
 JOINT_KEYS = ("link_damping", "max_deflection", "motor", "motor_damping", "motor_inertia", "sigma", "spring")
@@ -195,6 +195,8 @@ class VSASpec:
         name: Optional name of the robot.
         description: Optional free text.
         gravity: Gravity vector [m/s^2] in the base frame; None keeps (0, 0, −9.81).
+        package_dirs: Folders searched first for the URDF's ``package://NAME/...`` paths
+            (relative to ``base_dir``): a package folder itself, or a folder holding it.
     """
 
     urdf: str
@@ -206,6 +208,7 @@ class VSASpec:
     name: str | None = None
     description: str | None = None
     gravity: tuple[float, float, float] | None = None
+    package_dirs: tuple[str, ...] = ()
 
     @classmethod
     def from_dict(
@@ -249,6 +252,11 @@ class VSASpec:
             if not isinstance(gravity, list) or len(gravity) != 3:
                 raise SpecError(f"must be a list [gx, gy, gz] in m/s^2 (got {gravity!r})", key="gravity")
             gravity = tuple(_number(v, "gravity") for v in gravity)
+        dirs = data.get("package_dirs", [])
+        if isinstance(dirs, str):
+            dirs = [dirs]
+        if not isinstance(dirs, list) or not all(isinstance(d, str) and d.strip() for d in dirs):
+            raise SpecError(f"must be a folder or a list of folders (got {dirs!r})", key="package_dirs")
         return cls(
             urdf=urdf.strip(),
             locked_joints=MappingProxyType(locked),
@@ -259,6 +267,7 @@ class VSASpec:
             name=data.get("name"),
             description=data.get("description"),
             gravity=gravity,
+            package_dirs=tuple(d.strip() for d in dirs),
         )
 
     def resolve(self, elastic: Sequence[str], movable: Sequence[str]) -> tuple[JointSpec, ...]:

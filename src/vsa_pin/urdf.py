@@ -8,7 +8,10 @@ built here has a fixed base. Locked joints are removed with Pinocchio's reduced 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+import os
+import re
+import tempfile
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -23,6 +26,7 @@ __all__ = [
     "RobotDescription",
     "build_model",
     "joint_kind",
+    "package_description",
     "resolve_urdf",
     "shipped_arms",
 ]
@@ -48,12 +52,17 @@ class RobotDescription:
     Attributes:
         source: What the spec said (a path or ``example-robot-data:NAME``).
         urdf_path: The URDF file.
-        package_dirs: Folders that ``package://NAME/...`` paths are looked up in.
+        package_dirs: Folders that ``package://NAME/...`` paths are looked up in (each
+            holds a package folder NAME), as Pinocchio's loaders take them.
+        missing_packages: Packages the URDF names that none of the searched places holds.
+        searched: Where they were looked for (for the message of whoever needs the meshes).
     """
 
     source: str
     urdf_path: Path
     package_dirs: tuple[Path, ...]
+    missing_packages: tuple[str, ...] = ()
+    searched: tuple[Path, ...] = ()
 
 
 def _erd_loaders() -> dict[str, type]:
@@ -71,8 +80,98 @@ def shipped_arms() -> tuple[str, ...]:
     return tuple(sorted(_erd_loaders()))
 
 
-def resolve_urdf(source: str, base_dir: str | Path, *, file: str | Path | None = None) -> RobotDescription:
-    """Find the URDF named by a spec's ``urdf`` value (a path relative to ``base_dir``, or a shipped arm)."""
+PACKAGE_REF = re.compile(r"package://([^/\s\"'<>]+)/")
+"""A ``package://NAME/`` reference in a URDF."""
+
+
+def _package_name(folder: Path) -> str | None:
+    """The name a ``package.xml`` in ``folder`` declares, if there is one."""
+    manifest = folder / "package.xml"
+    if not manifest.is_file():
+        return None
+    match = re.search(r"<name>\s*([^<\s]+)\s*</name>", manifest.read_text(encoding="utf-8", errors="replace"))
+    return match.group(1) if match else None
+
+
+def _holds_package(folder: Path, name: str) -> Path | None:
+    """The package folder ``name`` if ``folder`` is it or holds it directly, else None."""
+    if folder.name == name or _package_name(folder) == name:
+        return folder
+    if (folder / name).is_dir():
+        return folder / name
+    return None
+
+
+def _find_package(name: str, urdf_path: Path, first: Sequence[Path], ros_path: Sequence[Path]) -> Path | None:
+    """Where package ``name`` is, searched as ROS does: the given folders, ``ROS_PACKAGE_PATH``
+    (each folder and the packages up to three levels below it), then upwards from the URDF."""
+    for folder in first:
+        found = _holds_package(folder, name)
+        if found is not None:
+            return found
+    for root in ros_path:
+        found = _holds_package(root, name)
+        if found is not None:
+            return found
+        for manifest in sorted(root.glob("*/package.xml")) + sorted(root.glob("*/*/package.xml")) + sorted(root.glob("*/*/*/package.xml")):
+            if _package_name(manifest.parent) == name:
+                return manifest.parent
+    for folder in urdf_path.parents:
+        found = _holds_package(folder, name)
+        if found is not None:
+            return found
+    return None
+
+
+_links: dict[tuple[str, Path], Path] = {}
+
+
+def _link_folder(name: str, package: Path) -> Path:
+    """A folder holding a link ``name`` → ``package``: Pinocchio's loaders find a package by its
+    folder name, so one whose folder is named otherwise is reached through the link."""
+    key = (name, package)
+    if key not in _links:
+        folder = Path(tempfile.mkdtemp(prefix="vsa_pin-packages-"))
+        (folder / name).symlink_to(package, target_is_directory=True)
+        _links[key] = folder
+    return _links[key]
+
+
+def package_description(source: str, urdf_path: Path, extra_dirs: Sequence[Path] = ()) -> RobotDescription:
+    """The :class:`RobotDescription` of a URDF file, its ``package://`` names resolved.
+
+    ``extra_dirs`` (a spec's ``package_dirs``) are searched first, then ``ROS_PACKAGE_PATH``,
+    then the URDF's own folder and every folder above it.
+    """
+    try:
+        text = urdf_path.read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        text = ""
+    ros_path = [Path(p) for p in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if p]
+    dirs: list[Path] = []
+    missing: list[str] = []
+    for name in sorted(set(PACKAGE_REF.findall(text))):
+        found = _find_package(name, urdf_path, extra_dirs, ros_path)
+        if found is None:
+            missing.append(name)
+            continue
+        holder = found.parent if found.name == name else _link_folder(name, found)
+        if holder not in dirs:
+            dirs.append(holder)
+    for folder in tuple(urdf_path.parents)[:4]:  # relative mesh paths, and loaders that want a root
+        if folder not in dirs:
+            dirs.append(folder)
+    searched = (*extra_dirs, *ros_path, *urdf_path.parents)
+    return RobotDescription(source, urdf_path, tuple(dirs), tuple(missing), tuple(searched))
+
+
+def resolve_urdf(
+    source: str, base_dir: str | Path, *, file: str | Path | None = None, package_dirs: Sequence[str | Path] = ()
+) -> RobotDescription:
+    """Find the URDF named by a spec's ``urdf`` value (a path relative to ``base_dir``, or a shipped arm).
+
+    ``package_dirs`` (relative to ``base_dir``) are searched first for its ``package://`` names.
+    """
     if source.startswith(ERD_PREFIX):
         name = source[len(ERD_PREFIX):].strip()
         loaders = _erd_loaders()
@@ -94,8 +193,8 @@ def resolve_urdf(source: str, base_dir: str | Path, *, file: str | Path | None =
     if not path.is_file():
         hint = f"; or use {ERD_PREFIX}NAME for a shipped arm" if "/" not in source else ""
         raise UrdfError(source, f"file not found (looked for {path}){hint}", file=file)
-    path = path.resolve()
-    return RobotDescription(source, path, tuple(path.parents)[:4])
+    extra = [(Path(base_dir) / Path(d).expanduser()).resolve() for d in package_dirs]
+    return package_description(source, path.resolve(), extra)
 
 
 def joint_kind(model: pin.Model, joint_id: int) -> str | None:

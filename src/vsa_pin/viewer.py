@@ -92,6 +92,12 @@ class Viewer:
         self.fps = float(fps)
         frame_ids = self._frame_ids(frames)  # checked before any server starts
         d = robot.description
+        if d.missing_packages:
+            raise ViewerUnavailable(
+                f"{d.urdf_path}: package {', '.join(repr(n) for n in d.missing_packages)} of its meshes not found "
+                f"(looked in the spec's package_dirs, ROS_PACKAGE_PATH and every folder above the URDF); "
+                "add package_dirs: [FOLDER] to the spec or set ROS_PACKAGE_PATH"
+            )
         dirs = [str(p) for p in d.package_dirs]
         try:
             visual = pin.buildGeomFromUrdf(robot.model, str(d.urdf_path), pin.GeometryType.VISUAL, package_dirs=dirs)

@@ -131,3 +131,38 @@ def test_no_viewer_means_a_message_not_a_failure(panda, monkeypatch, capsys):
     plant = vsa_pin.Plant(panda, 1e-3)
     plant.reset(Q)
     vsa_pin.simulate(plant, C.LinkSideController(panda, 20.0, 3.0, Q), 0.01, 1000.0, viewer=None, progress=False)
+
+
+def _replay(robot, q, tmp_path, duration=4.0):  # type: ignore[no-untyped-def]
+    plant = vsa_pin.Plant(robot, 1 / 3330, on_deflection="ignore")
+    plant.reset(q)
+    log = vsa_pin.simulate(plant, C.LinkSideController(robot, 50.0, 2.0, q), duration, progress=False)
+    path = tmp_path / "replay.html"
+    log.to_html(path, robot)
+    return path.read_text()
+
+
+def test_replay_sizes(panda, tmp_path):
+    """A 4 s Panda replay is ≤ 16 MB and the asr_twodof arm's (27 MB of COLLADA meshes) ≤ 20 MB."""
+    assert len(_replay(panda, Q, tmp_path)) <= 16e6
+    asr = vsa_pin.VSARobot.from_dict({
+        "urdf": "example-robot-data:asr_twodof",
+        "defaults": {"motor_inertia": 0.05, "max_deflection": 0.3, "spring": {"type": "linear", "stiffness": 200.0}},
+    })
+    assert len(_replay(asr, np.zeros(asr.nq), tmp_path)) <= 20e6
+
+
+def test_each_mesh_is_sent_once_per_view(panda):
+    """The viewer sends one object per geometry per view (no hidden collision copies); ghosts are convex hulls."""
+    import pinocchio as pin
+
+    from vsa_pin.meshes import ghost_geometry
+
+    with vsa_pin.Viewer(panda, quiet=True) as v:
+        counts = {name: len(viz.visual_model.geometryObjects) for name, viz in v._viz.items()}
+        assert all(viz.collision_model is None for viz in v._viz.values())
+    d = panda.description
+    collision = pin.buildGeomFromUrdf(panda.model, str(d.urdf_path), pin.GeometryType.COLLISION, package_dirs=[str(p) for p in d.package_dirs])
+    assert counts["theta"] == collision.ngeoms
+    hulls = ghost_geometry(collision)
+    assert all(o.meshPath == "" for o in hulls.geometryObjects if o.geometry.__class__.__name__.startswith("BVH"))

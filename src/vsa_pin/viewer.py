@@ -18,7 +18,9 @@ from __future__ import annotations
 import atexit
 import base64
 import contextlib
+import gzip
 import io
+import math
 import re
 import sys
 import threading
@@ -31,6 +33,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import ViewerUnavailable, VsaPinError
+from .meshes import ghost_geometry, light_geometry
 from .robot import VectorLike, VSARobot
 
 __all__ = ["GHOSTS", "Viewer", "ViewerUnavailable"]
@@ -109,6 +112,7 @@ class Viewer:
             simple = visual
         if simple.ngeoms == 0:
             simple = visual
+        visual, simple = light_geometry(visual), ghost_geometry(simple)  # what the browser is sent
         self._server = None
         try:
             with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints the URL itself; we do below
@@ -124,7 +128,7 @@ class Viewer:
         self._viz: dict[str, Any] = {}
         for name, color in [("link", None), *((g, GHOSTS[g]) for g in ghosts)]:
             geoms = visual if color is None else simple
-            viz = Visualizer(robot.model, geoms, geoms, copy_models=True)
+            viz = Visualizer(robot.model, None, geoms.copy(), copy_models=False)  # no hidden collision copy of every mesh
             viz.initViewer(viewer=self.vis)
             node = f"{ROOT}/{name}" if name == "link" else f"{ROOT}/ghosts/{name}"
             viz.loadViewerModel(rootNodeName=node, visual_color=None if color is None else list(color))
@@ -142,12 +146,25 @@ class Viewer:
 
     # ------------------------------------------------------------------ scene
     def _frame_camera(self) -> None:
-        """Point the default camera at the arm from a distance set by its reach."""
+        """Frame the arm from above in a three-quarter view, the floor grid under its base sized to its reach.
+
+        The camera looks at the base from 35° above the floor and 45° round from the x axis,
+        at 1.9 × the reach (the farthest frame from the base at q = 0, at least 0.3 m); the
+        grid (meshcat's, 20 m across) is scaled to 4 × the reach, so its lines stay visible
+        and the arm stands on it.
+        """
         data = self.robot.model.createData()
         pin.framesForwardKinematics(self.robot.model, data, self.robot.configuration(np.zeros(self.robot.nq)))
         reach = max(0.3, max(float(np.linalg.norm(f.translation)) for f in data.oMf))
-        cam = self.vis["/Cameras/default/rotated/<object>"]
-        cam.set_property("position", [1.3 * reach, 0.9 * reach, 1.3 * reach])  # three.js frame: y up
+        distance, elevation, azimuth = 1.9 * reach, math.radians(35.0), math.radians(45.0)
+        horizontal = distance * math.cos(elevation)
+        cam = self.vis["/Cameras/default/rotated/<object>"]  # three.js frame: y up
+        cam.set_property(
+            "position",
+            [horizontal * math.cos(azimuth), distance * math.sin(elevation), horizontal * math.sin(azimuth)],
+        )
+        scale = 4.0 * reach / 20.0
+        self.vis["/Grid"].set_transform(np.diag([scale, scale, scale, 1.0]))
 
     def _frame_ids(self, frames: bool | Iterable[str]) -> list[int]:
         """Indices of the frames to draw triads for (True: the last frame, the tool)."""
@@ -302,6 +319,16 @@ def _kind(url: str) -> bytes:
     return b""
 
 
+def _gzipped(url: str) -> str:
+    """The command of a ``data:`` URL, gzip-compressed where that makes it shorter (meshes, mostly:
+    COLLADA text and vertex arrays shrink three to five times); the page inflates it again."""
+    raw = base64.b64decode(url.split(",", 1)[1])
+    packed = gzip.compress(raw, compresslevel=6, mtime=0)
+    if len(packed) >= len(raw):
+        return url
+    return "data:application/gzip;base64," + base64.b64encode(packed).decode("ascii")
+
+
 def _in_order(html: str) -> str:
     """meshcat's static page applies its commands in parallel fetches, the animation first; apply
     them one after the other instead: objects, then poses and properties, then the animation."""
@@ -310,10 +337,11 @@ def _in_order(html: str) -> str:
         return html
     urls = sorted((m.group(1) for m in found), key=lambda u: _KIND_ORDER.get(_kind(u), 1))
     script = (
-        "const vsaPinCommands = [\n" + ",\n".join(f'"{u}"' for u in urls) + "];\n"
+        "const vsaPinCommands = [\n" + ",\n".join(f'"{_gzipped(u)}"' for u in urls) + "];\n"
         "(async () => { for (const url of vsaPinCommands) {\n"
-        "  const buffer = await (await fetch(url)).arrayBuffer();\n"
-        "  viewer.handle_command_bytearray(new Uint8Array(buffer));\n"
+        "  const res = await fetch(url);\n"
+        "  const body = url.startsWith('data:application/gzip') ? new Response(res.body.pipeThrough(new DecompressionStream('gzip'))) : res;\n"
+        "  viewer.handle_command_bytearray(new Uint8Array(await body.arrayBuffer()));\n"
         "} })();\n"
     )
     return html[: found[0].start()] + script + html[found[-1].end() :]

@@ -139,3 +139,15 @@ def test_unknown_method(panda):
     """An unknown method is refused, listing the methods."""
     with pytest.raises(vsa_pin.VsaPinError, match="unknown method 'broyden'; methods are: fixed_point, newton"):
         solve_qbar(panda, np.zeros(7), method="broyden")
+
+
+def test_condition_report_units_follow_the_joints():
+    """The report gives N m/rad for revolute arms and says which unit applies where an arm mixes prismatic and revolute joints."""
+    from .helpers import DATA
+
+    mixed = vsa_pin.VSARobot.from_dict(
+        {"urdf": "slider.urdf", "defaults": {"motor_inertia": 0.2, "spring": {"type": "linear", "stiffness": 400.0}}}, base_dir=DATA
+    ).check_conditions(samples=16)
+    assert mixed.unit == "SI" and "  units: N m/rad on revolute joints, N/m on prismatic ones" in str(mixed)
+    assert " N m/rad  (7)" not in str(mixed)
+    assert pendulum(20.0).check_conditions(samples=16).unit == "N m/rad"

@@ -124,3 +124,41 @@ def test_bad_arguments(panda):
     other = pendulum(3 * MGL)
     with pytest.raises(vsa_pin.VsaPinError, match="same VSARobot"):
         vsa_pin.simulate(vsa_pin.Plant(other, 1e-3), ctrl, 0.01)
+
+
+def test_plot_reads_well(panda, tmp_path):
+    """Plot panels: legends beside the traces (one entry per joint plus two styles), the title above them, flat traces not magnified."""
+    plant = vsa_pin.Plant(panda, 1e-3)
+    plant.reset(Q)
+    log = vsa_pin.simulate(plant, C.LinkSideController(panda, 20.0, 3.0, Q), 0.05, 1000.0, progress=False)
+    fig = log.plot(tmp_path / "run.png")
+    torque_ax = fig.axes[7]
+    entries = [t.get_text() for t in torque_ax.get_legend().get_texts()]
+    assert entries[:2] == ["τ_m (motor)", "τ = ψ(θ − q)"] and entries[2:] == list(panda.joint_names)
+    renderer = fig.canvas.get_renderer()
+    title = fig._suptitle.get_window_extent(renderer)
+    for ax in fig.axes:
+        legend = ax.get_legend()
+        if legend is not None:
+            box = legend.get_window_extent(renderer)
+            assert box.x0 >= ax.get_window_extent(renderer).x1 - 1  # beside the axes, never over the traces
+            assert box.y1 <= title.y0 + 1
+    lo, hi = fig.axes[0].get_ylim()  # joint 1 barely moves at rest: its axis still spans ≥ 1 mrad
+    assert hi - lo >= 1e-3 - 1e-12
+
+
+def test_prismatic_joints_are_labelled_in_metres(tmp_path):
+    """A prismatic joint's position is plotted in m, a revolute one's in rad, and their efforts in N and N m."""
+    robot = vsa_pin.VSARobot.from_dict(
+        {"urdf": str(DATA / "slider.urdf"), "defaults": {"motor_inertia": 0.2, "spring": {"type": "linear", "stiffness": 400.0}}}
+    )
+    kinds = robot.joint_kinds
+    assert "prismatic" in kinds and "revolute" in kinds
+    plant = vsa_pin.Plant(robot, 1e-3)
+    q = np.zeros(robot.nq)
+    plant.reset(q)
+    log = vsa_pin.simulate(plant, C.LinkSideController(robot, 500.0, 5.0, q), 0.05, 1000.0, progress=False)
+    fig = log.plot()
+    for ax, kind in zip(fig.axes, kinds):
+        assert ax.get_ylabel().endswith("[m]" if kind == "prismatic" else "[rad]")
+    assert fig.axes[robot.nq].get_ylabel() == "torque [N m] / force [N]"

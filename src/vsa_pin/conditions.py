@@ -108,6 +108,13 @@ class ConditionReport:
     unactuated: tuple[str, ...] = ()
 
     @property
+    def unit(self) -> str:
+        """The unit of α₁…α₄ and the gain bound: ``"N m/rad"``, ``"N/m"`` (every joint prismatic),
+        or ``"SI"`` for an arm with both kinds (N m/rad on revolute rows, N/m on prismatic ones)."""
+        units = {j.unit for j in self.joints}
+        return units.pop() if len(units) == 1 else "SI"
+
+    @property
     def condition7(self) -> bool:
         """(7): the springs hold the arm: ∂²U/∂q² positive definite over the range (α₁ > 0)."""
         return self.alpha1 > 0.0 and all(j.ok for j in self.joints)
@@ -131,7 +138,7 @@ class ConditionReport:
             q = ", ".join(f"{x:.3g}" for x in self.worst_q)
             out.append(
                 f"coupled gravity stiffness beats the springs at q = [{q}] rad: the smallest "
-                f"eigenvalue of K + dg/dq is {self.alpha1:.4g} N m/rad (mode moving {', '.join(names)})"
+                f"eigenvalue of K + dg/dq is {self.alpha1:.4g} {self.unit} (mode moving {', '.join(names)})"
             )
         for name in self.unactuated:
             out.append(
@@ -139,21 +146,24 @@ class ConditionReport:
                 "cannot be placed independently of the others (8)"
             )
         if not self.condition8 and not self.unactuated:
-            out.append(f"condition (8) fails: the smallest spring stiffness is {self.alpha4:.4g} N m/rad")
+            out.append(f"condition (8) fails: the smallest spring stiffness is {self.alpha4:.4g} {self.unit}")
         out.extend(j.message() for j in self.joints if j.ok)
         return out
 
     def __str__(self) -> str:
         verdict = "hold" if self.ok else "FAIL"
+        u = self.unit
         lines = [
             f"conditions (7), (8): {verdict} ({self.samples} configurations sampled)",
-            f"  alpha1 = {self.alpha1:.4g} N m/rad  (7): min eigenvalue of K + dg/dq, needs > 0",
-            f"  alpha2 = {self.alpha2:.4g} N m/rad  (7): max eigenvalue of K + dg/dq",
-            f"  alpha3 = {self.alpha3:.4g} N m/rad  (8): max spring stiffness",
-            f"  alpha4 = {self.alpha4:.4g} N m/rad  (8): min spring stiffness, needs > 0",
+            f"  alpha1 = {self.alpha1:.4g} {u}  (7): min eigenvalue of K + dg/dq, needs > 0",
+            f"  alpha2 = {self.alpha2:.4g} {u}  (7): max eigenvalue of K + dg/dq",
+            f"  alpha3 = {self.alpha3:.4g} {u}  (8): max spring stiffness",
+            f"  alpha4 = {self.alpha4:.4g} {u}  (8): min spring stiffness, needs > 0",
             "  motor PD (65) gain bound, footnote 6: "
-            + (f"K_P > {self.gain_bound:.4g} N m/rad" if math.isfinite(self.gain_bound) else "none, (7) or (8) fails"),
+            + (f"K_P > {self.gain_bound:.4g} {u}" if math.isfinite(self.gain_bound) else "none, (7) or (8) fails"),
         ]
+        if u == "SI":
+            lines.insert(1, "  units: N m/rad on revolute joints, N/m on prismatic ones")
         lines += [f"  {m}" for m in self.messages()]
         return "\n".join(lines)
 

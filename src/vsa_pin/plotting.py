@@ -49,35 +49,45 @@ def plot_log(
         The matplotlib figure (``matplotlib.figure.Figure``).
     """
     plt = _pyplot()
+    from matplotlib.lines import Line2D
+
     names = list(log.joint_names) or [f"joint {i}" for i in range(log.q.shape[1])]
     chosen = list(joints) if joints is not None else names
     missing = [j for j in chosen if j not in names]
     if missing:
         raise VsaPinError(f"unknown joint '{missing[0]}'; joints are: {', '.join(names)}")
     cols = [names.index(j) for j in chosen]
+    kinds = list(log.meta.get("joint_kinds") or ["revolute"] * len(names))
+    prismatic = [kinds[c] == "prismatic" for c in cols]
     if feedback is None:
         feedback = "qbar" if not np.isnan(log.qbar).all() else "theta"
     labels = {"theta": "θ (motor)", "qbar": "q̄ (link-side equivalent)", "q": "q (link)"}
     rows = len(cols) + 1 + int(energies)
-    fig, axes = plt.subplots(rows, 1, figsize=(9, 2.2 * rows + 0.6), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(rows, 1, figsize=(10, 2.0 * rows + 0.8), sharex=True, squeeze=False, layout="constrained")
     axes = axes[:, 0]
     t = log.t - log.t[0]
     pushes = np.abs(log.tau_ext).sum(axis=1) > 0
     kp = np.array([np.diag(k).mean() for k in log.kp])
     switches = t[1:][np.abs(np.diff(kp)) > 0]
-    for ax, c in zip(axes, cols):
+    outside = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "borderaxespad": 0.0, "fontsize": 8}
+    for ax, c, lin in zip(axes, cols, prismatic):
         ax.plot(t, log.q[:, c], color="C0", lw=1.4, label="q (link)")
         if feedback != "q":
             ax.plot(t, getattr(log, feedback)[:, c], color="C1", lw=1.0, ls="--", label=labels[feedback])
         ax.plot(t, log.q_des[:, c], color="k", lw=0.8, ls=":", label="q_d")
-        ax.set_ylabel(f"{names[c]} [rad]")
-    axes[0].legend(loc="best", fontsize=8, ncol=3)
+        ax.set_ylabel(f"{names[c]} [{'m' if lin else 'rad'}]")
+        _floor_span(ax, 1e-4 if lin else 1e-3)
+    axes[0].legend(**outside)
     ax = axes[len(cols)]
-    for c in cols:
-        ax.plot(t, log.tau_m[:, c], lw=0.9, label=f"τ_m {names[c]}")
-        ax.plot(t, log.tau[:, c], lw=0.9, ls="--", label=f"τ {names[c]}")
-    ax.set_ylabel("torque [N m]")
-    ax.legend(loc="best", fontsize=7, ncol=2)
+    for k, c in enumerate(cols):  # one colour per joint; solid: motor torque, dashed: spring torque
+        ax.plot(t, log.tau_m[:, c], color=f"C{k % 10}", lw=0.9)
+        ax.plot(t, log.tau[:, c], color=f"C{k % 10}", lw=0.9, ls="--")
+    handles = [Line2D([], [], color="k", lw=0.9, label="τ_m (motor)"), Line2D([], [], color="k", lw=0.9, ls="--", label="τ = ψ(θ − q)")]
+    if len(cols) > 1:
+        handles += [Line2D([], [], color=f"C{k % 10}", lw=2.0, label=names[c]) for k, c in enumerate(cols)]
+    ax.legend(handles=handles, ncol=1 if len(handles) <= 8 else 2, **outside)
+    ax.set_ylabel("force [N]" if all(prismatic) else "torque [N m]" if not any(prismatic) else "torque [N m] / force [N]")
+    _floor_span(ax, 1e-2)
     if energies:
         ax = axes[-1]
         for name, label in (("V", "V (28)"), ("V1", "V₁ (11)")):
@@ -85,7 +95,9 @@ def plot_log(
             if not np.isnan(v).all():
                 ax.plot(t, v - np.nanmin(v), lw=1.0, label=f"{label} − min")
         ax.set_ylabel("energy [J]")
-        ax.legend(loc="best", fontsize=8)
+        if ax.get_lines():
+            ax.legend(**outside)
+        _floor_span(ax, 1e-6)
     for ax in axes:
         for s in switches:
             ax.axvline(s, color="grey", lw=0.8, ls="-.")
@@ -96,7 +108,15 @@ def plot_log(
     kp_text = ", ".join(f"{k:g}" for k in dict.fromkeys(np.round(kp, 6)))
     name = log.meta.get("controller_name", "")
     fig.suptitle(title or f"{name} {log.meta.get('equation', '')}, K_P = {kp_text} N m/rad", fontsize=10)
-    fig.tight_layout()
     if path is not None:
         fig.savefig(Path(path), dpi=110)
     return fig
+
+
+def _floor_span(ax: Any, minimum: float) -> None:
+    """Keep the y range at least ``minimum`` wide, so that rounding noise on a flat trace is not
+    autoscaled into large wiggles."""
+    lo, hi = ax.get_ylim()
+    if hi - lo < minimum:
+        mid = 0.5 * (lo + hi)
+        ax.set_ylim(mid - 0.5 * minimum, mid + 0.5 * minimum)

@@ -174,6 +174,7 @@ def simulate(
     H, V, V1 = log_energies(robot, log_t, log, log_kp, b_seen)
     meta = {
         "joint_names": list(robot.joint_names),
+        "joint_kinds": list(robot.joint_kinds),
         "controller": repr(controller),
         "controller_name": (f"TorqueFeedback({type(inner).__name__})" if feedback is not None else type(inner).__name__),
         "equation": getattr(controller, "equation", ""),

@@ -149,7 +149,7 @@ def test_sigma_outside_the_table(tmp_path):
     ("text", "message"),
     [
         (GOOD + "joint: {}\n", "unknown top-level key 'joint'; top-level keys are: defaults, description, gravity, joints, "
-         "locked_joints, name, urdf"),
+         "locked_joints, name, package_dirs, urdf"),
         (GOOD + "joints:\n  panda_joint1: {stifness: 3}\n", "joint 'panda_joint1': unknown joint key 'stifness'; "
          "joint keys are: link_damping, max_deflection, motor, motor_damping, motor_inertia, sigma, spring"),
         (GOOD.replace("stiffness: 500.0", "k: 500.0"), "defaults.spring: unknown linear spring key 'k'; "

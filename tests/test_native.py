@@ -162,8 +162,10 @@ def test_simulate_compiled_loop_equals_python(integrator: str, feedback: bool, m
     """simulate with (66) (± the torque loop (56)), impulses, gain and target changes: the compiled loop logs what Python logs."""
     robot, pure = _pair("panda")
     runs = []
-    compiled = vsa_pin.Plant.run_link_side
-    monkeypatch.setattr(vsa_pin.Plant, "run_link_side", lambda self, *a: runs.append(a[1]) or compiled(self, *a))
+    from vsa_pin.backends.compiled import CompiledBackend
+
+    compiled = CompiledBackend.run_link_side
+    monkeypatch.setattr(CompiledBackend, "run_link_side", lambda self, *a: runs.append(a[3]) or compiled(self, *a))
     a = _closed_loop(robot, integrator, feedback)
     assert sum(runs) > 0.9 * 0.2 * 3330  # most cycles ran in the compiled loop
     b = _closed_loop(pure, integrator, feedback)
@@ -233,7 +235,7 @@ def test_compiled_loop_leaves_a_non_finite_step_undone() -> None:
     x0 = plant.x.copy()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        done, status = plant.run_link_side(solver, 4, np.array([1e300]), setting, None, logs, 0)
+        done, status = robot.engine.run_link_side(plant, solver, setting, 4, np.array([1e300]), None, logs, 0)
         assert (done, status) == (1, LoopStatus.NON_FINITE)
         assert np.array_equal(plant.x, x0) and np.array_equal(logs[0][0], x0)
         with pytest.raises(vsa_pin.NonFiniteStateError, match="the plant state stopped being finite after t = 0 s"):

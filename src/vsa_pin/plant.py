@@ -27,13 +27,12 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from .backends import LoopStatus, QbarSolver
+from .backends import Integrator
 from .exceptions import (
     ConvergenceError,
     DeflectionLimitError,
@@ -293,40 +292,43 @@ class Plant:
         self.rejected += rejected
         return x
 
-    def run_link_side(
-        self, solver: QbarSolver, cycles: int, tau_ext: FloatArray | None, setting: dict[str, Any],
-        ratio: FloatArray | None, logs: tuple[FloatArray, ...], row: int,
-    ) -> tuple[int, LoopStatus]:
-        """Run ``cycles`` control periods of ``plant.dt`` of (66) in one backend call.
+    # ------------------------------------------------------------------ for a backend's fused loop
+    @property
+    def stepper(self) -> Integrator:
+        """The backend integrator taking this plant's sub-steps."""
+        return self._integrator
 
-        For :func:`~vsa_pin.simulate` on a backend that :attr:`~vsa_pin.backends.Backend.fuses_link_side`:
-        ``solver`` and ``setting`` are the controller's
-        (:meth:`~vsa_pin.controllers.LinkSideController.loop_setting`), ``ratio`` B B_θ⁻¹
-        of a torque loop (56) around it (or None), ``logs`` the (x, u, τ_m, q̄) arrays
-        written from ``row`` on; τ_ext [N m] is held over the whole run. A cycle whose step
-        would change which springs are past ``max_deflection``, or end non-finite, is
-        logged but not stepped, and one whose q̄ solve fails is not logged past x: the
-        caller redoes it cycle by cycle, which reports it.
+    @property
+    def substep(self) -> float:
+        """The sub-step size [s] the next step starts from (fixed: the equal sub-step)."""
+        return self._h
 
-        Returns:
-            (cycles logged, :class:`~vsa_pin.backends.LoopStatus`).
+    @property
+    def fixed_substeps(self) -> int:
+        """Sub-steps per ``plant.dt`` with ``integrator="fixed"`` (0 for ``"adaptive"``)."""
+        return self._fixed_substeps
+
+    @property
+    def deflection_limits(self) -> FloatArray:
+        """|θ − q| [rad] past which a spring's crossing is an event (inf where ``on_deflection="ignore"``)."""
+        return self._limit if self.on_deflection != "ignore" else np.full(self.n, np.inf)
+
+    @property
+    def past_limit(self) -> NDArray[np.bool_]:
+        """Per joint, whether |θ − q| is past ``max_deflection`` now (as the last event check saw it)."""
+        return self._over
+
+    def take_state(self, x: FloatArray, substep: float, accepted: int, rejected: int, periods: int) -> None:
+        """Adopt the state x that a backend reached over ``periods`` steps of ``plant.dt`` on its own.
+
+        ``substep`` is the next sub-step size [s]; ``accepted``/``rejected`` count its sub-steps.
         """
-        limit = self._limit if self.on_deflection != "ignore" else np.full(self.n, np.inf)
-        x_log, u_log, tm_log, qb_log = logs
-        done, x, h, accepted, rejected, status = self.robot.engine.run_link_side(
-            self._integrator, solver, x0=self._x, cycles=cycles, period=self.dt, tau_ext=tau_ext, ratio=ratio,
-            adaptive=self.integrator == "adaptive", h=self._h, substeps=self._fixed_substeps, atol=self.atol,
-            rtol=self.rtol, limit=limit, over=self._over, x_log=x_log, u_log=u_log, tau_m_log=tm_log,
-            qbar_log=qb_log, row=row, **setting,
-        )
-        steps = done - 1 if status in (LoopStatus.NON_FINITE, LoopStatus.DEFLECTION_LIMIT) else done
         x.flags.writeable = False
         self._x = x
-        self._h = h
+        self._h = substep
         self.substeps += accepted
         self.rejected += rejected
-        self.t += steps * self.dt
-        return done, status
+        self.t += periods * self.dt
 
     def _check_deflection(self) -> None:
         n, x = self.n, self._x

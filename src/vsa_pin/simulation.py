@@ -123,8 +123,8 @@ def simulate(
             if run:  # the fused loop, up to the next event, impulse edge or bar update
                 solver, setting = inner.loop_setting()  # type: ignore[attr-defined]  # _fused_runs checked it has one
                 tau_ext = external_torque(ext_of, t)
-                done, status = plant.run_link_side(
-                    solver, run, tau_ext, setting, ratio, (log_x, log_u, log_tau_m, qbar_rows), i
+                done, status = robot.engine.run_link_side(
+                    plant, solver, setting, run, tau_ext, ratio, (log_x, log_u, log_tau_m, qbar_rows), i
                 )
                 stepped_last = status not in (LoopStatus.NON_FINITE, LoopStatus.DEFLECTION_LIMIT)
                 plant.t = log_t[i + done - (not stepped_last)]

@@ -118,10 +118,23 @@ class Backend(ABC):
     def link_energies(self, q: FloatArray, dq: FloatArray | None) -> tuple[FloatArray | None, FloatArray]:
         """Per row of q, q̇: link kinetic energy ½ q̇ᵀ M q̇ (None without q̇) and gravity potential V_g(q) [J]."""
 
-    def run_link_side(self, integrator: Integrator, solver: QbarSolver, **loop: Any) -> tuple[int, FloatArray, float, int, int, LoopStatus]:
-        """Up to ``cycles`` control periods of (66) in one call (only where :attr:`fuses_link_side`).
+    def run_link_side(
+        self, plant: Any, solver: QbarSolver, setting: dict[str, Any], cycles: int, tau_ext: FloatArray | None,
+        ratio: FloatArray | None, logs: tuple[FloatArray, ...], row: int,
+    ) -> tuple[int, LoopStatus]:
+        """Run up to ``cycles`` control periods of ``plant.dt`` of (66) on ``plant`` in one call
+        (only where :attr:`fuses_link_side`).
 
-        Returns (cycles done, x, h, accepted, rejected, :class:`LoopStatus`); see
-        :meth:`vsa_pin.Plant.run_link_side`.
+        ``solver`` and ``setting`` are the controller's
+        (:meth:`~vsa_pin.controllers.LinkSideController.loop_setting`), ``ratio`` B B_θ⁻¹ of
+        a torque loop (56) around it (or None), ``logs`` the (x, u, τ_m, q̄) arrays written
+        from ``row`` on; τ_ext [N m] is held over the whole stretch. A cycle whose step would
+        change which springs are past ``max_deflection``, or end non-finite, is logged but
+        not stepped, and one whose q̄ solve fails is not logged past x: the caller redoes it
+        cycle by cycle, which reports it. The plant takes the state reached
+        (:meth:`~vsa_pin.Plant.take_state`).
+
+        Returns:
+            (cycles logged, :class:`LoopStatus`).
         """
         raise NotImplementedError(f"the {self.name} backend runs (66) cycle by cycle")

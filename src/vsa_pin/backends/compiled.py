@@ -7,7 +7,7 @@ robot, and checked against Pinocchio, by :func:`vsa_pin.native.build_kernel`.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -100,7 +100,19 @@ class CompiledBackend(Backend):
         kin, v_g = self.kernel.link_energies(q, q if dq is None else np.ascontiguousarray(dq, dtype=float))
         return (None if dq is None else kin), v_g
 
-    def run_link_side(self, integrator: Integrator, solver: QbarSolver, **loop: Any) -> tuple[int, FloatArray, float, int, int, LoopStatus]:
-        raw: Any = integrator.raw  # type: ignore[attr-defined]
-        done, x, h, accepted, rejected, status = raw.run_link_side(solver=solver.raw, **loop)  # type: ignore[attr-defined]
-        return done, x, h, accepted, rejected, LoopStatus(status)
+    def run_link_side(
+        self, plant: Any, solver: QbarSolver, setting: dict[str, Any], cycles: int, tau_ext: FloatArray | None,
+        ratio: FloatArray | None, logs: tuple[FloatArray, ...], row: int,
+    ) -> tuple[int, LoopStatus]:
+        x_log, u_log, tm_log, qb_log = logs
+        raw: Any = plant.stepper.raw
+        done, x, h, accepted, rejected, code = raw.run_link_side(
+            solver=cast(CompiledQbarSolver, solver).raw, x0=plant.x, cycles=cycles, period=plant.dt, tau_ext=tau_ext, ratio=ratio,
+            adaptive=plant.integrator == "adaptive", h=plant.substep, substeps=plant.fixed_substeps, atol=plant.atol,
+            rtol=plant.rtol, limit=plant.deflection_limits, over=plant.past_limit, x_log=x_log, u_log=u_log,
+            tau_m_log=tm_log, qbar_log=qb_log, row=row, **setting,
+        )
+        status = LoopStatus(code)
+        stepped = done - 1 if status in (LoopStatus.NON_FINITE, LoopStatus.DEFLECTION_LIMIT) else done
+        plant.take_state(x, h, accepted, rejected, stepped)
+        return done, status

@@ -170,3 +170,39 @@ def test_set_gains_and_target_at_run_time(panda):
     ctrl.set_gains(kp=600.0)
     u2 = ctrl.compute(s)
     np.testing.assert_allclose(u2 - ctrl.g_des, 2 * (u1 - ctrl.g_des))
+
+
+def test_motor_pd_follows_a_sigma_change():
+    """After a SigmaChange the motor PD (65) holds q_d as one built at the new σ does (θ_d is recomputed)."""
+    robot = vsa_pin.load_robot("vsa_arm2")
+    q_des = np.array([0.8, 0.6])
+
+    def settled(events, build_at=None):  # type: ignore[no-untyped-def]
+        """The mean link position over the last second of a 4 s run [rad]."""
+        robot.sigma = [0.0, 0.0] if build_at is None else build_at
+        ctrl = C.MotorPDController(robot, kp=3000.0, kd=100.0, q_des=q_des)
+        plant = vsa_pin.Plant(robot, 1e-3)
+        plant.reset(q_des)
+        log = vsa_pin.simulate(plant, ctrl, 4.0, 1000.0, events, progress=False)
+        return log.q[log.t >= 3.0].mean(axis=0), ctrl
+
+    changed, ctrl = settled([vsa_pin.SigmaChange(1.0, [0.175, 0.175])])
+    assert np.allclose(ctrl.theta_des, robot.motor_position_for(q_des), atol=1e-12)
+    built, _ = settled([], build_at=[0.175, 0.175])
+    robot.sigma = [0.0, 0.0]
+    assert np.max(np.abs(built - q_des)) < 1e-6
+    assert np.max(np.abs(changed - q_des)) < 3e-3  # 0.046 rad off while θ_d stayed at the old σ
+
+
+def test_motor_pd_follows_sigma_set_directly():
+    """robot.sigma = … between cycles: the next compute uses θ_d at the new σ; NaN targets are refused."""
+    robot = vsa_pin.load_robot("vsa_arm2")
+    robot.sigma = [0.0, 0.0]
+    q_des = np.array([0.8, 0.6])
+    ctrl = C.MotorPDController(robot, kp=3000.0, kd=30.0, q_des=q_des)
+    robot.sigma = [0.175, 0.175]
+    state = vsa_pin.State(0.0, q_des, np.zeros(2), robot.motor_position_for(q_des), np.zeros(2))
+    assert np.allclose(ctrl.compute(state), robot.gravity(q_des), atol=1e-9)  # at θ_d(σ new): u = g(q_d)
+    robot.sigma = [0.0, 0.0]
+    with pytest.raises(vsa_pin.VsaPinError, match="q_des must be finite; it is not for joints: shoulder"):
+        C.MotorPDController(robot, kp=3000.0, kd=30.0, q_des=[np.nan, 0.6])

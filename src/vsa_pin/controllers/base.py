@@ -91,7 +91,8 @@ class Controller(ABC):
         self.robot = robot
         self.kp = Gain(robot, kp, "kp")
         self.kd = Gain(robot, kd, "kd")
-        self.q_des = robot.vector(q_des, "q_des").copy()
+        self._sigma_at = robot.sigma  # the σ what the controller derived from the model holds for
+        self.q_des = self._target(q_des)
         self.set_target(self.q_des)
 
     def set_gains(self, kp: ArrayLike | None = None, kd: ArrayLike | None = None) -> None:
@@ -104,11 +105,30 @@ class Controller(ABC):
 
     def set_target(self, q_des: VectorLike) -> None:
         """Change the desired link position q_d [rad] at run time."""
-        self.q_des = self.robot.vector(q_des, "q_des").copy()
+        self.q_des = self._target(q_des)
+        self._sigma_at = self.robot.sigma
         self._target_changed()
 
+    def _target(self, q_des: VectorLike) -> FloatArray:
+        q = self.robot.vector(q_des, "q_des").copy()
+        bad = [n for n, v in zip(self.robot.joint_names, q) if not np.isfinite(v)]
+        if bad:
+            raise VsaPinError(f"q_des must be finite; it is not for joints: {', '.join(bad)}")
+        return q
+
+    def follow_model(self) -> None:
+        """Recompute what the controller derives from σ and the model if σ changed since (cheap otherwise).
+
+        :meth:`compute` calls it first, so a ``SigmaChange`` or ``robot.sigma = …`` between
+        cycles never leaves a target computed at the old σ.
+        """
+        if self.robot.sigma is not self._sigma_at:
+            self._sigma_at = self.robot.sigma
+            self._target_changed()
+
     def reset(self) -> None:
-        """Forget what was kept between cycles (warm starts)."""
+        """Forget what was kept between cycles (warm starts), and follow the model (σ)."""
+        self.follow_model()
 
     def _gains_changed(self) -> None:
         """Hook: gains were set."""

@@ -45,6 +45,7 @@ class LinkSideController(Controller):
         super().__init__(robot, kp, kd, q_des)
 
     def reset(self) -> None:
+        super().reset()
         self.solver.forget()
 
     def loop_setting(self) -> tuple[QbarSolver, dict[str, Any]]:

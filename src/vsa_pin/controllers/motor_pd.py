@@ -63,4 +63,5 @@ class MotorPDController(Controller):
             )
 
     def compute(self, state: Measurements) -> FloatArray:
+        self.follow_model()  # θ_d and g(q_d) hold for the σ they were computed at
         return self.g_des - self.kp @ (state.theta - self.theta_des) - self.kd @ state.dtheta

@@ -38,7 +38,7 @@ def main(name: str, doc: str, argv: list[str] | None = None) -> int:
     push = 0.2 * np.maximum(1.0, np.abs(robot.gravity(q_des)))  # a push of a fifth of the gravity load [N m]
     viewer = None if args.no_view else vsa_pin.Viewer.try_start(robot)
     try:
-        log = vsa_pin.simulate(plant, ctrl, args.duration, 3330.0, [Impulse(1.0, 1.1, push)],
+        log = vsa_pin.simulate(plant, ctrl, args.duration, 3330.0, [Impulse(1.0, 1.1, push)] if args.duration > 1.0 else [],
                                viewer=viewer, realtime=viewer is not None)
     finally:
         if viewer is not None:

@@ -42,7 +42,8 @@ def run(case: str, duration: float = 16.0, switch: float = 8.0, pushes=(3.0, 11.
     # a spring passing its 0.25 rad range ends the run: the real joint would be switched off
     plant = vsa_pin.Plant(robot, 1 / 3330, on_deflection="raise")
     plant.reset(Q_DES)
-    events = [GainChange(switch, kp=20.0)] + [Impulse(t, t + 0.05, [8.0, 3.0]) for t in pushes if t < duration]
+    events = [GainChange(switch, kp=20.0)] if switch <= duration else []
+    events += [Impulse(t, t + 0.05, [8.0, 3.0]) for t in pushes if t < duration]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", controllers.GainBelowBoundWarning)
         return vsa_pin.simulate(plant, ctrl, duration, 3330.0, events)

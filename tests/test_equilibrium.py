@@ -147,7 +147,7 @@ def test_condition_report_units_follow_the_joints():
 
     mixed = vsa_pin.VSARobot.from_dict(
         {"urdf": "slider.urdf", "defaults": {"motor_inertia": 0.2, "spring": {"type": "linear", "stiffness": 400.0}}}, base_dir=DATA
-    ).check_conditions(samples=16)
+    ).check_conditions(samples=32)
     assert mixed.unit == "SI" and "  units: N m/rad on revolute joints, N/m on prismatic ones" in str(mixed)
     assert " N m/rad  (7)" not in str(mixed)
-    assert pendulum(20.0).check_conditions(samples=16).unit == "N m/rad"
+    assert pendulum(20.0).check_conditions(samples=32).unit == "N m/rad"

@@ -33,8 +33,7 @@ from .plant import Plant, PlantEvent, State
 from .robot import VSARobot, load_robot
 from .simulation import simulate
 from .spec import JointSpec, VSASpec, load_spec
-
-__version__ = "0.1.0"
+from .version import __version__ as __version__
 
 
 def __getattr__(name: str) -> Any:

@@ -7,6 +7,8 @@ Errors print one line (file, joint, rule) without a traceback and exit with stat
 from __future__ import annotations
 
 import argparse
+import math
+import os
 import sys
 import time
 import warnings
@@ -34,31 +36,54 @@ def _spec_path(value: str) -> Path:
     return resolve(value)
 
 
-def _vector(robot: VSARobot, text: str | None, name: str, default: Any) -> Any:
-    """A per-joint vector from 'a,b,c', 'x' (every joint) or 'joint=x,joint=y' (others default)."""
+def _vector(robot: VSARobot, text: str | None, name: str, default: Any, option: str | None = None) -> Any:
+    """A per-joint vector from 'a,b,c', 'x' (every joint) or 'joint=x,joint=y' (others default).
+
+    ``option`` is the command-line option named in messages (default ``--NAME``).
+    """
     if text is None:
         return default
+    flag = option or f"--{name.replace('_', '-')}"
     parts = [p.strip() for p in text.split(",") if p.strip()]
-    try:
-        if any("=" in p for p in parts):
-            pairs = dict((k.strip(), float(v)) for k, v in (p.split("=", 1) for p in parts))
-            return robot.vector(pairs, name, fill=default)
-        values = [float(p) for p in parts]
-    except ValueError:
-        raise VsaPinError(f"--{name.replace('_', '-')}: expected numbers, 'x' or 'joint=x,...' (got {text!r})") from None
+    if any("=" in p for p in parts):
+        pairs: dict[str, float] = {}
+        for part in parts:
+            key, _, value = part.partition("=")
+            key = key.strip()
+            if key not in robot.joint_names:
+                raise VsaPinError(f"{flag}: unknown joint '{key}'; joints are: {', '.join(robot.joint_names)}")
+            pairs[key] = _number(value, flag, text)
+        return robot.vector(pairs, name, fill=default)
+    values = [_number(p, flag, text) for p in parts]
+    if not values:
+        raise VsaPinError(f"{flag}: expected numbers, 'x' or 'joint=x,...' (got {text!r})")
     return robot.vector(values[0] if len(values) == 1 else values, name)
 
 
+def _number(value: str, flag: str, text: str) -> float:
+    """A finite number from the command line, or an error naming the option."""
+    try:
+        x = float(value)
+    except ValueError:
+        raise VsaPinError(f"{flag}: expected numbers, 'x' or 'joint=x,...' (got {text!r})") from None
+    if not math.isfinite(x):
+        raise VsaPinError(f"{flag}: values must be finite numbers (got {value.strip()!r} in {text!r})")
+    return x
+
+
 def _impulse(robot: VSARobot, text: str) -> Any:
-    from .simulation import Impulse
+    from .events import Impulse
 
     try:
         joint, t0, t1, torque = text.rsplit(":", 3)
-        ev = Impulse(float(t0), float(t1), float(torque), joint)
+        values = [float(t0), float(t1), float(torque)]
     except ValueError:
         raise VsaPinError(f"--impulse: expected JOINT:T0:T1:TORQUE, e.g. panda_joint2:1.0:1.05:10 (got {text!r})") from None
-    ev.vector(robot)  # checks the joint name
-    return ev
+    if not all(math.isfinite(v) for v in values):
+        raise VsaPinError(f"--impulse: T0, T1 and TORQUE must be finite numbers (got {text!r})")
+    if joint not in robot.joint_names:
+        raise VsaPinError(f"--impulse: unknown joint '{joint}'; joints are: {', '.join(robot.joint_names)}")
+    return Impulse(values[0], values[1], values[2], joint)
 
 
 def _viewer(robot: VSARobot, no_view: bool) -> Any:
@@ -99,29 +124,54 @@ def _run(args: argparse.Namespace, robot: VSARobot, controller: Any, q0: Any, ev
     return log
 
 
-def _check_outputs(*targets: Path | None) -> None:
-    """Refuse, before anything runs, an output whose folder does not exist."""
-    for target in targets:
-        if target is not None and not target.parent.exists():
-            raise VsaPinError(f"{target}: the folder {target.parent} does not exist")
+OUTPUT_SUFFIXES = {"--out": (".npz",), "--html": (".html", ".htm")}
+"""File types each output option writes (``--plot``: what matplotlib can save)."""
+
+
+def _plot_suffixes() -> tuple[str, ...]:
+    from .plotting import plot_formats
+
+    return tuple(f".{k}" for k in plot_formats())
+
+
+def _output_path(option: str, path: Path | None, force: bool) -> Path | None:
+    """The file an output option will write, checked before anything runs.
+
+    The folder must exist, the suffix must be one the option writes (``--out run`` writes
+    ``run.npz``), a folder is refused, and an existing file unless ``force``.
+    """
+    if path is None:
+        return None
+    suffixes = OUTPUT_SUFFIXES.get(option) or _plot_suffixes()
+    if option == "--out" and path.suffix == "":
+        path = path.with_name(path.name + ".npz")
+    if path.is_dir():
+        raise VsaPinError(f"{option} {path}: is a folder; give a file name ending in {suffixes[0]}")
+    if path.suffix.lower() not in suffixes:
+        raise VsaPinError(f"{option} {path}: unsupported file type '{path.suffix}'; {option} writes: {', '.join(suffixes)}")
+    if not path.parent.exists():
+        raise VsaPinError(f"{option} {path}: the folder {path.parent} does not exist")
+    if path.exists() and not force:
+        raise VsaPinError(f"{option} {path}: exists; not overwritten (use --force)")
+    return path
 
 
 def _outputs(log: SimLog, robot: VSARobot, npz: Path | None, png: Path | None, html: Path | None) -> int:
-    """Write what was asked; 1 when one of them could not be written (said on stderr), else 0."""
-    _check_outputs(npz, png, html)
+    """Write what was asked, each on its own; 1 when one of them could not be written (said on stderr), else 0."""
     status = 0
-    if npz is not None:
-        log.save(npz)
-        print(f"log:    {npz}")
-    if png is not None:
-        log.plot(png)
-        print(f"plot:   {png}")
-    if html is not None:
+    jobs = (
+        ("log:   ", npz, lambda p: log.save(p), ""),
+        ("plot:  ", png, lambda p: log.plot(p), ""),
+        ("replay:", html, lambda p: log.to_html(p, robot), " (opens offline in a browser)"),
+    )
+    for label, target, write, note in jobs:
+        if target is None:
+            continue
         try:
-            log.to_html(html, robot)
-            print(f"replay: {html} (opens offline in a browser)")
-        except VsaPinError as e:
-            print(f"replay: not written: {e}", file=sys.stderr)
+            written = write(target)
+            print(f"{label} {written if isinstance(written, Path) else target}{note}")
+        except (VsaPinError, OSError, ValueError) as e:
+            print(f"{label.rstrip(':').strip()}: {target} not written: {e}", file=sys.stderr)
             status = 1
     return status
 
@@ -140,9 +190,11 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from .robot import load_robot
     from .simulation import GainChange, Impulse
 
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise VsaPinError(f"--out {out}: exists and is not a folder; the demo writes demo.png and demo.html into a folder")
     robot = load_robot(_spec_path(args.arm))
     q_des = _default_pose(robot)
-    out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rep = robot.check_conditions()
     print(f"{robot.spec.name or args.arm}: {robot.nq} elastic joints; conditions (7), (8) {'hold' if rep.ok else 'FAIL'}")
@@ -160,9 +212,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
         f"summary: final |q - q_d| = {log.final_error():.2e} rad; last q̄: residual "
         f"{ctrl.last.residual if ctrl.last else float('nan'):.1e} N m after "
         f"{ctrl.last.iterations if ctrl.last else 0} Newton iteration(s); "
-        f"control step {np.median(steps):.1f} µs (median); simulated {d:g} s in {log.meta['wall_time']:.1f} s"
+        f"control step {np.median(steps):.1f} µs (median); simulated {_simulated(log)} in {log.meta['wall_time']:.1f} s"
     )
-    return status
+    return _stopped_code(log, status)
 
 
 def _control_step_us(robot: VSARobot, ctrl: Any, log: SimLog) -> list[float]:
@@ -196,17 +248,36 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     for w in caught:
         print(f"warning: {w.message}", file=sys.stderr)
     if args.torque_feedback is not None:
-        ctrl = C.TorqueFeedback(ctrl, _vector(robot, args.torque_feedback, "motor_inertia_scaled", None))
+        b_theta = _vector(robot, args.torque_feedback, "motor_inertia_scaled", None, option="--torque-feedback")
+        ctrl = C.TorqueFeedback(ctrl, b_theta)
     events = [_impulse(robot, text) for text in args.impulse or []]
-    _check_outputs(args.out, args.plot, args.html)
+    outputs = [_output_path(o, p, args.force) for o, p in (("--out", args.out), ("--plot", args.plot), ("--html", args.html))]
     log = _run(args, robot, ctrl, q0, events, args.duration)
     print(
-        f"{args.controller} {getattr(ctrl, 'equation', '')}: simulated {args.duration:g} s at {args.control_rate:g} Hz "
+        f"{args.controller} {getattr(ctrl, 'equation', '')}: simulated {_simulated(log)} at {args.control_rate:g} Hz "
         f"in {log.meta['wall_time']:.1f} s ({_backend_line(robot)}); final |q - q_d| = {log.final_error():.2e} rad"
     )
+    if len(log.t) == 1:
+        print(
+            f"warning: --duration {args.duration:g} s is shorter than one control period "
+            f"({1.0 / args.control_rate:.3g} s): no cycle ran", file=sys.stderr,
+        )
     for e in log.meta["plant_events"][:5]:
         print(f"event: {e}")
-    return _outputs(log, robot, args.out, args.plot, args.html)
+    return _stopped_code(log, _outputs(log, robot, *outputs))
+
+
+def _simulated(log: SimLog) -> str:
+    """The time the log covers, as printed in summaries."""
+    return f"{float(log.t[-1] - log.t[0]):g} s"
+
+
+def _stopped_code(log: SimLog, status: int) -> int:
+    """130 for a run ended by Ctrl-C (its partial outputs written), else ``status``."""
+    if log.meta.get("stopped") == "interrupted":
+        print(f"vsa-pin: interrupted at t = {float(log.t[-1]):.4g} s; wrote what was asked from the partial log", file=sys.stderr)
+        return 130
+    return status
 
 
 def cmd_check(args: argparse.Namespace) -> int:
@@ -241,14 +312,31 @@ def cmd_init(args: argparse.Namespace) -> int:
     out = Path(args.output)
     if out.exists() and not args.force:
         raise VsaPinError(f"{out}: exists; not overwritten (use --force, or print to stdout)")
+    if not out.parent.is_dir():
+        raise VsaPinError(f"{out}: the folder {out.parent} does not exist")
     out.write_text(text, encoding="utf-8")
     print(f"wrote {out}", file=sys.stderr)
     return 0
 
 
 # ---------------------------------------------------------------------- parser
+def _positive(unit: str) -> Any:
+    """An argparse type: a finite number > 0 in ``unit``."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number of {unit} (got {text!r})") from None
+        if not (math.isfinite(value) and value > 0):
+            raise argparse.ArgumentTypeError(f"must be a finite number > 0 {unit} (got {text!r})")
+        return value
+
+    return parse
+
+
 def _common_run_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--control-rate", type=float, default=3330.0, metavar="HZ", help="controller rate [Hz] (default 3330, the paper's)")
+    p.add_argument("--control-rate", type=_positive("Hz"), default=3330.0, metavar="HZ", help="controller rate [Hz] (default 3330, the paper's)")
     p.add_argument("--no-view", action="store_true", help="no live view in the browser (headless)")
     p.add_argument("--realtime", action="store_true", help="pace the simulation to the wall clock (for watching)")
     p.add_argument("--keep-view", action="store_true", help="keep the view's server running until Ctrl-C at the end (the default at a terminal)")
@@ -265,7 +353,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("demo", help="the main job: a shipped arm under the link-side controller, live view, plot, replay",
                        description="Run the link-side controller (66) on a shipped arm through a gain switch (K_P 200 -> 20 N m/rad) and two pushes; open the live view, write a PNG plot and an offline HTML replay.")
     p.add_argument("arm", nargs="?", default="panda", help="shipped arm (a spec in robots/, default panda) or a spec file")
-    p.add_argument("--duration", type=float, default=4.0, metavar="S", help="simulated time [s] (default 4)")
+    p.add_argument("--duration", type=_positive("s"), default=4.0, metavar="S", help="simulated time [s] (default 4)")
     p.add_argument("--out", default="vsa-pin-demo", metavar="DIR", help="folder for demo.png and demo.html (default ./vsa-pin-demo)")
     p.add_argument("--no-html", action="store_true", help="do not write the HTML replay")
     _common_run_options(p)
@@ -280,26 +368,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--kd", metavar="NMS_PER_RAD", help="K_D on the motor velocity [N m s/rad] (default 2)")
     p.add_argument("--q-des", metavar="RAD", help="desired link position q_d [rad] (default: a pose inside the limits)")
     p.add_argument("--q0", metavar="RAD", help="initial link position [rad] (default q_d), the motors holding it")
-    p.add_argument("--duration", type=float, default=2.0, metavar="S", help="simulated time [s] (default 2)")
+    p.add_argument("--duration", type=_positive("s"), default=2.0, metavar="S", help="simulated time [s] (default 2)")
     p.add_argument("--torque-feedback", metavar="B_THETA", help="wrap in the torque loop (56) scaling the motor inertia to B_THETA [kg m^2]")
     p.add_argument("--impulse", action="append", metavar="JOINT:T0:T1:TORQUE", help="push joint JOINT with TORQUE [N m] from T0 to T1 [s]; repeatable")
     p.add_argument("--out", type=Path, metavar="RUN.npz", help="write the log (.npz: t, q, dq, theta, dtheta, u, tau_m, tau, qbar, ...)")
     p.add_argument("--plot", type=Path, metavar="RUN.png", help="write a plot")
     p.add_argument("--html", type=Path, metavar="RUN.html", help="write an offline HTML replay")
+    p.add_argument("--force", action="store_true", help="overwrite existing --out, --plot, --html files")
     _common_run_options(p)
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("check", help="validate a spec and report conditions (7), (8) and the gain bound of footnote 6",
                        description="Validate a spec and print the condition report (stiffness in N m/rad). Exit status 0 only when the conditions hold.")
     p.add_argument("spec", help="spec file (YAML) or shipped arm name")
-    p.add_argument("--samples", type=int, default=400, help="configurations sampled over the joint range (default 400)")
+    p.add_argument("--samples", type=int, default=400, help="configurations sampled over the joint range (default 400, at least 32)")
     p.set_defaults(func=cmd_check)
 
     p = sub.add_parser("init", help="write a commented starting spec for a URDF",
                        description="Write a commented starting spec for any URDF (joints, limits and effort read with yourdfpy) to stdout or --output.")
     p.add_argument("urdf", help="URDF file, or example-robot-data:NAME")
     p.add_argument("--spring", choices=["linear", "progressive"], default="linear", help="spring type for every joint (default linear)")
-    p.add_argument("--stiffness", type=float, metavar="NM_PER_RAD", help="stiffness [N m/rad] (default: effort / 0.1 rad per joint)")
+    p.add_argument("--stiffness", type=_positive("N m/rad"), metavar="NM_PER_RAD", help="stiffness [N m/rad] (default: effort / 0.1 rad per joint)")
     p.add_argument("-o", "--output", metavar="SPEC.yaml", help="write here instead of stdout (never overwrites without --force)")
     p.add_argument("--force", action="store_true", help="overwrite --output")
     p.set_defaults(func=cmd_init)
@@ -327,6 +416,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("vsa-pin: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `vsa-pin check ... | head`: the reader left; say nothing more
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":

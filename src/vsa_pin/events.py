@@ -5,6 +5,7 @@ Times are seconds from the start of the run (the clock of :func:`~vsa_pin.simula
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -14,7 +15,17 @@ from numpy.typing import NDArray
 
 from .exceptions import VsaPinError
 
-__all__ = ["Event", "GainChange", "Impulse", "SigmaChange", "TargetChange", "apply_event", "external_torque", "sort_events"]
+__all__ = [
+    "Event",
+    "GainChange",
+    "Impulse",
+    "SigmaChange",
+    "TargetChange",
+    "apply_event",
+    "check_events",
+    "external_torque",
+    "sort_events",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -84,6 +95,37 @@ def sort_events(events: Iterable[object]) -> tuple[list[GainChange | TargetChang
             )
     timed.sort(key=lambda e: e.t)
     return timed, impulses
+
+
+def check_events(timed: Sequence[Any], impulses: Sequence[Impulse], robot: Any, duration: float) -> None:
+    """Refuse, before the first cycle, an event whose values or time [s] a run of ``duration`` cannot apply.
+
+    Gains must be valid gains (:class:`~vsa_pin.controllers.Gain`), targets finite, σ within
+    the springs' range, torques finite, and times within [0, duration] (an impulse: t0 in it).
+    """
+    from .controllers.base import Gain
+
+    for ev in [*timed, *impulses]:
+        t = ev.t0 if isinstance(ev, Impulse) else ev.t
+        try:
+            if not (math.isfinite(t) and 0.0 <= t <= duration + 1e-12):
+                raise VsaPinError(f"its time {t!r} s is not within the run [0, {duration:g}] s")
+            if isinstance(ev, Impulse):
+                if not (math.isfinite(ev.t1) and ev.t1 > ev.t0):
+                    raise VsaPinError(f"needs a finite t1 > t0 (got {ev.t0}, {ev.t1})")
+                if not np.all(np.isfinite(ev.vector(robot))):
+                    raise VsaPinError("its torque must be finite")
+            elif isinstance(ev, GainChange):
+                for name, value in (("kp", ev.kp), ("kd", ev.kd)):
+                    if value is not None:
+                        Gain(robot, value, name)
+            elif isinstance(ev, TargetChange):
+                if not np.all(np.isfinite(robot.vector(ev.q_des, "q_des"))):
+                    raise VsaPinError("q_des must be finite")
+            else:
+                robot.springs.check_sigma(robot.vector(ev.sigma, "sigma", fill=robot.sigma))
+        except VsaPinError as e:
+            raise VsaPinError(f"{ev!r}: {e}") from None
 
 
 def apply_event(event: object, controller: Any, robot: Any) -> None:

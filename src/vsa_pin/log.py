@@ -23,17 +23,30 @@ FloatArray = NDArray[np.float64]
 LOG_ARRAYS = ("t", "q", "dq", "theta", "dtheta", "u", "tau_m", "tau", "tau_ext", "qbar", "q_des", "sigma", "kp", "kd")
 ENERGY_ARRAYS = ("H", "V", "V1")
 
+LOG_FORMAT = 2
+"""Version of the saved-log format this vsa_pin writes; it reads every version up to it.
+
+1: the arrays and ``meta`` (no format key); 2: ``meta`` adds ``format``, ``vsa_pin_version``,
+``backend``, ``spec_text``, ``spec_sha256``, ``seeds`` and ``joint_kinds``.
+"""
+
 
 @dataclass
 class SimLog:
-    """What a run did, sampled at every control cycle (and at the end).
+    """What a run did, sampled at every control cycle tᵢ (and at the end).
 
-    Arrays (first axis: samples): ``t`` [s]; ``q, dq, theta, dtheta`` the state; ``u`` the
-    controller's command [N m]; ``tau_m`` the motor torque applied [N m] (u itself unless a
-    torque loop (56) is used); ``tau`` the spring torque ψ(θ − q) [N m]; ``tau_ext`` [N m];
-    ``qbar`` q̄(θ) [rad]; ``q_des`` [rad]; ``sigma`` [rad]; ``kp``, ``kd`` gain matrices; energies ``H``
-    (39), ``V`` (28) and ``V1`` (11) [J] (computed with the motor inertia the controller
-    sees: B_θ under a torque loop).
+    States are sampled at tᵢ: ``t`` [s]; ``q, dq, theta, dtheta``; ``tau`` the spring torque
+    ψ(θ − q) [N m]; ``qbar`` q̄(θ) [rad]. Inputs are what was applied over [tᵢ, tᵢ₊₁): ``u``
+    the controller's command [N m]; ``tau_m`` the motor torque applied [N m] (u itself unless
+    a torque loop (56) is used); ``tau_ext`` the external torque [N m] as its mean over the
+    interval, so a push shorter than a control period still shows (at the last sample, the
+    torque acting then); ``q_des`` [rad], ``sigma`` [rad] and the gain matrices ``kp``,
+    ``kd`` in force. Energies ``H`` (39), ``V`` (28) and ``V1`` (11) [J] are computed with
+    the motor inertia the controller sees (B_θ under a torque loop).
+
+    ``meta`` keeps the events as given (``events``), what the plant noticed, why the run
+    stopped early (``stopped``) and the provenance: ``vsa_pin_version``, ``backend``,
+    ``spec_text`` and ``spec_sha256``, ``seeds`` and the log ``format`` (:data:`LOG_FORMAT`).
     """
 
     t: FloatArray
@@ -61,21 +74,36 @@ class SimLog:
         return tuple(self.meta.get("joint_names", ()))
 
     def save(self, path: str | Path) -> Path:
-        """Write the log as a compressed ``.npz`` (arrays by name, ``meta`` as JSON)."""
+        """Write the log as a compressed ``.npz`` (arrays by name, ``meta`` as JSON); returns the file written.
+
+        A path without the ``.npz`` suffix gets it (``run`` writes ``run.npz``).
+        """
         path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_name(path.name + ".npz")
         arrays = {name: getattr(self, name) for name in LOG_ARRAYS + ENERGY_ARRAYS}
-        np.savez_compressed(path, meta=np.array(json.dumps(self.meta)), **arrays)
+        meta = {**self.meta, "format": self.meta.get("format", LOG_FORMAT)}
+        np.savez_compressed(path, meta=np.array(json.dumps(meta)), **arrays)
         return path
 
     @classmethod
     def load(cls, path: str | Path) -> SimLog:
-        """Read a log written by :meth:`save`."""
+        """Read a log written by :meth:`save` (``run`` finds ``run.npz``), of any format up to :data:`LOG_FORMAT`."""
+        path = Path(path)
+        if not path.exists() and path.with_name(path.name + ".npz").exists():
+            path = path.with_name(path.name + ".npz")
         try:
-            with np.load(Path(path), allow_pickle=False) as data:
+            with np.load(path, allow_pickle=False) as data:
                 arrays = {name: data[name] for name in LOG_ARRAYS + ENERGY_ARRAYS}
                 meta = json.loads(str(data["meta"]))
         except (OSError, KeyError, ValueError) as e:
             raise VsaPinError(f"{path}: not a vsa_pin log ({e})") from None
+        fmt = meta.get("format", 1)
+        if not isinstance(fmt, int) or fmt > LOG_FORMAT:
+            raise VsaPinError(
+                f"{path}: log format {fmt} was written by vsa_pin {meta.get('vsa_pin_version', '?')}; this vsa_pin "
+                f"reads formats 1 to {LOG_FORMAT}: upgrade vsa_pin to read it"
+            )
         return cls(**arrays, meta=meta)
 
     def plot(self, path: str | Path | None = None, **options: Any) -> Any:
@@ -98,6 +126,12 @@ class SimLog:
             from .robot import load_robot
 
             robot = load_robot(spec)
+        logged = self.joint_names
+        if logged and tuple(robot.joint_names) != logged:
+            raise VsaPinError(
+                f"to_html: the robot's joints ({', '.join(robot.joint_names)}) are not the log's "
+                f"({', '.join(logged)}): pass the robot the run used"
+            )
         with Viewer(robot, quiet=True) as viewer:
             viewer.record(self, path, fps=fps)
         return Path(path)
@@ -108,9 +142,11 @@ class SimLog:
 
 
 def expand_log(
-    robot: Any, x: FloatArray, t: FloatArray, settings: Sequence[tuple[Any, ...]], ext_of: Sequence[tuple[float, float, FloatArray]]
+    robot: Any, x: FloatArray, t: FloatArray, settings: Sequence[tuple[Any, ...]],
+    ext_of: Sequence[tuple[float, float, FloatArray]], period: float,
 ) -> dict[str, FloatArray]:
-    """Split the logged states, and spread the settings (which change at events) over the samples."""
+    """Split the logged states, spread the settings (which change at events) over the samples,
+    and average each impulse over the control periods [tᵢ, tᵢ + period) it overlaps."""
     n = robot.nq
     out = {"q": x[:, :n], "dq": x[:, n : 2 * n], "theta": x[:, 2 * n : 3 * n], "dtheta": x[:, 3 * n :]}
     starts = [s[0] for s in settings if s[0] < len(t)] + [len(t)]
@@ -119,8 +155,12 @@ def expand_log(
     for j, name in enumerate(("q_des", "sigma", "kp", "kd"), start=1):
         out[name] = np.repeat(np.stack([s[j] for s in settings]), counts, axis=0)
     tau_ext = np.zeros((len(t), n))
+    ends = np.append(t[1:], t[-1])  # the last sample has no interval: the torque acting at it
     for a, b, vec in ext_of:
-        tau_ext[(t >= a - 1e-12) & (t < b - 1e-12)] += vec
+        overlap = np.round(np.clip(np.minimum(ends, b) - np.maximum(t, a), 0.0, None) / period, 12)  # share of the period
+        at_end = (t[-1] >= a - 1e-12) & (t[-1] < b - 1e-12)
+        overlap[-1] = float(at_end)
+        tau_ext += overlap[:, None] * vec
     out["tau_ext"] = tau_ext
     tau = np.empty((len(t), n))
     for rows in sigma_groups(robot, out["sigma"]):

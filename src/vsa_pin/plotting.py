@@ -10,7 +10,7 @@ import numpy as np
 
 from .exceptions import VsaPinError
 
-__all__ = ["plot_log"]
+__all__ = ["plot_formats", "plot_log"]
 
 
 def _pyplot() -> Any:
@@ -23,6 +23,14 @@ def _pyplot() -> Any:
     except ImportError:
         raise VsaPinError("plots need matplotlib: pip install matplotlib") from None
     return plt
+
+
+def plot_formats() -> tuple[str, ...]:
+    """File suffixes (without the dot) that :func:`plot_log` can write: matplotlib's formats."""
+    _pyplot()
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    return tuple(sorted(FigureCanvasBase.get_supported_filetypes()))
 
 
 def plot_log(

@@ -27,12 +27,14 @@ from .events import (
     SigmaChange,
     TargetChange,
     apply_event,
+    check_events,
     external_torque,
     sort_events,
 )
 from .exceptions import DeflectionLimitError, VsaPinError
-from .log import SimLog, expand_log, log_energies
+from .log import LOG_FORMAT, SimLog, expand_log, log_energies
 from .plant import Plant
+from .version import __version__
 
 __all__ = ["GainChange", "Impulse", "SigmaChange", "SimLog", "TargetChange", "simulate"]
 
@@ -69,7 +71,12 @@ def simulate(
 
     A plant made with ``on_deflection="raise"`` ends the run where a spring passes its
     ``max_deflection`` (a real joint would be switched off there): the log stops at that
-    cycle and ``log.meta["stopped"]`` says why.
+    cycle and ``log.meta["stopped"]`` says why. Ctrl-C (``KeyboardInterrupt``) ends the run
+    at the current cycle the same way, ``meta["stopped"] = "interrupted"``, and the partial
+    log is returned; nothing here installs a signal handler, so ``simulate`` also runs in
+    thread and process pools.
+
+    Every event is checked before the first cycle (values, and times within the run).
     """
     if not (control_rate > 0 and math.isfinite(control_rate)):
         raise VsaPinError(f"control_rate must be a positive number of Hz (got {control_rate!r})")
@@ -81,6 +88,7 @@ def simulate(
     n, period = robot.nq, 1.0 / control_rate
     cycles = int(round(duration * control_rate))
     timed, impulses = sort_events(events)
+    check_events(timed, impulses, robot, duration)
     feedback: TorqueFeedback | None
     inner: Controller
     if isinstance(controller, TorqueFeedback):
@@ -162,17 +170,22 @@ def simulate(
                 bar.update(min(200, cycles - bar.n))
             frame.show(plant, inner)
             i += 1
+    except KeyboardInterrupt:  # Ctrl-C (the main thread only): end at this cycle, keep what ran
+        if i == 0:
+            raise
+        stopped = "interrupted"
+        samples = i
     finally:
         if bar is not None:
             bar.close()
     wall = time.perf_counter() - wall0
     log_t, log_x, log_u, log_tau_m, qbar_rows = (a[:samples] for a in (log_t, log_x, log_u, log_tau_m, qbar_rows))  # noqa: E501
-    log = expand_log(robot, log_x, log_t, settings, ext_of)
+    log = expand_log(robot, log_x, log_t, settings, ext_of, period)
     log.update(u=log_u, tau_m=log_tau_m, qbar=qbar_rows)
     log_kp, log_kd = log.pop("kp"), log.pop("kd")
     b_seen = feedback.motor_inertia_scaled if feedback is not None else np.asarray(robot.motor_inertia)
     H, V, V1 = log_energies(robot, log_t, log, log_kp, b_seen)
-    meta = {
+    meta: dict[str, Any] = {
         "joint_names": list(robot.joint_names),
         "joint_kinds": list(robot.joint_kinds),
         "controller": repr(controller),
@@ -187,6 +200,12 @@ def simulate(
         "events": [repr(e) for e in list(timed) + list(impulses)],
         "plant_events": [str(e) for e in plant.events],
         "stopped": stopped,
+        "format": LOG_FORMAT,
+        "vsa_pin_version": __version__,
+        "backend": robot.backend,
+        "spec_text": robot.spec.text,
+        "spec_sha256": robot.spec.sha256,
+        "seeds": {},
     }
     return SimLog(t=log_t, **log, kp=log_kp, kd=log_kd, H=H, V=V, V1=V1, meta=meta)
 

@@ -6,6 +6,8 @@ checked by the spring classes themselves). See ``docs/spec.md`` for the format.
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
@@ -197,6 +199,7 @@ class VSASpec:
         gravity: Gravity vector [m/s^2] in the base frame; None keeps (0, 0, −9.81).
         package_dirs: Folders searched first for the URDF's ``package://NAME/...`` paths
             (relative to ``base_dir``): a package folder itself, or a folder holding it.
+        text: The spec as written (the file's text; YAML of the mapping for a dict spec).
     """
 
     urdf: str
@@ -209,16 +212,31 @@ class VSASpec:
     description: str | None = None
     gravity: tuple[float, float, float] | None = None
     package_dirs: tuple[str, ...] = ()
+    text: str = ""
+
+    @property
+    def sha256(self) -> str:
+        """SHA-256 of :attr:`text` (hex): what a saved log records of the spec it ran."""
+        return hashlib.sha256(self.text.encode("utf-8")).hexdigest()
 
     @classmethod
     def from_dict(
-        cls, data: object, base_dir: str | Path | None = None, file: str | Path | None = None
+        cls, data: object, base_dir: str | Path | None = None, file: str | Path | None = None, text: str | None = None
     ) -> VSASpec:
-        """Validate a spec mapping (as read from YAML). Errors name ``file`` when given."""
+        """Validate a spec mapping (as read from YAML). Errors name ``file`` when given.
+
+        ``text`` is the spec as written, kept for provenance (default: the mapping as YAML).
+        """
         try:
-            return cls._from_dict(data, base_dir, file)
+            spec = cls._from_dict(data, base_dir, file)
         except SpecError as e:
             raise e.located(file) from None
+        if text is None:
+            try:
+                text = yaml.safe_dump(data, sort_keys=True, allow_unicode=True)
+            except yaml.YAMLError:  # values YAML cannot write (NumPy scalars): their repr
+                text = repr(data)
+        return dataclasses.replace(spec, text=text)
 
     @classmethod
     def _from_dict(cls, data: object, base_dir: str | Path | None, file: str | Path | None) -> VSASpec:
@@ -333,4 +351,4 @@ def load_spec(path: str | Path) -> VSASpec:
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
         problem = getattr(e, "problem", None) or str(e)
         raise SpecError(f"YAML syntax error{where}: {problem}", file=file) from None
-    return VSASpec.from_dict(data, base_dir=file.resolve().parent, file=file)
+    return VSASpec.from_dict(data, base_dir=file.resolve().parent, file=file, text=text)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from scipy.optimize import brentq
@@ -151,3 +153,48 @@ def test_condition_report_units_follow_the_joints():
     assert mixed.unit == "SI" and "  units: N m/rad on revolute joints, N/m on prismatic ones" in str(mixed)
     assert " N m/rad  (7)" not in str(mixed)
     assert pendulum(20.0).check_conditions(samples=32).unit == "N m/rad"
+
+
+STIFF_PANDA = {
+    "urdf": "example-robot-data:panda",
+    "locked_joints": {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0},
+    "defaults": {"motor_inertia": 0.5, "link_damping": 0.2, "max_deflection": 0.2, "spring": {"type": "linear", "stiffness": 1e7}},
+}
+
+
+def test_stiff_springs_converge():
+    """With 1e7 N m/rad springs q̄ converges (rtol covers round-off) and equals the pose to 1e-12 rad; a closed loop runs."""
+    r = vsa_pin.VSARobot.from_dict(STIFF_PANDA)
+    q = np.array([0.0, 0.3, 0.0, -1.5, 0.0, 1.8, 0.8])
+    res = vsa_pin.solve_qbar(r, r.motor_position_for(q), q0=q + 0.01)
+    assert res.converged and res.residual <= res.threshold and np.max(np.abs(res.q - q)) < 1e-12
+    plant = vsa_pin.Plant(r, 1 / 3330, "fixed")
+    plant.reset(q)
+    log = vsa_pin.simulate(plant, vsa_pin.controllers.LinkSideController(r, 20.0, 2.0, q), 0.05,
+                           events=[vsa_pin.Impulse(0.01, 0.02, np.full(7, 3.0))], progress=False)
+    assert log.meta["stopped"] is None and np.isfinite(log.qbar).all()
+
+
+def test_stiff_springs_without_rtol_suggest_a_remedy_that_works():
+    """rtol = 0 on 1e7 N m/rad springs fails at round-off; the message's suggested rtol then converges."""
+    import re
+
+    r = vsa_pin.VSARobot.from_dict(STIFF_PANDA)
+    q = np.array([0.0, 0.3, 0.0, -1.5, 0.0, 1.8, 0.8])
+    theta = r.motor_position_for(q)
+    with pytest.raises(vsa_pin.ConvergenceError, match=r"round-off leaves up to .* N m with springs this stiff: pass rtol=") as e:
+        vsa_pin.solve_qbar(r, theta, q0=theta + 0.01, rtol=0.0)
+    suggested = float(re.search(r"pass rtol=([0-9.e+-]+)", str(e.value)).group(1))
+    assert vsa_pin.solve_qbar(r, theta, q0=theta + 0.01, rtol=suggested).converged
+
+
+@pytest.mark.parametrize(("kw", "message"), [
+    ({"tol": 0.0}, "tol must be a number > 0 N m (got 0.0)"),
+    ({"tol": -1e-9}, "tol must be a number > 0 N m (got -1e-09)"),
+    ({"max_iter": 0}, "max_iter must be a whole number ≥ 1 or None (got 0)"),
+    ({"rtol": -1.0}, "rtol must be a number ≥ 0 (got -1.0)"),
+])
+def test_bad_tolerances_are_refused(panda, kw, message):
+    """solve_qbar refuses tol ≤ 0, rtol < 0 and max_iter ≤ 0."""
+    with pytest.raises(vsa_pin.VsaPinError, match=re.escape(message)):
+        vsa_pin.solve_qbar(panda, np.zeros(7), **kw)

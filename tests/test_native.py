@@ -113,7 +113,7 @@ def test_link_side_native_raises_when_qbar_fails() -> None:
     messages = []
     for native in (None, False):
         robot = vsa_pin.VSARobot(pendulum(20.0).spec, native=native)
-        ctrl = C.LinkSideController(robot, 1.0, 0.1, [0.0], tol=1e-300)
+        ctrl = C.LinkSideController(robot, 1.0, 0.1, [0.0], tol=1e-300, rtol=0.0)
         s = vsa_pin.State(0.0, np.zeros(1), np.zeros(1), np.array([0.3]), np.zeros(1))
         with pytest.raises(vsa_pin.ConvergenceError, match=r"q̄ \(newton\) did not converge in 50 iterations") as e:
             ctrl.compute(s)

@@ -28,12 +28,25 @@ from .backends import QbarSolver
 from .exceptions import ConvergenceError, VsaPinError
 from .robot import VectorLike, VSARobot
 
-__all__ = ["METHODS", "QbarResult", "contraction_constant", "qbar_jacobian", "solve_qbar", "solver_result"]
+__all__ = [
+    "METHODS",
+    "RTOL",
+    "QbarResult",
+    "check_tolerances",
+    "contraction_constant",
+    "qbar_jacobian",
+    "solve_qbar",
+    "solver_result",
+]
 
 FloatArray = NDArray[np.float64]
 
 METHODS = ("fixed_point", "newton")
 """Methods accepted by :func:`solve_qbar`."""
+
+RTOL = 1e-14
+"""Default relative tolerance of the Newton solve: about 45 ε, of the springs' torque scale
+s = maxⱼ kⱼ(|θⱼ| + |qⱼ|) + |τⱼ| (what round-off leaves of ψ(θ − q) on stiff springs)."""
 
 NEWTON_MAX_ITER = 50  # Newton updates at most, by default
 
@@ -51,6 +64,8 @@ class QbarResult(NamedTuple):
         factor: Cholesky factor of ∂²U/∂q² = ∂g/∂q + K at q̄ and the stiffnesses K, or
             None (contraction, or not converged); used by :attr:`jacobian` and :meth:`predict`.
         gravity: g(q̄) [N m] (Newton only, else None).
+        threshold: The residual [N m] it had to reach: tol + rtol · s (Newton), tol (contraction).
+        scale: s = maxⱼ kⱼ(|θⱼ| + |q̄ⱼ|) + |τⱼ| [N m], the springs' round-off scale (Newton).
 
     Pass a result as ``q0`` of the next :func:`solve_qbar` to warm-start from the
     first-order prediction :meth:`predict`.
@@ -64,6 +79,8 @@ class QbarResult(NamedTuple):
     theta: FloatArray | None = None
     factor: tuple[FloatArray, FloatArray] | None = None
     gravity: FloatArray | None = None
+    threshold: float = math.nan
+    scale: float = 0.0
 
     @property
     def jacobian(self) -> FloatArray | None:
@@ -114,6 +131,7 @@ def solve_qbar(
     tol: float = 1e-10,
     max_iter: int | None = None,
     *,
+    rtol: float = RTOL,
     sigma: VectorLike | None = None,
     alpha2: float | None = None,
     raise_on_failure: bool = True,
@@ -127,8 +145,11 @@ def solve_qbar(
             first-order prediction q̄_prev + J_q̄ (θ − θ_prev), O(|Δθ|²) from the answer);
             default θ.
         method: ``"newton"`` or ``"fixed_point"`` (the contraction (48)).
-        tol: Required max |g(q̄) − ψ(θ − q̄)| [N m].
-        max_iter: Most updates of q; default 50 for Newton, 10 000 for the contraction.
+        tol: Required max |g(q̄) − ψ(θ − q̄)| [N m], > 0.
+        max_iter: Most updates of q (≥ 1); default 50 for Newton, 10 000 for the contraction.
+        rtol: Newton also stops at a residual ≤ tol + rtol · s, s = maxⱼ kⱼ(|θⱼ| + |q̄ⱼ|) + |τⱼ|
+            [N m] the springs' torque scale, below which round-off keeps very stiff springs
+            (10⁶–10⁷ N m/rad); ≥ 0. The contraction uses ``tol`` alone.
         sigma: Stiffness adjusters [rad]; default ``robot.sigma``.
         alpha2: The contraction constant α₂ [N m/rad]; default :func:`contraction_constant`.
         raise_on_failure: Raise :class:`ConvergenceError` if not converged (else return it
@@ -136,6 +157,7 @@ def solve_qbar(
     """
     if method not in METHODS:
         raise VsaPinError(f"unknown method '{method}'; methods are: {', '.join(METHODS)}")
+    check_tolerances(tol, rtol, max_iter)
     theta = robot.vector(theta, "theta")
     if q0 is None:
         q = theta.copy()
@@ -148,37 +170,54 @@ def solve_qbar(
             solver = robot.cached("qbar_solver", robot.engine.qbar_solver)
         else:
             solver = robot.engine.qbar_solver(robot.spring_bank(sigma))
-        solver.solve(theta, q, tol, NEWTON_MAX_ITER if max_iter is None else int(max_iter))
-        result = solver_result(solver, tol)
+        solver.solve(theta, q, tol, rtol, NEWTON_MAX_ITER if max_iter is None else int(max_iter))
+        result = solver_result(solver)
     else:
         n_max = 10_000 if max_iter is None else int(max_iter)
         if alpha2 is None:
             alpha2 = contraction_constant(robot, sigma)
         bank = robot.spring_bank(sigma)
         q, it, res = _fixed_point(robot, bank, theta, q, tol, n_max, float(alpha2))
-        result = QbarResult(q, it, res, res <= tol, method, theta.copy())
+        result = QbarResult(q, it, res, res <= tol, method, theta.copy(), threshold=tol)
     if not result.converged and raise_on_failure:
-        raise not_converged(result, tol)
+        raise not_converged(result, tol, rtol)
     return result
 
 
-def not_converged(result: QbarResult, tol: float) -> ConvergenceError:
-    """The error for a q̄ solve that did not reach ``tol`` [N m]."""
-    return ConvergenceError(
+def check_tolerances(tol: float, rtol: float, max_iter: int | None) -> None:
+    """Refuse a tolerance or iteration count the solve cannot honour."""
+    if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
+        raise VsaPinError(f"tol must be a number > 0 N m (got {tol!r})")
+    if not (isinstance(rtol, (int, float)) and math.isfinite(rtol) and rtol >= 0):
+        raise VsaPinError(f"rtol must be a number ≥ 0 (got {rtol!r})")
+    if max_iter is not None and (isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1):
+        raise VsaPinError(f"max_iter must be a whole number ≥ 1 or None (got {max_iter!r})")
+
+
+def not_converged(result: QbarResult, tol: float, rtol: float) -> ConvergenceError:
+    """The error for a q̄ solve that did not reach its threshold, with the remedy that works."""
+    head = (
         f"q̄ ({result.method}) did not converge in {result.iterations} iterations: residual "
-        f"{result.residual:.3g} N m > tol {tol:.3g} N m; "
-        "check the springs hold the arm (robot.check_conditions()) or raise max_iter",
-        result,
+        f"{result.residual:.3g} N m > {result.threshold:.3g} N m"
     )
+    scale = result.scale
+    if scale > 0 and result.residual <= 1e3 * np.finfo(float).eps * scale:  # round-off: the springs are too stiff for tol
+        remedy = (
+            f" (tol {tol:.3g} N m + rtol {rtol:.3g} × {scale:.3g} N m, the springs' torque scale); "
+            f"round-off leaves up to {16 * np.finfo(float).eps * scale:.2g} N m with springs this stiff: "
+            f"pass rtol={max(RTOL, rtol, 4 * result.residual / scale):.2g} (the default) or tol={2 * result.residual:.2g}"
+        )
+    else:
+        remedy = "; check the springs hold the arm (robot.check_conditions()) or raise max_iter"
+    return ConvergenceError(head + remedy, result)
 
 
-def solver_result(solver: QbarSolver, tol: float) -> QbarResult:
+def solver_result(solver: QbarSolver) -> QbarResult:
     """The :class:`QbarResult` of a backend solver's last solve."""
-    res = solver.residual
     factor = solver.factor
     return QbarResult(
-        solver.q, solver.iterations, res, res <= tol, "newton", solver.theta,
-        None if factor is None else (factor, solver.stiffness), solver.gravity,
+        solver.q, solver.iterations, solver.residual, bool(solver.converged), "newton", solver.theta,
+        None if factor is None else (factor, solver.stiffness), solver.gravity, solver.threshold, solver.scale,
     )
 
 

@@ -30,10 +30,15 @@ class LoopStatus(IntEnum):
 class QbarSolver(ABC):
     """Globalised Newton on f_q(q) = g(q) − ψ(θ − q, σ) (61), keeping its last solution.
 
+    A solve stops when max|f_q| ≤ ``tol`` + ``rtol`` · s [N m], s = maxⱼ kⱼ(|θⱼ| + |qⱼ|) + |τⱼ|
+    the scale of the spring torques' round-off (stiff springs cannot do better than about
+    k |θ| ε).
+
     After a solve: ``q`` q̄ [rad], ``theta`` θ [rad], ``gravity`` g(q̄) [N m], ``stiffness``
     K [N m/rad], ``factor`` the upper Cholesky factor of ∂g/∂q + K (62) (column-major, None
-    if the solve did not converge), ``iterations``, ``residual`` [N m]; ``solved`` and
-    ``has_factor`` say whether they are set.
+    if the solve did not converge), ``iterations``, ``residual`` [N m], ``threshold`` the
+    tol + rtol · s it was held to [N m], ``scale`` s [N m], ``converged``; ``solved`` and ``has_factor`` say
+    whether they are set.
     """
 
     q: FloatArray
@@ -43,16 +48,20 @@ class QbarSolver(ABC):
     factor: FloatArray | None
     iterations: int
     residual: float
+    threshold: float
+    scale: float
+    converged: bool
     solved: bool
     has_factor: bool
 
     @abstractmethod
-    def solve(self, theta: FloatArray, q0: FloatArray, tol: float, max_iter: int) -> tuple[int, float]:
-        """Newton from q0 [rad] at θ [rad] to max|f_q| ≤ tol [N m]; returns (iterations, residual)."""
+    def solve(self, theta: FloatArray, q0: FloatArray, tol: float, rtol: float, max_iter: int) -> tuple[int, float]:
+        """Newton from q0 [rad] at θ [rad] to max|f_q| ≤ tol + rtol · s [N m]; returns (iterations, residual)."""
 
     @abstractmethod
     def link_side(
-        self, theta: FloatArray, dtheta: FloatArray, q_des: FloatArray, kp: Any, kd: Any, tol: float, max_iter: int
+        self, theta: FloatArray, dtheta: FloatArray, q_des: FloatArray, kp: Any, kd: Any, tol: float, rtol: float,
+        max_iter: int,
     ) -> tuple[FloatArray, int, float]:
         """(66): u = g(q̄) − J_q̄ᵀ K_P (q̄ − q_d) − K_D θ̇ [N m], q̄ warm-started from the kept solution.
 

@@ -35,16 +35,20 @@ class CompiledQbarSolver(QbarSolver):
     factor = property(lambda self: self.raw.factor)
     iterations = property(lambda self: self.raw.iterations)
     residual = property(lambda self: self.raw.residual)
+    threshold = property(lambda self: self.raw.threshold)
+    converged = property(lambda self: self.raw.converged)
+    scale = property(lambda self: self.raw.scale)
     solved = property(lambda self: self.raw.solved)
     has_factor = property(lambda self: self.raw.has_factor)
 
-    def solve(self, theta: FloatArray, q0: FloatArray, tol: float, max_iter: int) -> tuple[int, float]:
-        return self.raw.solve(theta, q0, tol, max_iter)
+    def solve(self, theta: FloatArray, q0: FloatArray, tol: float, rtol: float, max_iter: int) -> tuple[int, float]:
+        return self.raw.solve(theta, q0, tol, rtol, max_iter)
 
     def link_side(
-        self, theta: FloatArray, dtheta: FloatArray, q_des: FloatArray, kp: Any, kd: Any, tol: float, max_iter: int
+        self, theta: FloatArray, dtheta: FloatArray, q_des: FloatArray, kp: Any, kd: Any, tol: float, rtol: float,
+        max_iter: int,
     ) -> tuple[FloatArray, int, float]:
-        return self.raw.link_side(theta, dtheta, q_des, kp.matrix, kd.matrix, tol, max_iter)
+        return self.raw.link_side(theta, dtheta, q_des, kp.matrix, kd.matrix, tol, rtol, max_iter)
 
     def forget(self) -> None:
         self.raw.forget()

@@ -47,6 +47,9 @@ class PythonQbarSolver(QbarSolver):
         self.factor: FloatArray | None = None
         self.iterations = 0
         self.residual = math.nan
+        self.threshold = math.nan
+        self.scale = 0.0
+        self.converged = False
         self.solved = False
 
     @property
@@ -57,12 +60,13 @@ class PythonQbarSolver(QbarSolver):
         self.solved = False
         self.factor = None
 
-    def solve(self, theta: FloatArray, q0: FloatArray, tol: float, max_iter: int) -> tuple[int, float]:
-        self._newton(theta, np.array(q0, dtype=float), tol, max_iter)
+    def solve(self, theta: FloatArray, q0: FloatArray, tol: float, rtol: float, max_iter: int) -> tuple[int, float]:
+        self._newton(theta, np.array(q0, dtype=float), tol, rtol, max_iter)
         return self.iterations, self.residual
 
     def link_side(
-        self, theta: FloatArray, dtheta: FloatArray, q_des: FloatArray, kp: Any, kd: Any, tol: float, max_iter: int
+        self, theta: FloatArray, dtheta: FloatArray, q_des: FloatArray, kp: Any, kd: Any, tol: float, rtol: float,
+        max_iter: int,
     ) -> tuple[FloatArray, int, float]:
         if not self.solved:
             q = np.array(theta, dtype=float)
@@ -70,14 +74,14 @@ class PythonQbarSolver(QbarSolver):
             q = self.q + lapack.dpotrs(self.factor, self.stiffness * (theta - self.theta))[0]
         else:
             q = self.q.copy()
-        self._newton(theta, q, tol, max_iter)
-        if not self.residual <= tol or self.factor is None:
+        self._newton(theta, q, tol, rtol, max_iter)
+        if not self.converged or self.factor is None:
             return np.full(self.robot.nq, np.nan), self.iterations, self.residual
         e = self.q - q_des
         u = self.gravity - self.stiffness * lapack.dpotrs(self.factor, kp @ e)[0] - kd @ dtheta
         return u, self.iterations, self.residual
 
-    def _newton(self, theta: FloatArray, q: FloatArray, tol: float, n_max: int) -> None:
+    def _newton(self, theta: FloatArray, q: FloatArray, tol: float, rtol: float, n_max: int) -> None:
         """Globalised Newton from q: the hot path of (66), few NumPy calls per iteration.
 
         Cholesky runs on the transposed (Fortran-ordered) view of the symmetric C-ordered
@@ -91,12 +95,15 @@ class PythonQbarSolver(QbarSolver):
         evaluate = bank.evaluate if bank.single is None else bank.single.evaluate
         posv = lapack.dposv
         n1 = robot.nq + 1
+        abs_theta = np.abs(theta)
         G = gder(model, data, q if config is None else config(q))
         tau, k = evaluate(theta - q)
         F = data.g - tau
         res = abs(F).max()
+        scale = float((k * (abs_theta + abs(q)) + abs(tau)).max())  # the springs' round-off scale
+        thr = tol + rtol * scale
         it = 0
-        while res > tol and it < n_max and res < math.inf:
+        while res > thr and it < n_max and res < math.inf:
             G.ravel()[::n1] += k  # ∂²U/∂q² = ∂g/∂q + K (62); ravel is a view of the C-ordered G
             _, dq, info = posv(G.T, F)
             if info:
@@ -119,10 +126,13 @@ class PythonQbarSolver(QbarSolver):
                 t *= 0.5
             it += 1
             q, res = q_new, res_new
+            scale = float((k * (abs_theta + abs(q)) + abs(tau)).max())
+            thr = tol + rtol * scale
         self.q, self.theta, self.gravity, self.stiffness = q, np.array(theta, dtype=float), data.g.copy(), k
-        self.iterations, self.residual, self.solved = it, float(res), True
+        self.iterations, self.residual, self.threshold, self.scale, self.solved = it, float(res), thr, scale, True
+        self.converged = bool(res <= thr)
         self.factor = None
-        if res <= tol:  # Cholesky factor of ∂g/∂q + K for J_q̄ and the warm start (G is overwritten)
+        if self.converged:  # Cholesky factor of ∂g/∂q + K for J_q̄ and the warm start (G is overwritten)
             G.ravel()[::n1] += k
             c, info = lapack.dpotrf(G.T, overwrite_a=1, clean=0)
             self.factor = c if info == 0 else None

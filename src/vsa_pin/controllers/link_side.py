@@ -8,7 +8,14 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..backends import QbarSolver
-from ..equilibrium import NEWTON_MAX_ITER, QbarResult, not_converged, solver_result
+from ..equilibrium import (
+    NEWTON_MAX_ITER,
+    RTOL,
+    QbarResult,
+    check_tolerances,
+    not_converged,
+    solver_result,
+)
 from ..exceptions import ConvergenceError
 from ..robot import VectorLike, VSARobot
 from .base import Controller, FloatArray, Measurements
@@ -29,6 +36,7 @@ class LinkSideController(Controller):
 
     Args:
         tol: Tolerance of the q̄ solve [N m].
+        rtol: Its relative tolerance, of the springs' torque scale (:func:`~vsa_pin.solve_qbar`).
 
     Attributes:
         last: The :class:`~vsa_pin.QbarResult` of the last cycle (None before the first).
@@ -38,9 +46,11 @@ class LinkSideController(Controller):
     equation = "(66)"
 
     def __init__(
-        self, robot: VSARobot, kp: ArrayLike, kd: ArrayLike, q_des: VectorLike, tol: float = 1e-10
+        self, robot: VSARobot, kp: ArrayLike, kd: ArrayLike, q_des: VectorLike, tol: float = 1e-10, rtol: float = RTOL
     ) -> None:
+        check_tolerances(tol, rtol, None)
         self.tol = tol
+        self.rtol = rtol
         self.solver: QbarSolver = robot.engine.qbar_solver()
         super().__init__(robot, kp, kd, q_des)
 
@@ -51,17 +61,20 @@ class LinkSideController(Controller):
     def loop_setting(self) -> tuple[QbarSolver, dict[str, Any]]:
         """(solver, its arguments) for a backend that runs stretches of (66) cycles in one call."""
         return self.solver, {
-            "q_des": self.q_des, "kp": self.kp.matrix, "kd": self.kd.matrix, "tol": self.tol, "max_iter": NEWTON_MAX_ITER,
+            "q_des": self.q_des, "kp": self.kp.matrix, "kd": self.kd.matrix, "tol": self.tol, "rtol_qbar": self.rtol,
+            "max_iter": NEWTON_MAX_ITER,
         }
 
     @property
     def last(self) -> QbarResult | None:
-        return solver_result(self.solver, self.tol) if self.solver.solved else None
+        return solver_result(self.solver) if self.solver.solved else None
 
     def compute(self, state: Measurements) -> FloatArray:
-        u, _, res = self.solver.link_side(state.theta, state.dtheta, self.q_des, self.kp, self.kd, self.tol, NEWTON_MAX_ITER)
-        if not res <= self.tol:
-            raise not_converged(solver_result(self.solver, self.tol), self.tol)
+        u, _, _ = self.solver.link_side(
+            state.theta, state.dtheta, self.q_des, self.kp, self.kd, self.tol, self.rtol, NEWTON_MAX_ITER
+        )
+        if not self.solver.converged:
+            raise not_converged(solver_result(self.solver), self.tol, self.rtol)
         if not self.solver.has_factor:
             raise ConvergenceError("J_q̄ needs a converged Newton solve")
         return u

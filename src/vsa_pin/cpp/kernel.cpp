@@ -270,6 +270,9 @@ class QbarSolver {
   bool solved = false;       // q holds a solve's result
   int iterations = 0;
   double residual = NAN;
+  double threshold = NAN;   // tol + rtol * scale at the last solve's end [N m]
+  bool converged = false;   // residual <= threshold
+  double scale = 0.0;       // max_j k_j (|theta_j| + |q_j|) + |tau_j| at the last evaluation [N m]
 
   // gravity, its derivative, spring torque and stiffness, residual at x; returns max|F|
   double evaluate(const Vec &x) {
@@ -278,14 +281,18 @@ class QbarSolver {
     phi = theta - x;
     r->spring_eval(phi.data(), tau.data(), k.data());
     F = *grav - tau;
+    scale = 0.0;
+    for (int j = 0; j < n; ++j)
+      scale = std::max(scale, k[j] * (std::abs(theta[j]) + std::abs(x[j])) + std::abs(tau[j]));
     return F.cwiseAbs().maxCoeff();
   }
 
-  // Solve from the start already in q; the same steps as equilibrium._newton.
-  void newton(double tol, int n_max) {
+  // Solve from the start already in q; the same steps as PythonQbarSolver._newton. It stops
+  // at max|f_q| <= tol + rtol * scale: rtol covers the round-off of stiff springs, k |theta| eps.
+  void newton(double tol, double rtol, int n_max) {
     double res = evaluate(q);
     int it = 0;
-    while (res > tol && it < n_max && res < INFINITY) {
+    while (res > tol + rtol * scale && it < n_max && res < INFINITY) {
       A = G;
       A.diagonal() += k;
       llt.compute(A);
@@ -314,9 +321,11 @@ class QbarSolver {
     g = *grav;
     iterations = it;
     residual = res;
+    threshold = tol + rtol * scale;
+    converged = res <= threshold;
     solved = true;
     have_factor = false;
-    if (res <= tol) {
+    if (converged) {
       A = G;
       A.diagonal() += k;
       llt.compute(A);
@@ -330,22 +339,22 @@ class QbarSolver {
     if (have_factor) q += llt.solve(k.cwiseProduct(th - theta));
   }
 
-  // solve(theta, q0, tol, max_iter): Newton from q0; returns (iterations, residual)
-  py::tuple solve(const Array &theta_, const Array &q0, double tol, int max_iter) {
+  // solve(theta, q0, tol, rtol, max_iter): Newton from q0; returns (iterations, residual)
+  py::tuple solve(const Array &theta_, const Array &q0, double tol, double rtol, int max_iter) {
     const double *th = in(theta_, n, "theta");
     q = Eigen::Map<const Vec>(in(q0, n, "q0"), n);
     theta = Eigen::Map<const Vec>(th, n);
-    newton(tol, max_iter);
+    newton(tol, rtol, max_iter);
     return py::make_tuple(iterations, residual);
   }
 
   // (66): u = g(qbar) - J_qbar^T K_P (qbar - q_d) - K_D dtheta, qbar warm-started from the
   // kept solution; K_P, K_D as n x n matrices. Returns (u, iterations, residual).
   py::tuple link_side(const Array &theta_, const Array &dtheta_, const Array &q_des, const Array &kp,
-                      const Array &kd, double tol, int max_iter) {
+                      const Array &kd, double tol, double rtol, int max_iter) {
     Array u = out(n);
     link_side_core(in(theta_, n, "theta"), in(dtheta_, n, "dtheta"), in(q_des, n, "q_des"), gain(kp, "kp"),
-                   gain(kd, "kd"), tol, max_iter, u.mutable_data());
+                   gain(kd, "kd"), tol, rtol, max_iter, u.mutable_data());
     return py::make_tuple(u, iterations, residual);
   }
 
@@ -357,13 +366,13 @@ class QbarSolver {
 
   // (66) into u; false (u = NaN) when the solve did not converge or left no factor
   bool link_side_core(const double *th, const double *dth, const double *qd, const double *kp, const double *kd,
-                      double tol, int max_iter, double *u) {
+                      double tol, double rtol, int max_iter, double *u) {
     if (solved) predict_into_q(th);
     else q = Eigen::Map<const Vec>(th, n);
     theta = Eigen::Map<const Vec>(th, n);
-    newton(tol, max_iter);
+    newton(tol, rtol, max_iter);
     Eigen::Map<Vec> uu(u, n);
-    if (!(residual <= tol) || !have_factor) {
+    if (!converged || !have_factor) {
       uu.setConstant(NAN);
       return false;
     }
@@ -535,7 +544,7 @@ class Integrator {
   // on its own path, which reports it. Returns (cycles done, x, h, accepted, rejected, the
   // LoopStatus it stopped with).
   py::tuple run_link_side(QbarSolver &ctl, const Array &x0, int cycles, double period, py::object tau_ext,
-                          const Array &q_des, const Array &kp, const Array &kd, double tol, int max_iter,
+                          const Array &q_des, const Array &kp, const Array &kd, double tol, double rtol_qbar, int max_iter,
                           py::object ratio_, bool adaptive_, double h, int substeps, double atol, double rtol,
                           const Array &limit_, py::array_t<bool> over_, py::array_t<double> X, py::array_t<double> U,
                           py::array_t<double> TM, py::array_t<double> QB, py::ssize_t row0) {
@@ -557,7 +566,7 @@ class Integrator {
     for (; done < cycles; ++done) {
       const py::ssize_t row = row0 + done;
       std::copy(x.data(), x.data() + 4 * n, X.mutable_data(row, 0));
-      if (!ctl.link_side_core(x.data() + 2 * n, x.data() + 3 * n, qd, Kp, Kd, tol, max_iter, u.data())) {
+      if (!ctl.link_side_core(x.data() + 2 * n, x.data() + 3 * n, qd, Kp, Kd, tol, rtol_qbar, max_iter, u.data())) {
         status = QBAR_FAILED;
         break;
       }
@@ -633,6 +642,9 @@ PYBIND11_MODULE(_kernel, m) {
       .def_property_readonly("factor", &QbarSolver::factor_py)
       .def_readonly("iterations", &QbarSolver::iterations)
       .def_readonly("residual", &QbarSolver::residual)
+      .def_readonly("threshold", &QbarSolver::threshold)
+      .def_readonly("converged", &QbarSolver::converged)
+      .def_readonly("scale", &QbarSolver::scale)
       .def_readonly("solved", &QbarSolver::solved)
       .def_readonly("has_factor", &QbarSolver::have_factor);
   py::class_<Integrator>(m, "Integrator")
@@ -643,7 +655,7 @@ PYBIND11_MODULE(_kernel, m) {
       .def("forget", &Integrator::forget)
       .def("run_link_side", &Integrator::run_link_side, py::arg("solver"), py::arg("x0"), py::arg("cycles"),
            py::arg("period"), py::arg("tau_ext"), py::arg("q_des"), py::arg("kp"), py::arg("kd"), py::arg("tol"),
-           py::arg("max_iter"), py::arg("ratio"), py::arg("adaptive"), py::arg("h"), py::arg("substeps"),
+           py::arg("rtol_qbar"), py::arg("max_iter"), py::arg("ratio"), py::arg("adaptive"), py::arg("h"), py::arg("substeps"),
            py::arg("atol"), py::arg("rtol"), py::arg("limit"), py::arg("over"), py::arg("x_log"), py::arg("u_log"),
            py::arg("tau_m_log"), py::arg("qbar_log"), py::arg("row"));
 }

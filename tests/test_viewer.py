@@ -166,3 +166,34 @@ def test_each_mesh_is_sent_once_per_view(panda):
     assert counts["theta"] == collision.ngeoms
     hulls = ghost_geometry(collision)
     assert all(o.meshPath == "" for o in hulls.geometryObjects if o.geometry.__class__.__name__.startswith("BVH"))
+
+
+def test_replays_leave_no_open_files(tmp_path):
+    """100 replays in one process leave the count of open file descriptors flat (viewers close their socket, server and pipes)."""
+    import gc
+    import os
+
+    from .helpers import pendulum
+
+    robot = pendulum(20.0)
+    plant = vsa_pin.Plant(robot, 1e-3)
+    plant.reset([0.1])
+    log = vsa_pin.simulate(plant, C.LinkSideController(robot, 5.0, 0.5, [0.1]), 0.02, 1000.0, progress=False)
+    log.to_html(tmp_path / "r.html", robot)  # first use: imports and shared zmq context
+    before = len(os.listdir("/proc/self/fd"))
+    for _ in range(100):
+        log.to_html(tmp_path / "r.html", robot)
+    gc.collect()
+    assert len(os.listdir("/proc/self/fd")) <= before
+
+
+def test_replay_of_another_robot_is_refused(panda, tmp_path):
+    """A log replayed with a robot whose joints are not the log's is refused, naming both."""
+    from .helpers import pendulum
+
+    robot = pendulum(20.0)
+    plant = vsa_pin.Plant(robot, 1e-3)
+    plant.reset([0.1])
+    log = vsa_pin.simulate(plant, C.LinkSideController(robot, 5.0, 0.5, [0.1]), 0.01, 1000.0, progress=False)
+    with pytest.raises(vsa_pin.VsaPinError, match=r"to_html: the robot's joints \(panda_joint1, .*\) are not the log's \(hinge\)"):
+        log.to_html(tmp_path / "r.html", panda)

@@ -15,7 +15,6 @@ resolved); the page is served by meshcat on localhost and loads nothing from out
 
 from __future__ import annotations
 
-import atexit
 import base64
 import contextlib
 import gzip
@@ -24,6 +23,7 @@ import math
 import re
 import sys
 import threading
+import weakref
 import time
 from collections.abc import Iterable
 from pathlib import Path
@@ -120,7 +120,8 @@ class Viewer:
         except Exception as e:
             raise ViewerUnavailable(f"cannot start or reach a meshcat server ({e})") from None
         self._server = getattr(self.vis.window, "server_proc", None)
-        atexit.register(self.close)
+        # stop the server at exit even if close() is never called, without holding the viewer alive
+        self._finalizer = weakref.finalize(self, _shut, self.vis.window, self._server)
         self.url: str = self.vis.url()
         if not quiet:
             print(f"vsa_pin viewer: open {self.url}", file=sys.stderr)
@@ -280,13 +281,10 @@ class Viewer:
             with wake:
                 self._stop = True
                 wake.notify_all()
-        server, self._server = getattr(self, "_server", None), None
-        if server is not None and server.poll() is None:
-            server.kill()
-            try:
-                server.wait(timeout=5)
-            except Exception:  # pragma: no cover
-                pass
+        finalizer = getattr(self, "_finalizer", None)
+        if finalizer is not None:
+            finalizer()  # once: the socket, the server and its pipes
+        self._server = None
 
     def __enter__(self) -> Viewer:
         return self
@@ -302,6 +300,23 @@ class Viewer:
         except VsaPinError as e:
             print(f"vsa_pin: no live view: {e}", file=sys.stderr)
             return None
+
+
+def _shut(window: Any, server: Any) -> None:
+    """Close a meshcat window's socket (its context is zmq's shared one), and kill its server, closing its pipes."""
+    socket = getattr(window, "zmq_socket", None)
+    if socket is not None:
+        with contextlib.suppress(Exception):
+            socket.close(linger=0)
+    if server is None:
+        return
+    if server.poll() is None:
+        server.kill()
+        with contextlib.suppress(Exception):
+            server.wait(timeout=5)
+    for pipe in (server.stdin, server.stdout, server.stderr):
+        if pipe is not None:
+            pipe.close()
 
 
 _FETCH = re.compile(

@@ -14,7 +14,7 @@ from vsa_pin import native
 from vsa_pin.backends import BACKENDS, LoopStatus, registry, set_default_backend
 
 from .conftest import HAVE_KERNEL
-from .helpers import ROOT, ROBOTS, pendulum
+from .helpers import ROBOTS, ROOT, pendulum
 
 needs_kernel = pytest.mark.skipif(not HAVE_KERNEL, reason="vsa_pin._kernel was not built (pure-Python install)")
 

@@ -10,14 +10,13 @@ import os
 import warnings
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 import vsa_pin
 from vsa_pin import controllers as C
 from vsa_pin.backends import LoopStatus
 from vsa_pin.native import NativeUnavailable, load_kernel
-from vsa_pin.plant import DeflectionLimitError, DeflectionLimitWarning
+from vsa_pin.plant import DeflectionLimitWarning
 
 from .helpers import DATA, ROBOTS, pendulum, random_configurations
 

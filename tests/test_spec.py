@@ -9,7 +9,13 @@ import numpy as np
 import pytest
 
 import vsa_pin
-from vsa_pin import SpecError, UnknownJointError, UnknownNameError, UrdfError, VsaPinError
+from vsa_pin import (
+    SpecError,
+    UnknownJointError,
+    UnknownNameError,
+    UrdfError,
+    VsaPinError,
+)
 
 from .helpers import DATA, ROBOTS
 

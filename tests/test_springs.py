@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from vsa_pin.springs import AntagonisticSpring, LinearSpring, ProgressiveSpring, TableSpring
+from vsa_pin.springs import (
+    AntagonisticSpring,
+    LinearSpring,
+    ProgressiveSpring,
+    TableSpring,
+)
 
 TABLE = TableSpring(
     sigma_values=(0.0, 0.1, 0.175),

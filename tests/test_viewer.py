@@ -10,7 +10,14 @@ import pytest
 import vsa_pin
 from vsa_pin import controllers as C
 
-from .browser import ARGS, chromium_path, colour_mask, require_browser, robot_mask, wait_for
+from .browser import (
+    ARGS,
+    chromium_path,
+    colour_mask,
+    require_browser,
+    robot_mask,
+    wait_for,
+)
 
 Q = np.array([0.0, 0.3, 0.0, -1.5, 0.0, 1.8, 0.8])
 

@@ -143,10 +143,10 @@ def _output_path(option: str, path: Path | None, force: bool) -> Path | None:
     if path is None:
         return None
     suffixes = OUTPUT_SUFFIXES.get(option) or _plot_suffixes()
-    if option == "--out" and path.suffix == "":
-        path = path.with_name(path.name + ".npz")
     if path.is_dir():
         raise VsaPinError(f"{option} {path}: is a folder; give a file name ending in {suffixes[0]}")
+    if option == "--out" and path.suffix == "":
+        path = path.with_name(path.name + ".npz")
     if path.suffix.lower() not in suffixes:
         raise VsaPinError(f"{option} {path}: unsupported file type '{path.suffix}'; {option} writes: {', '.join(suffixes)}")
     if not path.parent.exists():

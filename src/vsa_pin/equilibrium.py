@@ -30,8 +30,8 @@ from .robot import VectorLike, VSARobot
 
 __all__ = [
     "METHODS",
-    "RTOL",
     "QbarResult",
+    "RTOL",
     "check_tolerances",
     "contraction_constant",
     "qbar_jacobian",

@@ -187,7 +187,8 @@ class Plant:
         self._any_over = False
         self._bank = r.spring_bank()
         self._integrator = r.engine.integrator()
-        h = 0.3 / self.highest_frequency(q)
+        omega = self.highest_frequency(q)
+        h = 0.3 / omega if omega > 0 else self.dt  # no spring, no stiff mode (all joints passive): steps of dt
         if self.integrator == "fixed":
             self._fixed_substeps = self._substeps_given or max(1, math.ceil(self.dt / h - 1e-9))
             h = self.dt / self._fixed_substeps

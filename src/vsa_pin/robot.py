@@ -167,12 +167,16 @@ class VSARobot:
             return value  # the common case, kept cheap for the control loop
         if isinstance(value, Mapping):
             out = np.array(np.broadcast_to(np.nan if fill is None else fill, (n,)), dtype=float)
+            given = np.zeros(n, dtype=bool) if fill is None else np.ones(n, dtype=bool)
             for key, v in value.items():
                 i = self._index.get(key)
                 if i is None:
                     raise UnknownJointError(str(key), self.joint_names, key=name)
                 out[i] = float(v)
-            missing = [self.joint_names[i] for i in np.flatnonzero(np.isnan(out))]
+                given[i] = True
+                if not math.isfinite(out[i]):
+                    raise SpecError(f"must be a finite number (got {v!r})", joint=str(key), key=name)
+            missing = [self.joint_names[i] for i in np.flatnonzero(~given)]
             if missing:
                 raise SpecError(f"gives no value for joints: {', '.join(missing)}", key=name)
             return out

@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import math
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -24,6 +25,7 @@ __all__ = [
     "JOINT_KEYS",
     "JointOverrides",
     "JointSpec",
+    "SpecLoader",
     "TOP_KEYS",
     "VSASpec",
     "load_spec",
@@ -332,6 +334,29 @@ class VSASpec:
         return tuple(out)
 
 
+class SpecLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, stricter where a spec needs it: a key given twice in one mapping
+    is an error (naming the key and both lines), and numbers read as YAML 1.2 reads them
+    (``1e7`` is a float, as in JSON; YAML 1.1 reads it as text)."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        seen: dict[Any, int] = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            line = key_node.start_mark.line + 1
+            if key in seen:
+                raise SpecError(f"duplicate key '{key}' at line {line} (first given at line {seen[key]}); give it once")
+            seen[key] = line
+        return super().construct_mapping(node, deep=deep)
+
+
+SpecLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"),
+)
+
+
 def load_spec(path: str | Path) -> VSASpec:
     """Read a spec file (YAML), or a shipped arm's by name (``"panda"``, :mod:`vsa_pin.robots`),
     and validate it; relative paths in it are relative to its folder."""
@@ -345,7 +370,9 @@ def load_spec(path: str | Path) -> VSASpec:
     except (OSError, UnicodeDecodeError) as e:
         raise SpecError(f"cannot read the spec file ({e})", file=file) from None
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=SpecLoader)  # a yaml.SafeLoader: no Python objects are built
+    except SpecError as e:
+        raise e.located(file) from None
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""

@@ -7,11 +7,13 @@ built here has a fixed base. Locked joints are removed with Pinocchio's reduced 
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import re
+import sys
 import tempfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -202,6 +204,27 @@ def joint_kind(model: pin.Model, joint_id: int) -> str | None:
     return JOINT_KINDS.get(model.joints[joint_id].shortname())
 
 
+class _Captured:
+    text = ""
+
+
+@contextlib.contextmanager
+def _captured_stderr() -> Iterator[_Captured]:
+    """What C++ code writes on the process's stderr (file descriptor 2) inside the block, kept, not shown."""
+    said = _Captured()
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as sink:
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield said
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            said.text = sink.read().decode("utf-8", errors="replace")
+
+
 def build_model(
     description: RobotDescription,
     locked_joints: Mapping[str, float] | None = None,
@@ -216,9 +239,13 @@ def build_model(
     """
     locked = dict(locked_joints or {})
     try:
-        model = pin.buildModelFromUrdf(str(description.urdf_path))
+        with _captured_stderr() as said:  # urdfdom prints its own C++ errors on stderr: only ours should show
+            model = pin.buildModelFromUrdf(str(description.urdf_path))
     except Exception as e:  # Pinocchio reports broken URDFs as ValueError or RuntimeError
-        raise UrdfError(description.source, f"Pinocchio cannot parse it: {e}", file=file) from None
+        detail = " ".join(said.text.split())
+        raise UrdfError(
+            description.source, f"Pinocchio cannot parse it: {e}" + (f" ({detail})" if detail else ""), file=file
+        ) from None
     movable = tuple(model.names[i] for i in range(1, model.njoints) if model.joints[i].nv > 0)
     for name in locked:
         if name not in movable:

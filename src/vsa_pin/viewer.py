@@ -23,8 +23,8 @@ import math
 import re
 import sys
 import threading
-import weakref
 import time
+import weakref
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any

@@ -254,3 +254,16 @@ def test_older_and_newer_log_formats(tmp_path):
     assert np.array_equal(vsa_pin.SimLog.load(tmp_path / "old.npz").q, log.q)
     with pytest.raises(vsa_pin.VsaPinError, match=r"log format 99 was written by vsa_pin .*; this vsa_pin reads formats 1 to 2: upgrade"):
         vsa_pin.SimLog.load(tmp_path / "new.npz")
+
+
+def test_simulate_runs_in_a_thread_pool():
+    """simulate installs no signal handler: runs in worker threads finish and equal the same run in the main thread."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    def one(_):  # type: ignore[no-untyped-def]
+        robot, plant = _arm2_plant()
+        return vsa_pin.simulate(plant, C.MotorPDController(robot, 3000.0, 30.0, Q), 0.05, 1000.0, progress=False).q
+
+    with ThreadPoolExecutor(2) as pool:
+        runs = list(pool.map(one, range(2)))
+    assert all(np.array_equal(r, one(0)) for r in runs)

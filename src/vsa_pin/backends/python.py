@@ -29,6 +29,11 @@ def _lu_solve(J: FloatArray, b: FloatArray) -> FloatArray | None:
     return x if info == 0 else None
 
 
+def _scale(k: FloatArray, tau: FloatArray, abs_theta: FloatArray, q: FloatArray) -> float:
+    """s = maxⱼ kⱼ(|θⱼ| + |qⱼ|) + |τⱼ| [N m]: the scale of the spring torques' round-off."""
+    return float((k * (abs_theta + abs(q)) + abs(tau)).max())
+
+
 class PythonQbarSolver(QbarSolver):
     """Newton on (61) in NumPy: ∂f_q/∂q = ∂g/∂q + K(θ − q) (62), globalised by a bounded step
     and backtracking on max|f_q|; g and ∂g/∂q from one Pinocchio call per iterate.
@@ -47,14 +52,21 @@ class PythonQbarSolver(QbarSolver):
         self.factor: FloatArray | None = None
         self.iterations = 0
         self.residual = math.nan
-        self.threshold = math.nan
-        self.scale = 0.0
+        self._at: tuple[Any, ...] | None = None  # (K, τ, |θ|, q, tol, rtol) of the last solve
         self.converged = False
         self.solved = False
 
     @property
     def has_factor(self) -> bool:  # type: ignore[override]
         return self.factor is not None
+
+    @property
+    def scale(self) -> float:  # type: ignore[override]
+        return 0.0 if self._at is None else _scale(*self._at[:4])
+
+    @property
+    def threshold(self) -> float:  # type: ignore[override]
+        return math.nan if self._at is None else self._at[4] + self._at[5] * self.scale
 
     def forget(self) -> None:
         self.solved = False
@@ -100,10 +112,9 @@ class PythonQbarSolver(QbarSolver):
         tau, k = evaluate(theta - q)
         F = data.g - tau
         res = abs(F).max()
-        scale = float((k * (abs_theta + abs(q)) + abs(tau)).max())  # the springs' round-off scale
-        thr = tol + rtol * scale
         it = 0
-        while res > thr and it < n_max and res < math.inf:
+        # the relative criterion (the springs' round-off scale) is evaluated only where tol alone fails
+        while res > tol and res > tol + rtol * _scale(k, tau, abs_theta, q) and it < n_max and res < math.inf:
             G.ravel()[::n1] += k  # ∂²U/∂q² = ∂g/∂q + K (62); ravel is a view of the C-ordered G
             _, dq, info = posv(G.T, F)
             if info:
@@ -126,11 +137,10 @@ class PythonQbarSolver(QbarSolver):
                 t *= 0.5
             it += 1
             q, res = q_new, res_new
-            scale = float((k * (abs_theta + abs(q)) + abs(tau)).max())
-            thr = tol + rtol * scale
         self.q, self.theta, self.gravity, self.stiffness = q, np.array(theta, dtype=float), data.g.copy(), k
-        self.iterations, self.residual, self.threshold, self.scale, self.solved = it, float(res), thr, scale, True
-        self.converged = bool(res <= thr)
+        self.iterations, self.residual, self.solved = it, float(res), True
+        self._at = (k, tau, abs_theta, q, tol, rtol)
+        self.converged = bool(res <= tol or res <= self.threshold)
         self.factor = None
         if self.converged:  # Cholesky factor of ∂g/∂q + K for J_q̄ and the warm start (G is overwritten)
             G.ravel()[::n1] += k

@@ -28,18 +28,11 @@ class CompiledQbarSolver(QbarSolver):
     def __init__(self, kernel: Any) -> None:
         self.raw = load_kernel().QbarSolver(kernel)
 
-    q = property(lambda self: self.raw.q)
-    theta = property(lambda self: self.raw.theta)
-    gravity = property(lambda self: self.raw.gravity)
-    stiffness = property(lambda self: self.raw.stiffness)
-    factor = property(lambda self: self.raw.factor)
-    iterations = property(lambda self: self.raw.iterations)
-    residual = property(lambda self: self.raw.residual)
-    threshold = property(lambda self: self.raw.threshold)
-    converged = property(lambda self: self.raw.converged)
-    scale = property(lambda self: self.raw.scale)
-    solved = property(lambda self: self.raw.solved)
-    has_factor = property(lambda self: self.raw.has_factor)
+    def __getattr__(self, name: str) -> Any:
+        """The results of the last solve (``q``, ``theta``, ``residual``, …) are the kernel solver's."""
+        if name == "raw":  # not set yet: no kernel solver to ask
+            raise AttributeError(name)
+        return getattr(self.raw, name)
 
     def solve(self, theta: FloatArray, q0: FloatArray, tol: float, rtol: float, max_iter: int) -> tuple[int, float]:
         return self.raw.solve(theta, q0, tol, rtol, max_iter)

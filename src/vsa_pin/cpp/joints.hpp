@@ -12,31 +12,27 @@ namespace vsa {
 
 namespace pin = pinocchio;
 
+// the collection's types, for K = Model or Data (one list for both variants)
+#define VSA_PIN_JOINTS(K)                                                                                     \
+  pin::Joint##K##RevoluteTpl<Scalar, Options, 0>, pin::Joint##K##RevoluteTpl<Scalar, Options, 1>,           \
+      pin::Joint##K##RevoluteTpl<Scalar, Options, 2>, pin::Joint##K##RevoluteUnalignedTpl<Scalar, Options>, \
+      pin::Joint##K##RevoluteUnboundedTpl<Scalar, Options, 0>,                                              \
+      pin::Joint##K##RevoluteUnboundedTpl<Scalar, Options, 1>,                                              \
+      pin::Joint##K##RevoluteUnboundedTpl<Scalar, Options, 2>,                                              \
+      pin::Joint##K##RevoluteUnboundedUnalignedTpl<Scalar, Options>,                                        \
+      pin::Joint##K##PrismaticTpl<Scalar, Options, 0>, pin::Joint##K##PrismaticTpl<Scalar, Options, 1>,     \
+      pin::Joint##K##PrismaticTpl<Scalar, Options, 2>, pin::Joint##K##PrismaticUnalignedTpl<Scalar, Options>, \
+      boost::recursive_wrapper<pin::Joint##K##MimicTpl<Scalar, Options, JointCollection>>
+
 template <typename _Scalar, int _Options>
 struct JointCollection {
   typedef _Scalar Scalar;
   static constexpr int Options = _Options;
-  typedef boost::variant<
-      pin::JointModelRevoluteTpl<Scalar, Options, 0>, pin::JointModelRevoluteTpl<Scalar, Options, 1>,
-      pin::JointModelRevoluteTpl<Scalar, Options, 2>, pin::JointModelRevoluteUnalignedTpl<Scalar, Options>,
-      pin::JointModelRevoluteUnboundedTpl<Scalar, Options, 0>, pin::JointModelRevoluteUnboundedTpl<Scalar, Options, 1>,
-      pin::JointModelRevoluteUnboundedTpl<Scalar, Options, 2>,
-      pin::JointModelRevoluteUnboundedUnalignedTpl<Scalar, Options>, pin::JointModelPrismaticTpl<Scalar, Options, 0>,
-      pin::JointModelPrismaticTpl<Scalar, Options, 1>, pin::JointModelPrismaticTpl<Scalar, Options, 2>,
-      pin::JointModelPrismaticUnalignedTpl<Scalar, Options>,
-      boost::recursive_wrapper<pin::JointModelMimicTpl<Scalar, Options, JointCollection>>>
-      JointModelVariant;
-  typedef boost::variant<
-      pin::JointDataRevoluteTpl<Scalar, Options, 0>, pin::JointDataRevoluteTpl<Scalar, Options, 1>,
-      pin::JointDataRevoluteTpl<Scalar, Options, 2>, pin::JointDataRevoluteUnalignedTpl<Scalar, Options>,
-      pin::JointDataRevoluteUnboundedTpl<Scalar, Options, 0>, pin::JointDataRevoluteUnboundedTpl<Scalar, Options, 1>,
-      pin::JointDataRevoluteUnboundedTpl<Scalar, Options, 2>,
-      pin::JointDataRevoluteUnboundedUnalignedTpl<Scalar, Options>, pin::JointDataPrismaticTpl<Scalar, Options, 0>,
-      pin::JointDataPrismaticTpl<Scalar, Options, 1>, pin::JointDataPrismaticTpl<Scalar, Options, 2>,
-      pin::JointDataPrismaticUnalignedTpl<Scalar, Options>,
-      boost::recursive_wrapper<pin::JointDataMimicTpl<Scalar, Options, JointCollection>>>
-      JointDataVariant;
+  typedef boost::variant<VSA_PIN_JOINTS(Model)> JointModelVariant;
+  typedef boost::variant<VSA_PIN_JOINTS(Data)> JointDataVariant;
 };
+
+#undef VSA_PIN_JOINTS
 
 struct PinModel {
   pin::ModelTpl<double, 0, JointCollection> m;

@@ -267,3 +267,19 @@ def test_simulate_runs_in_a_thread_pool():
     with ThreadPoolExecutor(2) as pool:
         runs = list(pool.map(one, range(2)))
     assert all(np.array_equal(r, one(0)) for r in runs)
+
+
+def test_wrong_command_line_is_one_line():
+    """A wrong command line is one line on stderr (exit 2), not argparse's usage text; check validates --samples first."""
+    p = run("simulate", "vsa_arm2", "--control-rate", "0")
+    assert p.returncode == 2 and p.stderr.count("\n") == 1 and "usage:" not in p.stderr
+    assert p.stderr.startswith("vsa-pin simulate: error: argument --control-rate: must be a finite number > 0 Hz")
+    c = run("check", "vsa_arm2", "--samples", "0")
+    assert c.stdout == "" and c.returncode == 1
+
+
+def test_log_repr_is_short():
+    """repr(SimLog) is one short line, not every array."""
+    robot, plant = _arm2_plant()
+    log = vsa_pin.simulate(plant, C.LinkSideController(robot, 20.0, 2.0, Q), 0.05, progress=False)
+    assert repr(log).startswith("SimLog(") and len(repr(log)) < 200

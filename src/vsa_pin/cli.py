@@ -14,7 +14,7 @@ import time
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NoReturn
 
 import numpy as np
 
@@ -284,6 +284,9 @@ def cmd_check(args: argparse.Namespace) -> int:
     """`vsa-pin check`: the condition report; exit status 0 only when (7) and (8) hold."""
     from .robot import load_robot
 
+    from .conditions import check_samples
+
+    check_samples(args.samples)
     robot = load_robot(_spec_path(args.spec))
     print(f"{args.spec}: {robot.nq} elastic joints ({', '.join(robot.joint_names)})")
     for name, lo, hi in zip(robot.joint_names, robot.lower_limit, robot.upper_limit):
@@ -342,13 +345,20 @@ def _common_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--keep-view", action="store_true", help="keep the view's server running until Ctrl-C at the end (the default at a terminal)")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, with a wrong command line reported in one line (and exit status 2), not the usage text."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every command."""
-    ap = argparse.ArgumentParser(
+    ap = _Parser(
         prog="vsa-pin",
         description="Robot arms with variable stiffness actuators: model, q̄, simulation, energy-shaping control. SI units: rad, N m, N m/rad, s.",
     )
-    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
 
     p = sub.add_parser("demo", help="the main job: a shipped arm under the link-side controller, live view, plot, replay",
                        description="Run the link-side controller (66) on a shipped arm through a gain switch (K_P 200 -> 20 N m/rad) and two pushes; open the live view, write a PNG plot and an offline HTML replay.")

@@ -33,7 +33,7 @@ from .exceptions import VsaPinError
 if TYPE_CHECKING:
     from .robot import VSARobot
 
-__all__ = ["ConditionReport", "JointCondition", "MIN_SAMPLES", "check_conditions"]
+__all__ = ["ConditionReport", "JointCondition", "MIN_SAMPLES", "check_conditions", "check_samples"]
 
 FloatArray = NDArray[np.float64]
 
@@ -174,6 +174,15 @@ MIN_SAMPLES = 32
 """Fewest sampled configurations :func:`check_conditions` accepts."""
 
 
+def check_samples(samples: object) -> None:
+    """Refuse a sample count too small to support a verdict on (7) and (8)."""
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < MIN_SAMPLES:
+        raise VsaPinError(
+            f"samples must be a whole number of at least {MIN_SAMPLES} configurations (got {samples!r}): "
+            "fewer cannot support a verdict on (7) and (8) over the joint range"
+        )
+
+
 def check_conditions(
     robot: VSARobot,
     samples: int = 400,
@@ -190,11 +199,7 @@ def check_conditions(
     """
     kmin, kmax = robot.spring_bank().stiffness_bounds(np.asarray(robot.max_deflection))
     lo, hi = robot.sampling_range()
-    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < MIN_SAMPLES:
-        raise VsaPinError(
-            f"samples must be a whole number of at least {MIN_SAMPLES} configurations (got {samples!r}): "
-            "fewer cannot support a verdict on (7) and (8) over the joint range"
-        )
+    check_samples(samples)
     Q = np.vstack([0.5 * (lo + hi), robot.sample_configurations(samples, np.random.default_rng(seed))])
     model, data = robot.model, robot.data
 

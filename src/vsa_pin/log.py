@@ -31,7 +31,7 @@ LOG_FORMAT = 2
 """
 
 
-@dataclass
+@dataclass(repr=False)
 class SimLog:
     """What a run did, sampled at every control cycle tᵢ (and at the end).
 
@@ -67,6 +67,14 @@ class SimLog:
     V: FloatArray
     V1: FloatArray
     meta: dict[str, Any] = field(default_factory=dict)
+
+    def __repr__(self) -> str:
+        span = f"{float(self.t[0]):g}–{float(self.t[-1]):g} s" if len(self.t) else "empty"
+        stopped = self.meta.get("stopped")
+        return (
+            f"SimLog({len(self.t)} samples, {span}, joints {list(self.joint_names)}, "
+            f"{self.meta.get('controller_name', '?')}" + (f", stopped: {stopped}" if stopped else "") + ")"
+        )
 
     @property
     def joint_names(self) -> tuple[str, ...]:

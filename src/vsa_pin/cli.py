@@ -269,7 +269,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 def _simulated(log: SimLog) -> str:
     """The time the log covers, as printed in summaries."""
-    return f"{float(log.t[-1] - log.t[0]):g} s"
+    return f"{float(log.t[-1] - log.t[0]):.4g} s"
 
 
 def _stopped_code(log: SimLog, status: int) -> int:
@@ -405,9 +405,18 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _show_warning(message: Warning | str, category: type[Warning], *_: Any, **__: Any) -> None:
+    """A warning as one line on stderr, without the source line Python shows."""
+    print(f"vsa-pin: warning: {message}", file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``vsa-pin``."""
     args = build_parser().parse_args(argv)
+    from .exceptions import PurePythonWarning
+
+    warnings.simplefilter("ignore", PurePythonWarning)  # the commands print the backend and its reason themselves
+    warnings.showwarning = _show_warning
     if hasattr(args, "keep_view") and not args.no_view and sys.stdin.isatty():
         args.keep_view = True  # at a terminal the view stays until Ctrl-C; scripts and CI end at once
     try:

@@ -63,6 +63,8 @@ def select_backend(robot: Any, native: bool | None = None) -> tuple[Backend, str
     else the kernel where it can run the robot, with a one-time :class:`PurePythonWarning`
     where it cannot.
     """
+    if native not in (True, False, None):
+        raise VsaPinError(f"native must be True, False or None (got {native!r}); backends are: {', '.join(sorted(BACKENDS))}")
     name = {True: "native", False: "python", None: _default[0]}[native]
     if name == "python":
         return PythonBackend(robot), "pure Python was asked for"

@@ -139,8 +139,6 @@ class Plant:
         n = robot.nq
         self.n = n
         self._inv_b = robot.inverse_motor_inertia  # 0 on an unactuated joint: no motor acceleration, no input
-        self._dq_damp = np.asarray(robot.link_damping)
-        self._dth_damp = np.asarray(robot.motor_damping)
         self._limit = np.asarray(robot.max_deflection)
         self._over = np.zeros(n, dtype=bool)
         self.events: list[PlantEvent] = []

@@ -9,7 +9,7 @@ flexible-joint :class:`Plant`; the controllers (65), (66), (67) and the torque l
 
 from typing import Any
 
-from . import backends, controllers, energy
+from . import backends, controllers, energy, metrics
 from .conditions import ConditionReport, JointCondition, check_conditions
 from .equilibrium import QbarResult, qbar_jacobian, solve_qbar
 from .events import GainChange, Impulse, SigmaChange, TargetChange
@@ -79,6 +79,7 @@ __all__ = [
     "energy",
     "load_robot",
     "load_spec",
+    "metrics",
     "qbar_jacobian",
     "simulate",
     "solve_qbar",

@@ -282,9 +282,8 @@ def _stopped_code(log: SimLog, status: int) -> int:
 
 def cmd_check(args: argparse.Namespace) -> int:
     """`vsa-pin check`: the condition report; exit status 0 only when (7) and (8) hold."""
-    from .robot import load_robot
-
     from .conditions import check_samples
+    from .robot import load_robot
 
     check_samples(args.samples)
     robot = load_robot(_spec_path(args.spec))

@@ -200,6 +200,8 @@ def simulate(
         "events": [repr(e) for e in list(timed) + list(impulses)],
         "plant_events": [str(e) for e in plant.events],
         "stopped": stopped,
+        "max_deflection": list(map(float, robot.max_deflection)),
+        "energy": _energy_function(inner, [k for *_, k, _ in settings]),
         "format": LOG_FORMAT,
         "vsa_pin_version": __version__,
         "backend": robot.backend,
@@ -212,6 +214,19 @@ def simulate(
 
 FUSED_RUN = 1000
 """Most cycles per call of the compiled loop (the progress bar moves between calls)."""
+
+
+def _energy_function(controller: Any, gains: list[FloatArray]) -> str | None:
+    """The log's energy that is the controller's Lyapunov function: V for (66), V₁ for (65) when every
+    K_P of the run was above its gain bound (at the final target); None for the others."""
+    from .controllers import LinkSideController, MotorPDController
+
+    if isinstance(controller, LinkSideController):
+        return "V"
+    if isinstance(controller, MotorPDController):
+        smallest = min(float(np.linalg.eigvalsh(0.5 * (k + k.T))[0]) for k in gains)
+        return "V1" if smallest > controller.minimum_gain() else None
+    return None
 
 
 def _fused_runs(

@@ -1,0 +1,149 @@
+"""One run's numbers and verdict: :func:`summary` of a :class:`~vsa_pin.SimLog`.
+
+Every metric reads the log alone (its arrays and ``meta``), so it applies to a saved log as
+well as to a fresh one. Errors are e = q − q_d [rad] per joint; "the last input" is the end
+of the last push, or the last gain, target or σ change, whichever is later (the run's start
+if there is none).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["BAND", "BAND_FLOOR", "TOLERANCE", "VERDICTS", "summary"]
+
+FloatArray = NDArray[np.float64]
+
+TOLERANCE = 1e-3
+"""Steady-state error [rad] within which a settled run is ``"converged"`` (else ``"offset"``)."""
+
+BAND = 0.02
+"""Settling band: this share of the step each joint made after the last input …"""
+
+BAND_FLOOR = 1e-4
+"""… and never narrower than this [rad], so a joint that hardly moves settles at once."""
+
+VERDICTS = ("converged", "offset", "oscillating", "diverged", "stopped")
+"""The values of ``summary(log)["verdict"]``."""
+
+_TIMES = re.compile(r"\b(t|t1)=([-+0-9.eE]+)")
+
+
+def _last_input(log: Any) -> float:
+    """Time [s] of the last input: a push's end, a gain, target or σ change (the start if none)."""
+    t0 = float(log.t[0])
+    last = t0
+    for text in log.meta.get("events", ()):
+        times = dict(_TIMES.findall(str(text)))
+        when = times.get("t1", times.get("t"))
+        if when is not None:
+            last = max(last, t0 + float(when))
+    pushed = np.flatnonzero(np.abs(log.tau_ext).sum(axis=1) > 0)
+    if pushed.size:
+        last = max(last, float(log.t[min(pushed[-1] + 1, len(log.t) - 1)]))
+    return min(last, float(log.t[-1]))
+
+
+def _energy_decreasing(log: Any) -> bool | None:
+    """Whether the controller's energy function did not rise (beyond 1e-9 of its scale) between inputs.
+
+    (66) has V (28); (65) has V₁ (11) when its K_P is above the bound (``meta["energy"]``);
+    other controllers have none (None).
+    """
+    name = log.meta.get("energy")
+    if name not in ("V", "V1"):
+        return None
+    v = np.asarray(getattr(log, name), dtype=float)
+    quiet = np.abs(log.tau_ext).sum(axis=1) == 0  # no push over [tᵢ, tᵢ₊₁)
+    changes = {round(float(log.t[0]) + float(dict(_TIMES.findall(str(e))).get("t", "nan")), 12) for e in log.meta.get("events", ())}
+    ok = np.isfinite(v[:-1]) & np.isfinite(v[1:]) & quiet[:-1]
+    ok &= ~np.isin(np.round(log.t[1:], 12), list(changes)) & ~np.isin(np.round(log.t[:-1], 12), list(changes))
+    if not ok.any():
+        return None
+    rise = np.diff(v)[ok]
+    return bool(rise.max() <= 1e-9 * max(1.0, float(np.nanmax(np.abs(v)))))
+
+
+def summary(log: Any, tolerance: float = TOLERANCE) -> dict[str, Any]:
+    """The metrics of one run, and a verdict.
+
+    Keys:
+        steady_state_error: max |e| [rad] over the last 10 % of the run (all joints).
+        rms_error: √(mean e²) [rad] over the whole run and all joints.
+        overshoot: max over joints of how far q went past its final value, in the direction
+            it moved after the last input [rad] (0 if it never passed it).
+        settling_time: time [s] after the last input until q enters, for good, the band of
+            ±max(:data:`BAND` × step, :data:`BAND_FLOOR`) around its final value, step the
+            change of q from the last input to the end (NaN if it never does).
+        peak_deflection_ratio: max |θ − q| / max_deflection (NaN for logs without it).
+        saturation_fraction: share of cycles with a motor at its torque limit (0 when the
+            run had no limits).
+        energy_decreasing: whether V (66), or V₁ (65) above its gain bound, never rose between
+            inputs; None for controllers without an energy function.
+        verdict: by these rules, in order: ``"stopped"`` if the run ended early
+            (``meta["stopped"]``); ``"diverged"`` if the state is not finite, or the error's
+            range over the second half after the last input is more than twice that of the
+            first half and wider than the band; ``"converged"`` if q settled (in the band over
+            the last 10 % of the run) within ``tolerance`` [rad] of q_d; ``"offset"`` if it
+            settled farther from q_d; ``"oscillating"`` if it did not settle.
+    """
+    t = np.asarray(log.t, dtype=float)
+    e = np.asarray(log.q, dtype=float) - np.asarray(log.q_des, dtype=float)
+    n = len(t)
+    tail = slice(min(n - 1, int(math.floor(0.9 * n))), n)
+    finite = bool(np.all(np.isfinite(log.q)) and np.all(np.isfinite(log.theta)))
+    steady = float(np.max(np.abs(e[tail]))) if finite else math.inf
+    rms = float(np.sqrt(np.mean(e**2))) if finite else math.inf
+    start = int(np.searchsorted(t, _last_input(log) - 1e-12))
+    q = np.asarray(log.q, dtype=float)
+    final = q[-1]
+    step = final - q[start]
+    band = np.maximum(BAND * np.abs(step), BAND_FLOOR)
+    direction = np.sign(step)
+    overshoot = float(np.max(np.maximum(0.0, np.max((q[start:] - final) * direction, axis=0)))) if finite else math.inf
+    outside = np.any(np.abs(q[start:] - final) > band, axis=1)
+    if not finite:
+        settling = math.nan
+    elif not outside.any():
+        settling = 0.0
+    else:
+        last_out = start + int(np.flatnonzero(outside)[-1])
+        settling = float(t[last_out + 1] - t[start]) if last_out + 1 < n else math.nan
+    limit = log.meta.get("max_deflection")
+    peak = math.nan
+    if limit is not None:
+        peak = float(np.max(np.abs(np.asarray(log.theta) - q) / np.asarray(limit, dtype=float)))
+    saturated = log.meta.get("saturated_cycles")
+    saturation = 0.0 if saturated is None else float(saturated) / max(1, n - 1)
+    verdict = _verdict(log, finite, e[start:], band, bool(np.all(np.abs(q[tail] - final) <= band)), steady, tolerance)
+    return {
+        "steady_state_error": steady,
+        "rms_error": rms,
+        "overshoot": overshoot,
+        "settling_time": settling,
+        "peak_deflection_ratio": peak,
+        "saturation_fraction": saturation,
+        "energy_decreasing": _energy_decreasing(log) if finite else None,
+        "verdict": verdict,
+    }
+
+
+def _verdict(log: Any, finite: bool, e: FloatArray, band: FloatArray, settled: bool, steady: float, tolerance: float) -> str:
+    if log.meta.get("stopped"):
+        return "stopped"
+    if not finite:
+        return "diverged"
+    half = len(e) // 2
+    if half >= 2:
+        first = np.ptp(e[:half], axis=0)
+        second = np.ptp(e[half:], axis=0)
+        if np.any((second > 2.0 * first) & (second > 2.0 * band)):
+            return "diverged"
+    if settled:
+        return "converged" if steady <= tolerance else "offset"
+    return "oscillating"

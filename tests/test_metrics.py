@@ -1,0 +1,105 @@
+"""metrics.summary on hand-built logs with known answers, and on real runs."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import vsa_pin
+from vsa_pin import controllers as C
+from vsa_pin import metrics
+
+from .helpers import MGL, pendulum
+
+
+def hand_log(t, q, q_des=0.0, theta=None, events=(), tau_ext=None, max_deflection=0.2, energy=None, V=None, stopped=None):  # type: ignore[no-untyped-def]
+    """A one-joint SimLog whose link trajectory q(t) is given."""
+    t = np.asarray(t, dtype=float)
+    q = np.asarray(q, dtype=float).reshape(-1, 1)
+    z = np.zeros_like(q)
+    n = len(t)
+    return vsa_pin.SimLog(
+        t=t, q=q, dq=z, theta=q if theta is None else np.asarray(theta, dtype=float).reshape(-1, 1), dtheta=z, u=z, tau_m=z,
+        tau=z, tau_ext=z if tau_ext is None else np.asarray(tau_ext, dtype=float).reshape(-1, 1), qbar=q,
+        q_des=np.full((n, 1), q_des), sigma=z, kp=np.ones((n, 1, 1)), kd=np.ones((n, 1, 1)),
+        H=np.zeros(n), V=np.zeros(n) if V is None else np.asarray(V, dtype=float), V1=np.full(n, np.nan),
+        meta={"joint_names": ["j"], "events": list(events), "max_deflection": [max_deflection], "energy": energy, "stopped": stopped},
+    )
+
+
+T = np.linspace(0.0, 10.0, 1001)
+
+
+def test_first_order_step():
+    """q = 1 − e^(−t/τ) toward q_d = 1: no overshoot, settling when e^(−t/τ) = 2 %, converged."""
+    tau = 0.5
+    s = metrics.summary(hand_log(T, 1.0 - np.exp(-T / tau), q_des=1.0))
+    assert s["overshoot"] == 0.0
+    final = 1.0 - math.exp(-10.0 / tau)
+    assert s["settling_time"] == pytest.approx(-tau * math.log(0.02 * final), abs=0.011)
+    assert s["steady_state_error"] == pytest.approx(math.exp(-9.0 / tau), rel=1e-2)
+    assert s["rms_error"] == pytest.approx(math.sqrt(np.mean(np.exp(-2 * T / tau))), rel=1e-12)
+    assert s["verdict"] == "converged" and s["energy_decreasing"] is None
+
+
+def test_damped_oscillation_overshoot():
+    """q = 1 − e^(−ζωt)(cos ω_d t …): its first peak gives the overshoot; a constant offset is 'offset'."""
+    zeta, wn = 0.2, 4.0
+    wd = wn * math.sqrt(1 - zeta**2)
+    q = 1.0 - np.exp(-zeta * wn * T) * (np.cos(wd * T) + zeta / math.sqrt(1 - zeta**2) * np.sin(wd * T))
+    s = metrics.summary(hand_log(T, q, q_des=1.0))
+    assert s["overshoot"] == pytest.approx(math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2)), rel=2e-3)
+    assert s["verdict"] == "converged"
+    assert metrics.summary(hand_log(T, q - 0.05, q_des=1.0))["verdict"] == "offset"
+
+
+def test_oscillating_and_diverging():
+    """A sustained oscillation is 'oscillating'; a growing one is 'diverged'; NaN is 'diverged'; an early stop is 'stopped'."""
+    assert metrics.summary(hand_log(T, 0.1 * np.sin(3.0 * T)))["verdict"] == "oscillating"
+    assert metrics.summary(hand_log(T, 0.01 * np.exp(0.5 * T) * np.sin(3.0 * T)))["verdict"] == "diverged"
+    bad = np.zeros_like(T)
+    bad[-1] = np.nan
+    assert metrics.summary(hand_log(T, bad))["verdict"] == "diverged"
+    assert metrics.summary(hand_log(T, np.zeros_like(T), stopped="interrupted"))["verdict"] == "stopped"
+
+
+def test_settling_counts_from_the_last_input():
+    """The settling time is measured from the end of the last push, and the peak deflection against max_deflection."""
+    q = np.where(T < 5.0, 0.0, 0.3 * np.exp(-(T - 5.0) / 0.2))
+    push = np.where((T >= 4.9) & (T < 5.0), 1.0, 0.0)
+    theta = q + 0.05
+    s = metrics.summary(hand_log(T, q, tau_ext=push, theta=theta, max_deflection=0.1))
+    assert s["settling_time"] == pytest.approx(-0.2 * math.log(0.02), abs=0.011)  # 2 % of the 0.3 rad step
+    assert s["peak_deflection_ratio"] == pytest.approx(0.5)
+    assert s["saturation_fraction"] == 0.0
+
+
+def test_energy_decreasing_between_inputs():
+    """A V that only falls is decreasing; a rise away from any input is not; a rise during a push is allowed."""
+    falling = np.exp(-T)
+    assert metrics.summary(hand_log(T, np.zeros_like(T), energy="V", V=falling))["energy_decreasing"] is True
+    bump = falling.copy()
+    bump[600:] += 0.1
+    assert metrics.summary(hand_log(T, np.zeros_like(T), energy="V", V=bump))["energy_decreasing"] is False
+    push = np.zeros_like(T)
+    push[599] = 1.0
+    assert metrics.summary(hand_log(T, np.zeros_like(T), energy="V", V=bump, tau_ext=push))["energy_decreasing"] is True
+
+
+def test_summary_of_real_runs():
+    """(66) at low gain on the pendulum converges with V decreasing; (65) below its bound is not judged by V₁."""
+    r = pendulum(3 * MGL, link_damping=0.5)
+    plant = vsa_pin.Plant(r, 1e-3)
+    plant.reset([0.3])
+    log = vsa_pin.simulate(plant, C.LinkSideController(r, 3.0, 0.5, [0.6]), 8.0, 1000.0, progress=False)
+    s = metrics.summary(log)
+    assert s["verdict"] == "converged" and s["energy_decreasing"] is True and set(s) >= {"settling_time", "overshoot"}
+    plant.reset([math.pi])
+    with pytest.warns(vsa_pin.controllers.GainBelowBoundWarning):
+        weak = C.MotorPDController(r, 0.1, 0.5, [math.pi])  # upright: gravity destabilises, the bound is > 0
+    assert vsa_pin.simulate(plant, weak, 0.1, 1000.0, progress=False).meta["energy"] is None
+    plant.reset([math.pi])
+    strong = C.MotorPDController(r, 10 * weak.minimum_gain(), 0.5, [math.pi])
+    assert vsa_pin.simulate(plant, strong, 0.1, 1000.0, progress=False).meta["energy"] == "V1"

@@ -106,3 +106,11 @@ def test_potential_energy_gradient(panda_mixed, rng):
     tau = r.spring_torque(theta - q)
     np.testing.assert_allclose(dUdq, r.gravity(q) - tau, atol=1e-5)
     np.testing.assert_allclose(dUdth, tau, atol=1e-5)
+
+
+def test_motor_positions_for_many_rows_equal_one_by_one(panda_mixed, rng):
+    """motor_position_for on a (samples, n) array equals the row-by-row results (every spring type)."""
+    Q = random_configurations(panda_mixed, 6, rng, margin=0.3)
+    rows = panda_mixed.motor_position_for(Q)
+    assert rows.shape == Q.shape
+    assert np.allclose(rows, [panda_mixed.motor_position_for(q) for q in Q], rtol=0, atol=1e-12)

@@ -33,6 +33,7 @@ from .plant import Plant, PlantEvent, State
 from .robot import VSARobot, load_robot
 from .simulation import simulate
 from .spec import JointSpec, VSASpec, load_spec
+from .trajectory import Trajectory
 from .version import __version__ as __version__
 
 
@@ -65,6 +66,7 @@ __all__ = [
     "SpecError",
     "State",
     "TargetChange",
+    "Trajectory",
     "UnknownJointError",
     "UnknownNameError",
     "UrdfError",

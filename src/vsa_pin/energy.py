@@ -110,7 +110,7 @@ def motor_pd_shaping(robot: VSARobot, theta: ArrayLike, kp: ArrayLike, q_des: Ar
     targets, which = unique_rows(q_des)  # targets change only at events
     g_des = np.array([robot.gravity(qd) for qd in targets])
     if theta_des is None:
-        th_targets = np.array([robot.motor_position_for(qd) for qd in targets])
+        th_targets = robot.motor_position_for(targets)  # all targets at once
         u_des = np.atleast_1d(potential_energy(robot, targets, th_targets))[which]
         th_des = th_targets[which]
     else:

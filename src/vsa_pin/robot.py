@@ -279,15 +279,22 @@ class VSARobot:
         return self.spring_bank(sigma).potential(self.vector(phi, "phi"))
 
     def deflection_for(self, tau: VectorLike, sigma: VectorLike | None = None) -> FloatArray:
-        """The deflection φ [rad] with ψ(φ, σ) = τ [N m], per joint (ψ is strictly increasing)."""
+        """The deflection φ [rad] with ψ(φ, σ) = τ [N m], per joint (ψ is strictly increasing).
+
+        ``tau`` may also be a (samples, n) array: one row of deflections per row of torques.
+        """
         bank = self.spring_bank(sigma)
-        tau = self.vector(tau, "tau")
-        for i in np.flatnonzero(self._passive & (np.abs(tau) > 1e-12)):
+        tau = self.vector(tau, "tau") if isinstance(tau, Mapping) or np.ndim(tau) != 2 else np.asarray(tau, dtype=float)
+        if tau.shape[-1] != self.nq:
+            raise VsaPinError(f"tau needs {self.nq} values per row (got shape {tau.shape})")
+        loaded = np.abs(tau) > 1e-12 if tau.ndim == 1 else np.any(np.abs(tau) > 1e-12, axis=0)
+        for i in np.flatnonzero(self._passive & loaded):
+            worst = float(tau[i] if tau.ndim == 1 else tau[np.argmax(np.abs(tau[:, i])), i])
             raise ConvergenceError(
-                f"joint '{self.joint_names[i]}' is passive: no motor position holds it against {tau[i]:.4g} N m"
+                f"joint '{self.joint_names[i]}' is passive: no motor position holds it against {worst:.4g} N m"
             )
-        lo = -np.asarray(self.max_deflection)
-        hi = np.asarray(self.max_deflection).copy()
+        lo = np.broadcast_to(-np.asarray(self.max_deflection), tau.shape).copy()
+        hi = np.broadcast_to(np.asarray(self.max_deflection), tau.shape).copy()
         for _ in range(60):  # widen the bracket until it holds the root
             t_lo, t_hi = bank.torque(lo), bank.torque(hi)
             out = (t_lo > tau) | (t_hi < tau)
@@ -297,22 +304,30 @@ class VSARobot:
             hi = np.where(t_hi < tau, 2 * hi, hi)
         else:
             raise ConvergenceError("no spring deflection produces the requested torque")
-        k0 = bank.stiffness(np.zeros(self.nq))
-        phi = np.clip(np.divide(tau, k0, out=np.zeros(self.nq), where=k0 > 0), lo, hi)
+        zero = np.zeros_like(tau)
+        k0 = bank.stiffness(zero)
+        phi = np.clip(np.divide(tau, k0, out=zero.copy(), where=k0 > 0), lo, hi)
+        scale = 1e-12 * (1.0 + np.max(np.abs(tau)))
         for _ in range(100):  # safeguarded Newton (passive joints: no torque asked, φ = 0)
-            t, k = bank.evaluate(phi)
-            r = t - tau
-            if np.max(np.abs(r)) <= 1e-12 * (1.0 + np.max(np.abs(tau))):
+            r = bank.torque(phi) - tau
+            if np.max(np.abs(r)) <= scale:
                 return phi
+            k = bank.stiffness(phi)
             lo = np.where(r < 0, phi, lo)
             hi = np.where(r > 0, phi, hi)
-            step = phi - np.divide(r, k, out=np.zeros(self.nq), where=k > 0)
+            step = phi - np.divide(r, k, out=zero.copy(), where=k > 0)
             inside = (step > lo) & (step < hi)
             phi = np.where(inside, step, 0.5 * (lo + hi))
         return phi
 
     def motor_position_for(self, q: VectorLike, sigma: VectorLike | None = None) -> FloatArray:
-        """θ [rad] holding the links statically at q: ψ(θ − q, σ) = g(q), the inverse of q̄ (61)."""
+        """θ [rad] holding the links statically at q: ψ(θ − q, σ) = g(q), the inverse of q̄ (61).
+
+        ``q`` may also be a (samples, n) array: one row of motor positions per row.
+        """
+        if not isinstance(q, Mapping) and np.ndim(q) == 2:
+            rows = np.asarray(q, dtype=float)
+            return rows + self.deflection_for(np.array([self.gravity(r) for r in rows]).reshape(rows.shape), sigma)
         q = self.vector(q)
         return q + self.deflection_for(self.gravity(q), sigma)
 

@@ -34,6 +34,7 @@ from .events import (
 from .exceptions import DeflectionLimitError, VsaPinError
 from .log import LOG_FORMAT, SimLog, expand_log, log_energies
 from .plant import Plant
+from .trajectory import Trajectory
 from .version import __version__
 
 __all__ = ["GainChange", "Impulse", "SigmaChange", "SimLog", "TargetChange", "simulate"]
@@ -103,6 +104,7 @@ def simulate(
     log_u = np.empty((samples, n))
     log_tau_m = np.empty((samples, n)) if feedback is not None else log_u
     qbar_rows = np.full((samples, n), np.nan)
+    qdes_rows = np.empty((samples, n))  # the target of each cycle (a reference moves it every cycle)
     settings: list[tuple[int, FloatArray, FloatArray, FloatArray, FloatArray]] = []  # change only at events
     ext_of = [(t0 + ev.t0, t0 + ev.t1, ev.vector(robot)) for ev in impulses]
     cuts = sorted({t for a, b, _ in ext_of for t in (a, b)})
@@ -130,10 +132,16 @@ def simulate(
             redo = False
             if run:  # the fused loop, up to the next event, impulse edge or bar update
                 solver, setting = inner.loop_setting()  # type: ignore[attr-defined]  # _fused_runs checked it has one
+                if inner.reference is not None:  # q_d(t) of each cycle of the stretch, one row each
+                    setting = {**setting, "q_des": _reference_rows(inner, log_t[i : i + run] - t0)}
+                    qdes_rows[i : i + run] = setting["q_des"]
+                else:
+                    qdes_rows[i : i + run] = inner.q_des
                 tau_ext = external_torque(ext_of, t)
                 done, status = robot.engine.run_link_side(
                     plant, solver, setting, run, tau_ext, ratio, (log_x, log_u, log_tau_m, qbar_rows), i
                 )
+                inner.track(log_t[i + done - 1] - t0)  # the controller aims where its last cycle did
                 stepped_last = status not in (LoopStatus.NON_FINITE, LoopStatus.DEFLECTION_LIMIT)
                 plant.t = log_t[i + done - (not stepped_last)]
                 if bar is not None:
@@ -145,6 +153,8 @@ def simulate(
                 i += done - 1  # its step is redone below, where the plant reports what happened
                 tau_m, t = log_tau_m[i], log_t[i]
             else:
+                inner.track(t - t0)
+                qdes_rows[i] = inner.q_des
                 s = plant.state
                 log_x[i] = plant.x
                 if feedback is not None:
@@ -179,9 +189,11 @@ def simulate(
         if bar is not None:
             bar.close()
     wall = time.perf_counter() - wall0
-    log_t, log_x, log_u, log_tau_m, qbar_rows = (a[:samples] for a in (log_t, log_x, log_u, log_tau_m, qbar_rows))  # noqa: E501
+    log_t, log_x, log_u, log_tau_m, qbar_rows, qdes_rows = (
+        a[:samples] for a in (log_t, log_x, log_u, log_tau_m, qbar_rows, qdes_rows)
+    )
     log = expand_log(robot, log_x, log_t, settings, ext_of, period)
-    log.update(u=log_u, tau_m=log_tau_m, qbar=qbar_rows)
+    log.update(u=log_u, tau_m=log_tau_m, qbar=qbar_rows, q_des=qdes_rows)
     log_kp, log_kd = log.pop("kp"), log.pop("kd")
     b_seen = feedback.motor_inertia_scaled if feedback is not None else np.asarray(robot.motor_inertia)
     H, V, V1 = log_energies(robot, log_t, log, log_kp, b_seen)
@@ -214,6 +226,18 @@ def simulate(
 
 FUSED_RUN = 1000
 """Most cycles per call of the compiled loop (the progress bar moves between calls)."""
+
+
+def _reference_rows(controller: Controller, times: FloatArray) -> FloatArray:
+    """The controller's reference q_d(t) [rad] at each of ``times`` [s], one row each (C order)."""
+    ref = controller.reference
+    if isinstance(ref, Trajectory):
+        rows = ref.position(times)
+    else:
+        rows = np.stack([controller.robot.vector(ref(float(x)), "q_des") for x in times])  # type: ignore[misc]
+    if not np.all(np.isfinite(rows)):
+        raise VsaPinError("the reference q_d(t) is not finite over the run")
+    return np.ascontiguousarray(rows, dtype=float)
 
 
 def _energy_function(controller: Any, gains: list[FloatArray]) -> str | None:

@@ -9,18 +9,22 @@ per-joint vector (or name-keyed mapping) or a matrix, ``q_des`` a vector or mapp
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
-from typing import ClassVar, Protocol
+from collections.abc import Callable, Mapping
+from typing import Any, ClassVar, Protocol, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import VsaPinError
 from ..robot import VectorLike, VSARobot
+from ..trajectory import Trajectory
 
-__all__ = ["Controller", "Gain", "Measurements"]
+__all__ = ["Controller", "Gain", "Measurements", "Target"]
 
 FloatArray = NDArray[np.float64]
+
+Target = VectorLike | Trajectory | Callable[[float], Any]
+"""What a controller may aim at: q_d [rad] as a vector or mapping, or a reference q_d(t)."""
 
 
 class Measurements(Protocol):
@@ -72,13 +76,16 @@ class Gain:
 
 
 class Controller(ABC):
-    """Regulation to a desired link position q_d; ``compute`` returns u [N m] for the motor side.
+    """Regulation to a desired link position q_d, or tracking of a reference q_d(t); ``compute``
+    returns u [N m] for the motor side.
 
     Args:
         robot: The robot model the controller uses.
         kp: Proportional gain K_P [N m/rad].
         kd: Damping gain K_D on θ̇ [N m s/rad].
-        q_des: Desired link position q_d [rad].
+        q_des: Desired link position q_d [rad] (vector or mapping), or a reference: a
+            :class:`~vsa_pin.Trajectory` or any callable t [s] → q_d [rad]. The paper's
+            controllers regulate; along a reference they are followed set-point by set-point.
     """
 
     reads: ClassVar[tuple[str, ...]] = ("theta", "dtheta")
@@ -87,13 +94,13 @@ class Controller(ABC):
     equation: ClassVar[str] = ""
     """The paper's equation number."""
 
-    def __init__(self, robot: VSARobot, kp: ArrayLike, kd: ArrayLike, q_des: VectorLike) -> None:
+    def __init__(self, robot: VSARobot, kp: ArrayLike, kd: ArrayLike, q_des: Target) -> None:
         self.robot = robot
         self.kp = Gain(robot, kp, "kp")
         self.kd = Gain(robot, kd, "kd")
         self._sigma_at = robot.sigma  # the σ what the controller derived from the model holds for
-        self.q_des = self._target(q_des)
-        self.set_target(self.q_des)
+        self.reference: Callable[[float], Any] | None = None
+        self.set_target(q_des)
 
     def set_gains(self, kp: ArrayLike | None = None, kd: ArrayLike | None = None) -> None:
         """Change K_P [N m/rad] and/or K_D [N m s/rad] at run time."""
@@ -103,11 +110,32 @@ class Controller(ABC):
             self.kd = Gain(self.robot, kd, "kd")
         self._gains_changed()
 
-    def set_target(self, q_des: VectorLike) -> None:
-        """Change the desired link position q_d [rad] at run time."""
-        self.q_des = self._target(q_des)
+    def set_target(self, q_des: Target) -> None:
+        """Change the target at run time: a position q_d [rad] (vector or mapping), or a reference
+        q_d(t): a :class:`~vsa_pin.Trajectory` or any callable of the run's time t [s].
+
+        A reference is checked against the robot when it is given (joint count; a
+        trajectory's waypoints within the joint limits); :meth:`track` then follows it.
+        """
+        target: VectorLike
+        if callable(q_des) and not isinstance(q_des, Mapping):
+            if isinstance(q_des, Trajectory):
+                q_des.check(self.robot.joint_names, self.robot.lower_limit, self.robot.upper_limit)
+            self.reference = q_des
+            target = q_des(0.0)
+        else:
+            self.reference = None
+            target = cast(VectorLike, q_des)  # not callable: a vector or a mapping
+        self.q_des = self._target(target)
         self._sigma_at = self.robot.sigma
         self._target_changed()
+
+    def track(self, t: float) -> None:
+        """Aim at the reference's q_d(t) [rad], t the run's time [s] (nothing for a fixed target)."""
+        if self.reference is not None:
+            self.q_des = self._target(self.reference(t))
+            self._sigma_at = self.robot.sigma
+            self._reference_moved()
 
     def _target(self, q_des: VectorLike) -> FloatArray:
         q = self.robot.vector(q_des, "q_des").copy()
@@ -135,6 +163,10 @@ class Controller(ABC):
 
     def _target_changed(self) -> None:
         """Hook: the target was set."""
+
+    def _reference_moved(self) -> None:
+        """Hook: a reference moved the target (every cycle); by default as for a new target."""
+        self._target_changed()
 
     @abstractmethod
     def compute(self, state: Measurements) -> FloatArray:

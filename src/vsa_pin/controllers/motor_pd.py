@@ -23,11 +23,14 @@ class MotorPDController(Controller):
     equation = "(65)"
 
     def _target_changed(self) -> None:
+        self._reference_moved()
+        self._bound: float | None = None
+        self._check_gain()
+
+    def _reference_moved(self) -> None:  # every cycle along a reference: θ_d and g(q_d), no gain check
         r = self.robot
         self.g_des = r.gravity(self.q_des)
         self.theta_des = r.motor_position_for(self.q_des)
-        self._bound: float | None = None
-        self._check_gain()
 
     def _gains_changed(self) -> None:
         self._check_gain()

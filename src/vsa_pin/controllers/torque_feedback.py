@@ -8,8 +8,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..exceptions import VsaPinError
-from ..robot import VectorLike, VSARobot
-from .base import Controller, FloatArray, Measurements
+from ..robot import VSARobot
+from .base import Controller, FloatArray, Measurements, Target
 
 __all__ = ["TorqueFeedback"]
 
@@ -54,7 +54,7 @@ class TorqueFeedback:
         """Change the inner controller's gains."""
         self.inner.set_gains(kp, kd)
 
-    def set_target(self, q_des: VectorLike) -> None:
+    def set_target(self, q_des: Target) -> None:
         """Change the inner controller's target."""
         self.inner.set_target(q_des)
 

@@ -549,7 +549,11 @@ class Integrator {
                           const Array &limit_, py::array_t<bool> over_, py::array_t<double> X, py::array_t<double> U,
                           py::array_t<double> TM, py::array_t<double> QB, py::ssize_t row0) {
     if (ctl.r.get() != r.get()) throw std::invalid_argument("the controller and the plant must use the same robot");
-    const double *qd = in(q_des, n, "q_des");
+    // q_des: one target for every cycle, or one row per cycle (a reference q_d(t))
+    const bool qd_rows = q_des.ndim() == 2;
+    if (qd_rows && (q_des.shape(0) < cycles || q_des.shape(1) != n))
+      throw std::invalid_argument("q_des needs one row of " + std::to_string(n) + " values per cycle");
+    const double *qd = qd_rows ? q_des.data() : in(q_des, n, "q_des");
     const double *Kp = ctl.gain(kp, "kp"), *Kd = ctl.gain(kd, "kd");
     const double *limit = in(limit_, n, "limit");
     const bool *over = over_.data();
@@ -566,7 +570,8 @@ class Integrator {
     for (; done < cycles; ++done) {
       const py::ssize_t row = row0 + done;
       std::copy(x.data(), x.data() + 4 * n, X.mutable_data(row, 0));
-      if (!ctl.link_side_core(x.data() + 2 * n, x.data() + 3 * n, qd, Kp, Kd, tol, rtol_qbar, max_iter, u.data())) {
+      const double *qd_now = qd_rows ? qd + static_cast<std::ptrdiff_t>(done) * n : qd;
+      if (!ctl.link_side_core(x.data() + 2 * n, x.data() + 3 * n, qd_now, Kp, Kd, tol, rtol_qbar, max_iter, u.data())) {
         status = QBAR_FAILED;
         break;
       }

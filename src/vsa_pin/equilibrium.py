@@ -214,10 +214,10 @@ def not_converged(result: QbarResult, tol: float, rtol: float) -> ConvergenceErr
 
 def solver_result(solver: QbarSolver) -> QbarResult:
     """The :class:`QbarResult` of a backend solver's last solve."""
-    factor = solver.factor
+    q, iterations, residual, converged, theta, factor, stiffness, gravity, threshold, scale = solver.results()
     return QbarResult(
-        solver.q, solver.iterations, solver.residual, bool(solver.converged), "newton", solver.theta,
-        None if factor is None else (factor, solver.stiffness), solver.gravity, solver.threshold, solver.scale,
+        q, iterations, residual, bool(converged), "newton", theta,
+        None if factor is None else (factor, stiffness), gravity, threshold, scale,
     )
 
 

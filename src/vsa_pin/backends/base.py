@@ -73,6 +73,13 @@ class QbarSolver(ABC):
     def forget(self) -> None:
         """The next solve starts cold (σ changed, or a new run)."""
 
+    def results(self) -> tuple[Any, ...]:
+        """(q, iterations, residual, converged, theta, factor, stiffness, gravity, threshold, scale) of the last solve."""
+        return (
+            self.q, self.iterations, self.residual, self.converged, self.theta, self.factor, self.stiffness,
+            self.gravity, self.threshold, self.scale,
+        )
+
 
 class Integrator(ABC):
     """RK4 sub-steps of x = (q, q̇, θ, θ̇) under τ_m B⁻¹ and τ_ext [N m] held (plant (53)–(55))."""

@@ -34,6 +34,10 @@ class CompiledQbarSolver(QbarSolver):
             raise AttributeError(name)
         return getattr(self.raw, name)
 
+    def results(self) -> tuple[Any, ...]:
+        r = self.raw  # read straight from the kernel solver: this runs once per solve
+        return r.q, r.iterations, r.residual, r.converged, r.theta, r.factor, r.stiffness, r.gravity, r.threshold, r.scale
+
     def solve(self, theta: FloatArray, q0: FloatArray, tol: float, rtol: float, max_iter: int) -> tuple[int, float]:
         return self.raw.solve(theta, q0, tol, rtol, max_iter)
 

@@ -60,6 +60,14 @@ class PythonQbarSolver(QbarSolver):
     def has_factor(self) -> bool:  # type: ignore[override]
         return self.factor is not None
 
+    def results(self) -> tuple[Any, ...]:
+        scale = self.scale  # once: it is only read for the result's record
+        threshold = math.nan if self._at is None else self._at[4] + self._at[5] * scale
+        return (
+            self.q, self.iterations, self.residual, self.converged, self.theta, self.factor, self.stiffness,
+            self.gravity, threshold, scale,
+        )
+
     @property
     def scale(self) -> float:  # type: ignore[override]
         return 0.0 if self._at is None else _scale(*self._at[:4])

@@ -186,6 +186,8 @@ def solve_qbar(
 
 def check_tolerances(tol: float, rtol: float, max_iter: int | None) -> None:
     """Refuse a tolerance or iteration count the solve cannot honour."""
+    if type(tol) is float and type(rtol) is float and max_iter is None and 0.0 < tol < math.inf and 0.0 <= rtol < math.inf:
+        return  # the usual call, every cycle: plain floats in range
     if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
         raise VsaPinError(f"tol must be a number > 0 N m (got {tol!r})")
     if not (isinstance(rtol, (int, float)) and math.isfinite(rtol) and rtol >= 0):

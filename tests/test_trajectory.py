@@ -91,3 +91,14 @@ def test_any_callable_is_a_reference(panda):
     ctrl = C.MotorPDController(panda, 3e4, 50.0, lambda t: Q0 + 0.05 * np.sin(2.0 * t))
     log = vsa_pin.simulate(plant, ctrl, 0.3, progress=False)
     assert np.allclose(log.q_des, Q0 + 0.05 * np.sin(2.0 * (log.t - log.t[0]))[:, None], atol=1e-12)
+
+
+def test_target_change_to_a_trajectory(panda):
+    """A TargetChange may hand over a Trajectory mid-run; the log's q_des follows it from then on, in run time."""
+    tr = vsa_pin.Trajectory([0.5, 1.0], [Q0, Q0 + 0.1])
+    plant = vsa_pin.Plant(panda, 1 / 3330)
+    plant.reset(Q0)
+    log = vsa_pin.simulate(plant, C.LinkSideController(panda, 200.0, 5.0, Q0), 1.2, events=[vsa_pin.TargetChange(0.5, tr)], progress=False)
+    after = log.t - log.t[0] >= 0.5 - 1e-9
+    assert np.array_equal(log.q_des[~after], np.broadcast_to(Q0, log.q_des[~after].shape))
+    assert np.allclose(log.q_des[after], tr(log.t[after] - log.t[0]), atol=1e-12)

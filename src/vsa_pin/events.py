@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .exceptions import VsaPinError
+from .trajectory import Trajectory
 
 __all__ = [
     "Event",
@@ -61,7 +62,7 @@ class GainChange:
 
 @dataclass(frozen=True)
 class TargetChange:
-    """Set q_d [rad] at time ``t`` [s]."""
+    """Set the target at time ``t`` [s]: q_d [rad], or a reference (a :class:`~vsa_pin.Trajectory` or callable)."""
 
     t: float
     q_des: Any
@@ -120,7 +121,9 @@ def check_events(timed: Sequence[Any], impulses: Sequence[Impulse], robot: Any, 
                     if value is not None:
                         Gain(robot, value, name)
             elif isinstance(ev, TargetChange):
-                if not np.all(np.isfinite(robot.vector(ev.q_des, "q_des"))):
+                if isinstance(ev.q_des, Trajectory):
+                    ev.q_des.check(robot.joint_names, robot.lower_limit, robot.upper_limit)
+                elif not callable(ev.q_des) and not np.all(np.isfinite(robot.vector(ev.q_des, "q_des"))):
                     raise VsaPinError("q_des must be finite")
             else:
                 robot.springs.check_sigma(robot.vector(ev.sigma, "sigma", fill=robot.sigma))

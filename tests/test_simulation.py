@@ -136,7 +136,7 @@ def test_bad_arguments(panda):
     with pytest.raises(vsa_pin.VsaPinError, match="control_rate must be a positive number of Hz"):
         vsa_pin.simulate(plant, ctrl, 0.01, control_rate=0)
     other = pendulum(3 * MGL)
-    with pytest.raises(vsa_pin.VsaPinError, match="same VSARobot"):
+    with pytest.raises(vsa_pin.VsaPinError, match=r"the controller.s robot has joints \(panda_joint1, .*\), the plant.s \(hinge\)"):
         vsa_pin.simulate(vsa_pin.Plant(other, 1e-3), ctrl, 0.01)
 
 

@@ -29,6 +29,7 @@ from .exceptions import (
     VsaPinError,
 )
 from .log import SimLog
+from .perturbation import Payload
 from .plant import Plant, PlantEvent, State
 from .robot import VSARobot, load_robot
 from .simulation import simulate
@@ -56,6 +57,7 @@ __all__ = [
     "JointSpec",
     "NativeUnavailable",
     "NonFiniteStateError",
+    "Payload",
     "Plant",
     "PlantEvent",
     "PurePythonWarning",

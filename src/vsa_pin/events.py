@@ -132,13 +132,16 @@ def check_events(timed: Sequence[Any], impulses: Sequence[Impulse], robot: Any, 
 
 
 def apply_event(event: object, controller: Any, robot: Any) -> None:
-    """Apply a timed event to the controller (gains, target) or the robot (σ)."""
+    """Apply a timed event to the controller (gains, target) or the robots (σ: the plant's ``robot``
+    and the controller's model, each with its own ``sigma_offset``)."""
     if isinstance(event, GainChange):
         controller.set_gains(event.kp, event.kd)
     elif isinstance(event, TargetChange):
         controller.set_target(event.q_des)
-    elif isinstance(event, SigmaChange):
-        robot.sigma = event.sigma
+    elif isinstance(event, SigmaChange):  # the plant's physical σ and the controller's model of it
+        command = robot.vector(event.sigma, "sigma", fill=robot.sigma - robot.sigma_offset)
+        for r in {id(robot): robot, id(controller.robot): controller.robot}.values():
+            r.sigma = command + r.sigma_offset
         controller.reset()
 
 

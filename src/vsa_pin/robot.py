@@ -19,6 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .backends import Backend, select_backend
 from .exceptions import ConvergenceError, SpecError, UnknownJointError, VsaPinError
+from .perturbation import Payload, Perturbation, as_payload, perturbation_offset
 from .spec import JointSpec, VSASpec, load_spec
 from .springs import PassiveJoint, PreparedBank, SpringBank
 from .urdf import RobotDescription, build_model, joint_kind, resolve_urdf
@@ -73,12 +74,23 @@ class VSARobot:
             says why not), False for pure Python.
     """
 
-    def __init__(self, spec: VSASpec, native: bool | None = None) -> None:
+    def __init__(
+        self, spec: VSASpec, native: bool | None = None, *, perturbations: Sequence[Perturbation] = ()
+    ) -> None:
         self.spec = spec
+        self.perturbations: tuple[Perturbation, ...] = tuple(perturbations)
+        self._native = native
         self.description: RobotDescription = resolve_urdf(
             spec.urdf, spec.base_dir, file=spec.file, package_dirs=spec.package_dirs
         )
-        self.model, movable = build_model(self.description, spec.locked_joints, file=spec.file)
+
+        def edit(model: pin.Model) -> None:
+            for p in self.perturbations:
+                p.edit_model(model, self.description.urdf_path)
+
+        self.model, movable = build_model(
+            self.description, spec.locked_joints, file=spec.file, edit=edit if self.perturbations else None
+        )
         if spec.gravity is not None:
             self.model.gravity.linear = np.array(spec.gravity)
         self.data = self.model.createData()
@@ -88,6 +100,8 @@ class VSARobot:
             joint_kind(model, i) or "" for i in range(1, model.njoints)
         )
         self.joints: tuple[JointSpec, ...] = spec.resolve(self.joint_names, movable)
+        for p in self.perturbations:
+            self.joints = p.edit_joints(self.joints, self.joint_names)
         self.springs = SpringBank([j.spring for j in self.joints], self.joint_names)
         self._passive = np.array([isinstance(j.spring, PassiveJoint) for j in self.joints])
         self.actuated = _frozen([j.motor for j in self.joints]).astype(bool)
@@ -125,6 +139,14 @@ class VSARobot:
         return self.engine.name
 
     @property
+    def sigma_offset(self) -> FloatArray:
+        """σ [rad] this robot's adjusters sit off their command (``perturbed(sigma_offset=…)``; 0 otherwise)."""
+        offset = np.zeros(self.nq)
+        for p in self.perturbations:
+            offset += perturbation_offset(p, self.joint_names)
+        return offset
+
+    @property
     def kernel(self) -> Any:
         """The compiled kernel's copy of the robot (:mod:`vsa_pin.native`), or None in pure Python."""
         return getattr(self.engine, "kernel", None)
@@ -149,7 +171,32 @@ class VSARobot:
         return cls(VSASpec.from_dict(spec, base_dir=base_dir), native=native)
 
     def __repr__(self) -> str:
-        return f"VSARobot({self.spec.urdf!r}, joints={list(self.joint_names)})"
+        perturbed = ", perturbed" if self.perturbations else ""
+        return f"VSARobot({self.spec.urdf!r}, joints={list(self.joint_names)}{perturbed})"
+
+    def perturbed(
+        self,
+        mass_scale: float | Mapping[str, float] = 1.0,
+        payload: Payload | Mapping[str, Any] | None = None,
+        stiffness_scale: VectorLike = 1.0,
+        motor_inertia_scale: VectorLike = 1.0,
+        damping_scale: VectorLike | Mapping[str, VectorLike] = 1.0,
+        sigma_offset: VectorLike = 0.0,
+    ) -> VSARobot:
+        """A new robot with model error; this one is left untouched (the true plant beside a nominal controller).
+
+        Args:
+            mass_scale: Link masses and inertias × this: a scalar, or ``{link: scale}`` (URDF link names).
+            payload: A :class:`Payload` (or its fields as a mapping) added rigidly at a frame.
+            stiffness_scale: Spring torques ψ × this, per joint or one for all.
+            motor_inertia_scale: B × this.
+            damping_scale: D_q and D_θ × this, or ``{"link": s, "motor": s}`` for each.
+            sigma_offset: σ + this [rad]: the adjusters sit off what they are commanded.
+
+        Links that the spec locks are changed before they are merged into the joint that carries them.
+        """
+        change = Perturbation(mass_scale, as_payload(payload), stiffness_scale, motor_inertia_scale, damping_scale, sigma_offset)
+        return VSARobot(self.spec, native=self._native, perturbations=(*self.perturbations, change))
 
     # ------------------------------------------------------------------ vectors
     @property

@@ -84,8 +84,12 @@ def simulate(
     if not (duration >= 0 and math.isfinite(duration)):
         raise VsaPinError(f"duration must be a non-negative number of seconds (got {duration!r})")
     robot = plant.robot
-    if controller.robot is not robot:
-        raise VsaPinError("the controller and the plant must use the same VSARobot")
+    model = controller.robot  # the controller's model of the robot: the plant's, or a nominal one (model error)
+    if model is not robot and tuple(model.joint_names) != tuple(robot.joint_names):
+        raise VsaPinError(
+            f"the controller's robot has joints ({', '.join(model.joint_names)}), the plant's "
+            f"({', '.join(robot.joint_names)}): a nominal model needs the plant's elastic joints, in its order"
+        )
     n, period = robot.nq, 1.0 / control_rate
     cycles = int(round(duration * control_rate))
     timed, impulses = sort_events(events)
@@ -158,7 +162,7 @@ def simulate(
                 s = plant.state
                 log_x[i] = plant.x
                 if feedback is not None:
-                    log_u[i], tau_m = feedback.command(s)
+                    log_u[i], tau_m = feedback.command(s, plant.spring_torque())  # the true spring torque, measured
                     log_tau_m[i] = tau_m
                 else:
                     log_u[i] = tau_m = inner.compute(s)
@@ -195,8 +199,12 @@ def simulate(
     log = expand_log(robot, log_x, log_t, settings, ext_of, period)
     log.update(u=log_u, tau_m=log_tau_m, qbar=qbar_rows, q_des=qdes_rows)
     log_kp, log_kd = log.pop("kp"), log.pop("kd")
-    b_seen = feedback.motor_inertia_scaled if feedback is not None else np.asarray(robot.motor_inertia)
-    H, V, V1 = log_energies(robot, log_t, log, log_kp, b_seen)
+    b_true = feedback.motor_inertia_scaled if feedback is not None else np.asarray(robot.motor_inertia)
+    H, V, V1 = log_energies(robot, log_t, log, log_kp, b_true)
+    if model is not robot:  # H on the true plant; V and V₁ on the controller's model (its σ, its B)
+        b_model = feedback.motor_inertia_scaled if feedback is not None else np.asarray(model.motor_inertia)
+        shifted = {**log, "sigma": log["sigma"] - robot.sigma_offset + model.sigma_offset}
+        _, V, V1 = log_energies(model, log_t, shifted, log_kp, b_model)
     meta: dict[str, Any] = {
         "joint_names": list(robot.joint_names),
         "joint_kinds": list(robot.joint_kinds),
@@ -213,6 +221,8 @@ def simulate(
         "plant_events": [str(e) for e in plant.events],
         "stopped": stopped,
         "max_deflection": list(map(float, robot.max_deflection)),
+        "plant_model": _model_record(robot),
+        "controller_model": _model_record(model),
         "energy": _energy_function(inner, [k for *_, k, _ in settings]),
         "format": LOG_FORMAT,
         "vsa_pin_version": __version__,
@@ -226,6 +236,11 @@ def simulate(
 
 FUSED_RUN = 1000
 """Most cycles per call of the compiled loop (the progress bar moves between calls)."""
+
+
+def _model_record(robot: Any) -> dict[str, Any]:
+    """What a log keeps of a robot model: its spec's hash and its perturbations."""
+    return {"spec_sha256": robot.spec.sha256, "perturbations": [p.record() for p in robot.perturbations]}
 
 
 def _reference_rows(controller: Controller, times: FloatArray) -> FloatArray:
@@ -264,7 +279,7 @@ def _fused_runs(
     falls in or next to (those take the Python path, which splits the plant step).
     """
     if (
-        not hasattr(inner, "loop_setting") or not plant.robot.engine.fuses_link_side
+        not hasattr(inner, "loop_setting") or not plant.robot.engine.fuses_link_side or not inner.robot.engine.fuses_link_side
         or viewer is not None or realtime or abs(plant.dt - period) > 1e-12 * period
     ):
         return None

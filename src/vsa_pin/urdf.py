@@ -13,7 +13,7 @@ import os
 import re
 import sys
 import tempfile
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -230,8 +230,11 @@ def build_model(
     locked_joints: Mapping[str, float] | None = None,
     *,
     file: str | Path | None = None,
+    edit: Callable[[pin.Model], None] | None = None,
 ) -> tuple[pin.Model, tuple[str, ...]]:
     """Parse the URDF (fixed base) and remove the locked joints.
+
+    ``edit`` changes the full model in place before the locked joints are merged (model error).
 
     Returns:
         The reduced model, whose joints are the elastic joints, and the names of every
@@ -246,6 +249,8 @@ def build_model(
         raise UrdfError(
             description.source, f"Pinocchio cannot parse it: {e}" + (f" ({detail})" if detail else ""), file=file
         ) from None
+    if edit is not None:
+        edit(model)
     movable = tuple(model.names[i] for i in range(1, model.njoints) if model.joints[i].nv > 0)
     for name in locked:
         if name not in movable:

@@ -61,19 +61,21 @@ class TorqueFeedback:
     def reset(self) -> None:
         self.inner.reset()
 
-    def torque(self, u: FloatArray, state: Measurements) -> FloatArray:
-        """τ_m of (56) for the outer command u [N m] and the measured spring torque."""
-        tau = self.inner.robot.spring_bank().torque(state.theta - state.q)
+    def torque(self, u: FloatArray, state: Measurements, tau: FloatArray | None = None) -> FloatArray:
+        """τ_m of (56) for the outer command u [N m] and the measured spring torque τ [N m]
+        (default: ψ(θ − q) of the controller's model)."""
+        if tau is None:
+            tau = self.inner.robot.spring_bank().torque(state.theta - state.q)
         return self.ratio * u + (1.0 - self.ratio) * tau
 
     def compute(self, state: Measurements) -> FloatArray:
         """τ_m [N m] of (56), from the inner controller's u."""
         return self.torque(self.inner.compute(state), state)
 
-    def command(self, state: Measurements) -> tuple[FloatArray, FloatArray]:
-        """(u, τ_m): the outer command and the motor torque, for logging."""
+    def command(self, state: Measurements, tau: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
+        """(u, τ_m): the outer command and the motor torque for the measured τ [N m], for logging."""
         u = self.inner.compute(state)
-        return u, self.torque(u, state)
+        return u, self.torque(u, state, tau)
 
     def __repr__(self) -> str:
         return f"TorqueFeedback({self.inner!r}, B_theta={self.motor_inertia_scaled})"

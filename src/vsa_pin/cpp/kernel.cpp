@@ -548,7 +548,8 @@ class Integrator {
                           py::object ratio_, bool adaptive_, double h, int substeps, double atol, double rtol,
                           const Array &limit_, py::array_t<bool> over_, py::array_t<double> X, py::array_t<double> U,
                           py::array_t<double> TM, py::array_t<double> QB, py::ssize_t row0) {
-    if (ctl.r.get() != r.get()) throw std::invalid_argument("the controller and the plant must use the same robot");
+    // the controller's robot is its model (nominal), this one the plant (true): the same joints
+    if (ctl.n != n) throw std::invalid_argument("the controller and the plant must have the same joints");
     // q_des: one target for every cycle, or one row per cycle (a reference q_d(t))
     const bool qd_rows = q_des.ndim() == 2;
     if (qd_rows && (q_des.shape(0) < cycles || q_des.shape(1) != n))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import ClassVar
@@ -26,6 +27,10 @@ class AntagonisticSpring(Spring):
     rate: float
     kind: ClassVar[str] = "antagonistic"
     keys: ClassVar[dict[str, str]] = {"torque_scale": "torque_scale", "rate": "rate"}
+
+    def scaled(self, factor: float) -> AntagonisticSpring:
+        """The spring with its torque scaled by ``factor`` (k × factor)."""
+        return dataclasses.replace(self, torque_scale=self.torque_scale * factor)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "torque_scale", positive(self.torque_scale, "spring.torque_scale"))

@@ -75,6 +75,11 @@ class Spring(ABC):
     kind: ClassVar[str]
     """The ``type`` name of the spring in a spec file."""
 
+    def scaled(self, factor: float) -> Spring:
+        """The spring with its torque ψ scaled by ``factor`` (a stiffer or softer copy); the
+        default suits springs without a torque (passive)."""
+        return self
+
     def sigma_range(self) -> tuple[float, float]:
         """The admissible stiffness-adjuster positions σ [rad] (closed interval)."""
         return (-math.inf, math.inf)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import ClassVar
@@ -21,6 +22,10 @@ class LinearSpring(Spring):
     stiffness_value: float
     kind: ClassVar[str] = "linear"
     keys: ClassVar[dict[str, str]] = {"stiffness": "stiffness_value"}
+
+    def scaled(self, factor: float) -> LinearSpring:
+        """The spring with its torque scaled by ``factor`` (k × factor)."""
+        return dataclasses.replace(self, stiffness_value=self.stiffness_value * factor)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "stiffness_value", positive(self.stiffness_value, "spring.stiffness"))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import ClassVar
@@ -41,6 +42,12 @@ class ProgressiveSpring(Spring):
         "stiffness_max": "stiffness_max",
         "deflection_scale": "deflection_scale",
     }
+
+    def scaled(self, factor: float) -> ProgressiveSpring:
+        """The spring with its torque scaled by ``factor`` (both stiffnesses × factor)."""
+        k_min = self.stiffness_min
+        k_min = k_min * factor if isinstance(k_min, (int, float)) else tuple((s, k * factor) for s, k in k_min)
+        return dataclasses.replace(self, stiffness_min=k_min, stiffness_max=self.stiffness_max * factor)
 
     def __post_init__(self) -> None:
         kmax = positive(self.stiffness_max, "spring.stiffness_max")

@@ -8,6 +8,7 @@ piecewise cubic, so torque, stiffness and potential stay consistent to rounding.
 
 from __future__ import annotations
 
+import dataclasses
 from bisect import bisect_right
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -65,6 +66,10 @@ class TableSpring(Spring):
         "deflection": "deflection_values",
         "torque": "torque_values",
     }
+
+    def scaled(self, factor: float) -> TableSpring:
+        """The spring with its torque scaled by ``factor`` (every tabulated torque × factor)."""
+        return dataclasses.replace(self, torque_values=tuple(tuple(t * factor for t in row) for row in self.torque_values))
     _coef: FloatArray = field(init=False, repr=False, compare=False)
     _pcum: FloatArray = field(init=False, repr=False, compare=False)
 

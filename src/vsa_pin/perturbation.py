@@ -1,0 +1,176 @@
+"""Model error: a robot whose masses, payload, springs, motors, damping or σ differ from its spec.
+
+:meth:`vsa_pin.VSARobot.perturbed` builds such a robot, never changing the original. Masses
+and a payload change the links before locked joints are merged, so a payload on a locked
+gripper, or a scaled locked link, reaches the joint that carries it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from .exceptions import UnknownJointError, UnknownNameError, VsaPinError
+
+__all__ = ["Payload", "Perturbation", "as_payload", "perturbation_offset"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Payload:
+    """A rigid mass added at a frame: ``mass`` [kg], centre of mass ``com`` [m] in the frame,
+    rotational ``inertia`` [kg m²] about the centre of mass (3×3; None: a point mass)."""
+
+    frame: str
+    mass: float
+    com: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    inertia: Any = None
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.mass, (int, float)) and math.isfinite(self.mass) and self.mass >= 0):
+            raise VsaPinError(f"payload at '{self.frame}': mass must be a finite number ≥ 0 kg (got {self.mass!r})")
+        com = np.asarray(self.com, dtype=float)
+        if com.shape != (3,) or not np.all(np.isfinite(com)):
+            raise VsaPinError(f"payload at '{self.frame}': com must be 3 finite numbers [m] (got {self.com!r})")
+        if self.inertia is not None:
+            inertia = np.asarray(self.inertia, dtype=float)
+            if inertia.shape != (3, 3) or not np.allclose(inertia, inertia.T) or np.linalg.eigvalsh(inertia)[0] < 0:
+                raise VsaPinError(f"payload at '{self.frame}': inertia must be a symmetric positive semi-definite 3x3 matrix [kg m^2]")
+
+    def spatial_inertia(self) -> pin.Inertia:
+        """The payload's spatial inertia in its frame."""
+        inertia = np.zeros((3, 3)) if self.inertia is None else np.asarray(self.inertia, dtype=float)
+        return pin.Inertia(float(self.mass), np.asarray(self.com, dtype=float), inertia)
+
+
+def _per_joint(value: Any, names: Sequence[str], what: str) -> FloatArray:
+    """A scalar, one value per joint, or a {joint: value} mapping (others 1 for scales, 0 for offsets)."""
+    n = len(names)
+    if isinstance(value, Mapping):
+        out = np.full(n, 0.0 if what == "sigma_offset" else 1.0)
+        for key, v in value.items():
+            if key not in names:
+                raise UnknownJointError(str(key), names, key=what)
+            out[list(names).index(key)] = float(v)
+    else:
+        arr = np.asarray(value, dtype=float)
+        out = np.full(n, float(arr)) if arr.ndim == 0 else arr
+        if out.shape != (n,):
+            raise VsaPinError(f"{what} needs a scalar, {n} values or a {{joint: value}} mapping (got shape {arr.shape})")
+    if not np.all(np.isfinite(out)):
+        raise VsaPinError(f"{what} must be finite (got {out.tolist()})")
+    if what != "sigma_offset" and np.any(out <= 0):
+        raise VsaPinError(f"{what} must be > 0 (got {out.tolist()})")
+    return out
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    """What :meth:`~vsa_pin.VSARobot.perturbed` changes (its arguments, kept for the log's record)."""
+
+    mass_scale: Any = 1.0
+    payload: Payload | None = None
+    stiffness_scale: Any = 1.0
+    motor_inertia_scale: Any = 1.0
+    damping_scale: Any = 1.0
+    sigma_offset: Any = 0.0
+
+    def record(self) -> dict[str, Any]:
+        """A JSON-friendly description."""
+        out = {}
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            out[f.name] = dataclasses.asdict(v) if isinstance(v, Payload) else (np.asarray(v).tolist() if not isinstance(v, Mapping) else dict(v))
+        return out
+
+    # ------------------------------------------------------------------ links
+    def edit_model(self, model: pin.Model, urdf_path: Any) -> None:
+        """Scale link masses and add the payload on the full (unreduced) model, in place."""
+        scale = self.mass_scale
+        if isinstance(scale, Mapping):
+            self._scale_links(model, urdf_path, scale)
+        elif float(scale) != 1.0:
+            s = float(scale)
+            if not (math.isfinite(s) and s > 0):
+                raise VsaPinError(f"mass_scale must be > 0 (got {scale!r})")
+            for i in range(1, model.njoints):
+                inertia = model.inertias[i]
+                model.inertias[i] = pin.Inertia(inertia.mass * s, inertia.lever, inertia.inertia * s)
+        if self.payload is not None:
+            frame_id = _frame(model, self.payload.frame)
+            frame = model.frames[frame_id]
+            joint = frame.parentJoint
+            model.inertias[joint] = model.inertias[joint] + frame.placement.act(self.payload.spatial_inertia())
+
+    @staticmethod
+    def _scale_links(model: pin.Model, urdf_path: Any, scales: Mapping[str, float]) -> None:
+        import yourdfpy
+
+        urdf = yourdfpy.URDF.load(str(urdf_path), load_meshes=False, build_scene_graph=False)
+        links = {name: link for name, link in urdf.link_map.items()}
+        for name, s in scales.items():
+            if name not in links:
+                raise UnknownNameError(str(name), sorted(links), what="link", key="mass_scale")
+            s = float(s)
+            if not (math.isfinite(s) and s > 0):
+                raise VsaPinError(f"mass_scale of link '{name}' must be > 0 (got {s!r})")
+            inertial = links[name].inertial
+            if inertial is None or s == 1.0:
+                continue
+            origin = np.eye(4) if inertial.origin is None else np.asarray(inertial.origin)
+            rot = origin[:3, :3]
+            own = pin.Inertia(float(inertial.mass) * (s - 1.0), origin[:3, 3], rot @ np.asarray(inertial.inertia) @ rot.T * (s - 1.0))
+            frame = model.frames[_frame(model, name)]
+            model.inertias[frame.parentJoint] = model.inertias[frame.parentJoint] + frame.placement.act(own)
+
+    # ------------------------------------------------------------------ actuators
+    def edit_joints(self, joints: Sequence[Any], names: Sequence[str]) -> tuple[Any, ...]:
+        """The joints' actuators with springs, motor inertia and damping scaled and σ shifted."""
+        k = _per_joint(self.stiffness_scale, names, "stiffness_scale")
+        b = _per_joint(self.motor_inertia_scale, names, "motor_inertia_scale")
+        damping = self.damping_scale
+        if isinstance(damping, Mapping) and set(damping) <= {"link", "motor"} and not set(damping) & set(names):
+            d_link = _per_joint(damping.get("link", 1.0), names, "damping_scale.link")
+            d_motor = _per_joint(damping.get("motor", 1.0), names, "damping_scale.motor")
+        else:
+            d_link = d_motor = _per_joint(damping, names, "damping_scale")
+        offset = _per_joint(self.sigma_offset, names, "sigma_offset")
+        out = []
+        for i, j in enumerate(joints):
+            out.append(dataclasses.replace(
+                j, spring=j.spring.scaled(float(k[i])), motor_inertia=j.motor_inertia * float(b[i]),
+                link_damping=j.link_damping * float(d_link[i]), motor_damping=j.motor_damping * float(d_motor[i]),
+                sigma=j.sigma + float(offset[i]),
+            ))
+        return tuple(out)
+
+
+def _frame(model: pin.Model, name: str) -> int:
+    """The id of frame ``name``, or an error listing the frames."""
+    names = [f.name for f in model.frames]
+    if name not in names:
+        raise UnknownNameError(name, names, what="frame")
+    return names.index(name)
+
+
+def perturbation_offset(p: Perturbation, names: Sequence[str]) -> FloatArray:
+    """The σ offset [rad] per joint that a perturbation applies."""
+    return _per_joint(p.sigma_offset, names, "sigma_offset")
+
+
+def as_payload(value: Payload | Mapping[str, Any] | None) -> Payload | None:
+    """A :class:`Payload` from itself or from its fields as a mapping."""
+    if value is None or isinstance(value, Payload):
+        return value
+    return Payload(**dict(value))
+
+
+ArrayLikeScale = ArrayLike | Mapping[str, float]

@@ -1,0 +1,117 @@
+"""Model error: perturbed robots equal hand-edited ones; a nominal controller on a true plant; the statics it predicts."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+from scipy.optimize import fsolve
+
+import vsa_pin
+from vsa_pin import controllers as C
+
+from .helpers import ROBOTS, pendulum, random_configurations
+
+pytestmark = pytest.mark.usefixtures("backend")
+
+PENDULUM = (ROBOTS / "pendulum.urdf").read_text()
+DEFAULTS = {"motor_inertia": 0.05, "link_damping": 0.3, "motor_damping": 0.05, "max_deflection": 3.2,
+            "spring": {"type": "linear", "stiffness": 20.0}}
+
+
+def _from_urdf(tmp_path, text, name, **defaults):  # type: ignore[no-untyped-def]
+    path = tmp_path / f"{name}.urdf"
+    path.write_text(text)
+    return vsa_pin.VSARobot.from_dict({"urdf": str(path), "defaults": {**DEFAULTS, **defaults}})
+
+
+def _same_dynamics(a, b, rng):  # type: ignore[no-untyped-def]
+    for q in random_configurations(a, 5, rng, margin=0.0):
+        assert np.allclose(a.mass_matrix(q), b.mass_matrix(q), rtol=1e-12, atol=1e-14)
+        assert np.allclose(a.gravity(q), b.gravity(q), rtol=1e-12, atol=1e-12)
+
+
+def test_mass_scale_equals_the_urdf_edited_by_hand(tmp_path, rng):
+    """mass_scale = 1.2 (all links, or the rod by name) gives the M and g of the URDF with its mass and inertia × 1.2."""
+    base = _from_urdf(tmp_path, PENDULUM, "plain")
+    edited = _from_urdf(tmp_path, PENDULUM.replace('<mass value="1.0"/>', '<mass value="1.2"/>').replace(
+        'ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"', 'ixx="1.2e-4" ixy="0" ixz="0" iyy="1.2e-4" iyz="0" izz="1.2e-4"'), "heavier")
+    _same_dynamics(base.perturbed(mass_scale=1.2), edited, rng)
+    _same_dynamics(base.perturbed(mass_scale={"rod": 1.2}), edited, rng)
+    assert base.gravity([0.5]) == pytest.approx(_from_urdf(tmp_path, PENDULUM, "again").gravity([0.5]))  # untouched
+
+
+def test_payload_equals_a_fixed_link_edited_in(tmp_path, rng):
+    """A payload at a frame gives the M and g of the URDF with a fixed link of that mass there."""
+    base = _from_urdf(tmp_path, PENDULUM, "plain")
+    inertia = np.diag([1e-3, 2e-3, 3e-3])
+    extra = (
+        '<link name="tool"><inertial><origin xyz="0.02 0 -0.1" rpy="0 0 0"/><mass value="0.7"/>'
+        '<inertia ixx="1e-3" ixy="0" ixz="0" iyy="2e-3" iyz="0" izz="3e-3"/></inertial></link>'
+        '<joint name="tool_mount" type="fixed"><parent link="rod"/><child link="tool"/></joint></robot>'
+    )
+    edited = _from_urdf(tmp_path, PENDULUM.replace("</robot>", extra), "with_tool")
+    _same_dynamics(base.perturbed(payload=vsa_pin.Payload("rod", 0.7, (0.02, 0.0, -0.1), inertia)), edited, rng)
+    with pytest.raises(vsa_pin.UnknownNameError, match=r"unknown frame 'gripper'; frames are: universe, .*rod"):
+        base.perturbed(payload={"frame": "gripper", "mass": 1.0})
+
+
+def test_actuator_scales_equal_the_spec_edited_by_hand(rng):
+    """stiffness, motor inertia, damping and σ perturbations equal a spec with those values (every spring type)."""
+    robot = vsa_pin.load_robot(ROBOTS.parent / "tests" / "data" / "panda_mixed.yaml")
+    scaled = robot.perturbed(stiffness_scale=1.5, motor_inertia_scale=2.0, damping_scale={"link": 3.0, "motor": 0.5})
+    phi = rng.uniform(-0.05, 0.05, robot.nq)
+    assert np.allclose(scaled.spring_torque(phi), 1.5 * robot.spring_torque(phi), rtol=1e-12)
+    assert np.allclose(scaled.spring_stiffness(phi), 1.5 * robot.spring_stiffness(phi), rtol=1e-12)
+    assert np.allclose(scaled.motor_inertia, 2.0 * robot.motor_inertia)
+    assert np.allclose(scaled.link_damping, 3.0 * robot.link_damping) and np.allclose(scaled.motor_damping, 0.5 * robot.motor_damping)
+    shifted = robot.perturbed(sigma_offset={robot.joint_names[-1]: 0.01})
+    assert shifted.sigma[-1] == pytest.approx(robot.sigma[-1] + 0.01) and np.allclose(shifted.sigma[:-1], robot.sigma[:-1])
+    with pytest.raises(vsa_pin.VsaPinError, match=re.escape("stiffness_scale must be > 0 (got")):
+        robot.perturbed(stiffness_scale=-1.0)
+
+
+def test_mismatched_joints_are_refused():
+    """A controller built on another arm's robot is refused, naming both joint lists."""
+    arm = vsa_pin.load_robot("vsa_arm2")
+    plant = vsa_pin.Plant(pendulum(20.0), 1e-3)
+    with pytest.raises(vsa_pin.VsaPinError, match=r"the controller's robot has joints \(shoulder, elbow\), the plant's \(hinge\)"):
+        vsa_pin.simulate(plant, C.LinkSideController(arm, 5.0, 0.5, [0.0, 0.0]), 0.01, progress=False)
+
+
+def test_static_error_under_an_unknown_payload():
+    """(66) built on the nominal pendulum holds the true one (with a 0.3 kg payload) where the static equations say, to 1e-6 rad."""
+    nominal = pendulum(30.0, link_damping=1.0, motor_damping=0.5)
+    true = nominal.perturbed(payload=vsa_pin.Payload("rod", 0.3, (0.0, 0.0, -0.5)))
+    kp, q_des = 10.0, np.array([0.6])
+    plant = vsa_pin.Plant(true, 1e-3)
+    plant.reset(q_des)
+    log = vsa_pin.simulate(plant, C.LinkSideController(nominal, kp, 2.0, q_des), 30.0, 1000.0, progress=False)
+
+    def statics(x):  # type: ignore[no-untyped-def]
+        q, theta, qbar = x
+        k = 30.0
+        jt = k / (k + float(nominal.gravity_jacobian([qbar])[0, 0]))  # J_q̄ᵀ of the 1-DoF nominal model
+        return [
+            k * (theta - q) - true.gravity([q])[0],                      # the true link at rest
+            k * (theta - qbar) - nominal.gravity([qbar])[0],             # q̄ of the nominal model (61)
+            nominal.gravity([qbar])[0] - jt * kp * (qbar - q_des[0]) - k * (theta - q),  # u = τ at rest (66)
+        ]
+
+    q, _, _ = fsolve(statics, [0.6, 0.7, 0.6], xtol=1e-14)
+    assert abs(q - q_des[0]) > 1e-2  # the payload the controller does not know pulls the arm off q_d
+    assert log.q[-1, 0] == pytest.approx(q, abs=1e-6)
+    assert log.meta["plant_model"]["perturbations"][0]["payload"]["mass"] == 0.3
+    assert log.meta["controller_model"]["perturbations"] == []
+
+
+def test_sigma_change_reaches_both_models():
+    """A SigmaChange sets the plant's σ (with its offset) and the controller model's σ."""
+    nominal = vsa_pin.load_robot("vsa_arm2")
+    true = nominal.perturbed(sigma_offset=0.01, mass_scale=1.1)
+    plant = vsa_pin.Plant(true, 1e-3)
+    q = np.array([0.8, 0.6])
+    plant.reset(q)
+    vsa_pin.simulate(plant, C.LinkSideController(nominal, 20.0, 2.0, q), 0.05, 1000.0, [vsa_pin.SigmaChange(0.02, [0.1, 0.1])], progress=False)
+    assert np.allclose(nominal.sigma, 0.1) and np.allclose(true.sigma, 0.11)

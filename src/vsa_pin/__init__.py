@@ -32,6 +32,7 @@ from .log import SimLog
 from .perturbation import Payload
 from .plant import Plant, PlantEvent, State
 from .robot import VSARobot, load_robot
+from .sensors import Sensors
 from .simulation import simulate
 from .spec import JointSpec, VSASpec, load_spec
 from .trajectory import Trajectory
@@ -62,6 +63,7 @@ __all__ = [
     "PlantEvent",
     "PurePythonWarning",
     "QbarResult",
+    "Sensors",
     "SigmaChange",
     "SimLog",
     "SimulationError",

@@ -15,19 +15,22 @@ from .energy import link_side_shaping, motor_pd_shaping, plant_energy, unique_ro
 from .exceptions import ConvergenceError, VsaPinError
 from .plant import State
 
-__all__ = ["ENERGY_ARRAYS", "LOG_ARRAYS", "SimLog", "expand_log", "log_energies", "sigma_groups"]
+__all__ = ["ENERGY_ARRAYS", "LOG_ARRAYS", "LOG_FORMAT", "MEASURED_ARRAYS", "SimLog", "expand_log", "log_energies", "sigma_groups"]
 
 FloatArray = NDArray[np.float64]
 
 
 LOG_ARRAYS = ("t", "q", "dq", "theta", "dtheta", "u", "tau_m", "tau", "tau_ext", "qbar", "q_des", "sigma", "kp", "kd")
 ENERGY_ARRAYS = ("H", "V", "V1")
+MEASURED_ARRAYS = ("q_meas", "dq_meas", "theta_meas", "dtheta_meas", "tau_meas")
+"""What the controller read (:class:`~vsa_pin.Sensors`); the true signals where the sensors are ideal."""
 
-LOG_FORMAT = 2
+LOG_FORMAT = 3
 """Version of the saved-log format this vsa_pin writes; it reads every version up to it.
 
 1: the arrays and ``meta`` (no format key); 2: ``meta`` adds ``format``, ``vsa_pin_version``,
-``backend``, ``spec_text``, ``spec_sha256``, ``seeds`` and ``joint_kinds``.
+``backend``, ``spec_text``, ``spec_sha256``, ``seeds`` and ``joint_kinds``; 3: the measured
+signals (older logs read them as the true ones).
 """
 
 
@@ -43,6 +46,10 @@ class SimLog:
     torque acting then); ``q_des`` [rad], ``sigma`` [rad] and the gain matrices ``kp``,
     ``kd`` in force. Energies ``H`` (39), ``V`` (28) and ``V1`` (11) [J] are computed with
     the motor inertia the controller sees (B_θ under a torque loop).
+
+    ``q_meas``, ``dq_meas``, ``theta_meas``, ``dtheta_meas`` and ``tau_meas`` are what the
+    controller read at tᵢ through its :class:`~vsa_pin.Sensors` (the true signals where they
+    are ideal).
 
     ``meta`` keeps the events as given (``events``), what the plant noticed, why the run
     stopped early (``stopped``) and the provenance: ``vsa_pin_version``, ``backend``,
@@ -67,6 +74,16 @@ class SimLog:
     V: FloatArray
     V1: FloatArray
     meta: dict[str, Any] = field(default_factory=dict)
+    q_meas: FloatArray | None = None
+    dq_meas: FloatArray | None = None
+    theta_meas: FloatArray | None = None
+    dtheta_meas: FloatArray | None = None
+    tau_meas: FloatArray | None = None
+
+    def __post_init__(self) -> None:
+        for name in MEASURED_ARRAYS:  # ideal sensors: what was read is the truth
+            if getattr(self, name) is None:
+                setattr(self, name, getattr(self, name.removesuffix("_meas")))
 
     def __repr__(self) -> str:
         span = f"{float(self.t[0]):g}–{float(self.t[-1]):g} s" if len(self.t) else "empty"
@@ -89,7 +106,7 @@ class SimLog:
         path = Path(path)
         if path.suffix != ".npz":
             path = path.with_name(path.name + ".npz")
-        arrays = {name: getattr(self, name) for name in LOG_ARRAYS + ENERGY_ARRAYS}
+        arrays = {name: getattr(self, name) for name in LOG_ARRAYS + ENERGY_ARRAYS + MEASURED_ARRAYS}
         meta = {**self.meta, "format": self.meta.get("format", LOG_FORMAT)}
         np.savez_compressed(path, meta=np.array(json.dumps(meta)), **arrays)
         return path
@@ -103,6 +120,7 @@ class SimLog:
         try:
             with np.load(path, allow_pickle=False) as data:
                 arrays = {name: data[name] for name in LOG_ARRAYS + ENERGY_ARRAYS}
+                arrays.update({name: data[name] for name in MEASURED_ARRAYS if name in data.files})
                 meta = json.loads(str(data["meta"]))
         except (OSError, KeyError, ValueError) as e:
             raise VsaPinError(f"{path}: not a vsa_pin log ({e})") from None

@@ -34,6 +34,7 @@ from .events import (
 from .exceptions import DeflectionLimitError, VsaPinError
 from .log import LOG_FORMAT, SimLog, expand_log, log_energies
 from .plant import Plant
+from .sensors import SensorModel, Sensors
 from .trajectory import Trajectory
 from .version import __version__
 
@@ -53,6 +54,7 @@ def simulate(
     log_qbar: bool = True,
     viewer: Any = None,
     realtime: bool = False,
+    sensors: Sensors | None = None,
 ) -> SimLog:
     """Run ``controller`` on ``plant`` for ``duration`` [s] from the plant's current state.
 
@@ -69,6 +71,9 @@ def simulate(
         viewer: A :class:`~vsa_pin.Viewer` to update live (frames are dropped, the
             simulation is never slowed unless ``realtime``).
         realtime: Pace the simulation to wall-clock time (for watching it).
+        sensors: What the controller reads (:class:`~vsa_pin.Sensors`); default ideal: the
+            true state, and a run bit-for-bit as without. Non-ideal sensors run cycle by
+            cycle (Python; the kernel still takes the plant's steps and the q̄ solve).
 
     A plant made with ``on_deflection="raise"`` ends the run where a spring passes its
     ``max_deflection`` (a real joint would be switched off there): the log stops at that
@@ -117,7 +122,9 @@ def simulate(
     qbar_last: QbarResult | None = None
     stopped = None
     next_event = 0
-    fused = _fused_runs(plant, inner, period, viewer, realtime, log_t, cycles, timed, cuts)
+    reading = None if sensors is None or sensors.ideal else SensorModel(sensors, robot, period)
+    measured = None if reading is None else np.empty((samples, 5, n))  # q, q̇, θ, θ̇, τ as read
+    fused = None if reading is not None else _fused_runs(plant, inner, period, viewer, realtime, log_t, cycles, timed, cuts)
     ratio = feedback.ratio if feedback is not None else None
     wall0 = time.perf_counter()
     redo = False  # the next cycle runs cycle by cycle: the fused loop stopped before it
@@ -161,8 +168,12 @@ def simulate(
                 qdes_rows[i] = inner.q_des
                 s = plant.state
                 log_x[i] = plant.x
+                tau_read = plant.spring_torque() if feedback is not None or reading is not None else None  # the true spring
+                if reading is not None and measured is not None and tau_read is not None:
+                    s, tau_read = reading.measure(t, plant.x, tau_read)
+                    measured[i] = (s.q, s.dq, s.theta, s.dtheta, tau_read)
                 if feedback is not None:
-                    log_u[i], tau_m = feedback.command(s, plant.spring_torque())  # the true spring torque, measured
+                    log_u[i], tau_m = feedback.command(s, tau_read)
                     log_tau_m[i] = tau_m
                 else:
                     log_u[i] = tau_m = inner.compute(s)
@@ -231,6 +242,12 @@ def simulate(
         "spec_sha256": robot.spec.sha256,
         "seeds": {},
     }
+    if measured is not None:
+        meta["sensors"] = repr(sensors)
+        meta["seeds"] = {"sensors": None if sensors is None else sensors.seed}
+        rows = measured[:samples]
+        reads = {f"{name}_meas": rows[:, k] for k, name in enumerate(("q", "dq", "theta", "dtheta", "tau"))}
+        return SimLog(t=log_t, **log, kp=log_kp, kd=log_kd, H=H, V=V, V1=V1, meta=meta, **reads)
     return SimLog(t=log_t, **log, kp=log_kp, kd=log_kd, H=H, V=V, V1=V1, meta=meta)
 
 

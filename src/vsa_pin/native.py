@@ -119,6 +119,9 @@ def build_kernel(robot: Any) -> Any:
         np.ascontiguousarray(robot.link_damping, dtype=float),
         np.ascontiguousarray(robot.motor_damping, dtype=float),
     )
+    kernel.set_limits(
+        np.ascontiguousarray(robot.max_motor_torque, dtype=float), np.ascontiguousarray(robot.motor_friction, dtype=float)
+    )
     set_springs(kernel, robot.spring_bank())
     check_kernel(kernel, robot)
     return kernel

@@ -33,6 +33,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from .backends import Integrator
+from .backends.python import FRICTION_VELOCITY
 from .exceptions import (
     ConvergenceError,
     DeflectionLimitError,
@@ -140,6 +141,8 @@ class Plant:
         self.n = n
         self._inv_b = robot.inverse_motor_inertia  # 0 on an unactuated joint: no motor acceleration, no input
         self._limit = np.asarray(robot.max_deflection)
+        self._tau_max = np.asarray(robot.max_motor_torque)
+        self._limited = bool(np.isfinite(self._tau_max).any())
         self._over = np.zeros(n, dtype=bool)
         self.events: list[PlantEvent] = []
         self._x = np.zeros(4 * n)
@@ -199,7 +202,8 @@ class Plant:
         """Estimate of the stiffest mode ω_max [rad/s]: max over joints of √(k_max (1/B + (M⁻¹)_ii)).
 
         k_max is the stiffest the spring gets over |φ| ≤ max_deflection; M⁻¹ is taken at q
-        and at sampled configurations of the joint range (its largest diagonal).
+        and at sampled configurations of the joint range (its largest diagonal). Motor friction
+        f tanh(θ̇/v) adds its rate at rest, f / (v B) [1/s], where that is faster.
         """
         r = self.robot
         _, kmax = r.spring_bank().stiffness_bounds(np.asarray(r.max_deflection))
@@ -210,7 +214,9 @@ class Plant:
             pin.computeMinverse(r.model, r.data, r.configuration(qc))
             Mi = np.triu(r.data.Minv) + np.triu(r.data.Minv, 1).T
             minv = np.maximum(minv, np.diagonal(Mi))
-        return float(np.sqrt(np.max(kmax * (self._inv_b + minv))))
+        omega = float(np.sqrt(np.max(kmax * (self._inv_b + minv))))
+        rub = np.asarray(r.motor_friction) * self._inv_b / FRICTION_VELOCITY  # the friction's slope at rest
+        return max(omega, float(np.max(rub)))
 
     @property
     def backend(self) -> str:
@@ -257,7 +263,10 @@ class Plant:
         if r.spring_bank() is not self._bank:  # σ was changed since the last step
             self._bank = r.spring_bank()
             self._integrator.forget()
-        tm_b = r.vector(tau_m, "tau_m") * self._inv_b
+        tau_m = r.vector(tau_m, "tau_m")
+        if self._limited:  # the drives saturate at max_motor_torque
+            tau_m = np.clip(tau_m, -self._tau_max, self._tau_max)
+        tm_b = tau_m * self._inv_b
         tau_ext = None if tau_ext is None else r.vector(tau_ext, "tau_ext")
         if self.integrator == "fixed":
             x = self._fixed(self._x, tm_b, tau_ext, dt)

@@ -61,6 +61,8 @@ class VSARobot:
         link_damping: D_q [N m s/rad] per joint.
         motor_damping: D_θ [N m s/rad] per joint.
         max_deflection: Mechanical limit of |θ − q| [rad] per joint.
+        max_motor_torque: |τ_m| each drive can give [N m] (inf: no limit).
+        motor_friction: Coulomb friction f on each motor [N m], applied as f tanh(θ̇ / 0.01 rad/s).
         lower_limit, upper_limit: Joint position limits [rad or m] (±inf for continuous joints).
         engine: The robot's :class:`~vsa_pin.backends.Backend`, chosen once here: where the
             q̄ solve, (66), the plant's steps and batch energies run. :attr:`backend` names it.
@@ -110,6 +112,12 @@ class VSARobot:
         self.link_damping = _frozen([j.link_damping for j in self.joints])
         self.motor_damping = _frozen([j.motor_damping for j in self.joints])
         self.max_deflection = _frozen([j.max_deflection for j in self.joints])
+        effort = [float(model.effortLimit[model.joints[i].idx_v]) for i in range(1, model.njoints)]
+        self.max_motor_torque = _frozen([
+            (effort[k] if effort[k] > 0 else math.inf) if j.max_motor_torque == "urdf" else float(j.max_motor_torque)
+            for k, j in enumerate(self.joints)
+        ])
+        self.motor_friction = _frozen([j.motor_friction for j in self.joints])
         lower, upper = [], []
         idx_q = [model.joints[i].idx_q for i in range(1, model.njoints)]
         for kind, iq in zip(self.joint_kinds, idx_q):

@@ -111,7 +111,9 @@ def simulate(
     log_t: FloatArray = t0 + period * np.arange(samples, dtype=float)
     log_x = np.empty((samples, 4 * n))
     log_u = np.empty((samples, n))
-    log_tau_m = np.empty((samples, n)) if feedback is not None else log_u
+    limit = np.asarray(robot.max_motor_torque)
+    limited = bool(np.isfinite(limit).any())  # the drives saturate: the applied torque is logged apart from u
+    log_tau_m = np.empty((samples, n)) if feedback is not None or limited else log_u
     qbar_rows = np.full((samples, n), np.nan)
     qdes_rows = np.empty((samples, n))  # the target of each cycle (a reference moves it every cycle)
     settings: list[tuple[int, FloatArray, FloatArray, FloatArray, FloatArray]] = []  # change only at events
@@ -174,9 +176,12 @@ def simulate(
                     measured[i] = (s.q, s.dq, s.theta, s.dtheta, tau_read)
                 if feedback is not None:
                     log_u[i], tau_m = feedback.command(s, tau_read)
-                    log_tau_m[i] = tau_m
                 else:
                     log_u[i] = tau_m = inner.compute(s)
+                if limited:
+                    tau_m = np.clip(tau_m, -limit, limit)
+                if log_tau_m is not log_u:
+                    log_tau_m[i] = tau_m
                 qb = inner.qbar
                 if qb is None and log_qbar:
                     qbar_last = solve_qbar(robot, s.theta, q0=qbar_last, raise_on_failure=False)
@@ -232,6 +237,7 @@ def simulate(
         "plant_events": [str(e) for e in plant.events],
         "stopped": stopped,
         "max_deflection": list(map(float, robot.max_deflection)),
+        "saturated_cycles": int(np.sum(np.any(np.abs(log_tau_m[:-1]) >= limit * (1 - 1e-12), axis=1))) if limited else 0,
         "plant_model": _model_record(robot),
         "controller_model": _model_record(model),
         "energy": _energy_function(inner, [k for *_, k, _ in settings]),

@@ -35,7 +35,10 @@ __all__ = [
 TOP_KEYS = ("defaults", "description", "gravity", "joints", "locked_joints", "name", "package_dirs", "urdf")
 """Keys accepted at the top level of a spec."""
 
-JOINT_KEYS = ("link_damping", "max_deflection", "motor", "motor_damping", "motor_inertia", "sigma", "spring")
+JOINT_KEYS = (
+    "link_damping", "max_deflection", "max_motor_torque", "motor", "motor_damping", "motor_friction", "motor_inertia",
+    "sigma", "spring",
+)
 """Per-joint keys, accepted under ``defaults`` and under each entry of ``joints``."""
 
 DEFAULT_LINK_DAMPING = 0.0
@@ -105,16 +108,27 @@ class JointOverrides:
     max_deflection: float | None = None
     sigma: float | None = None
     motor: bool | None = None
+    max_motor_torque: float | str | None = None
+    motor_friction: float | None = None
 
     def __post_init__(self) -> None:
         if self.motor is not None and not isinstance(self.motor, bool):
             raise SpecError(f"must be true or false (got {self.motor!r})", key="motor")
+        limit = self.max_motor_torque
+        if limit is not None and limit != "urdf" and not (isinstance(limit, float) and limit == math.inf):
+            if isinstance(limit, str) and limit.strip().lower() in ("inf", ".inf", "none"):
+                limit = math.inf
+            limit = _number(limit, "max_motor_torque") if not isinstance(limit, str) else limit
+            if isinstance(limit, str) or not limit > 0:
+                raise SpecError(f"must be a torque > 0 N m, or 'urdf' for the URDF's effort limit (got {self.max_motor_torque!r})", key="max_motor_torque")
+            object.__setattr__(self, "max_motor_torque", float(limit))
         rules = {
             "motor_inertia": (lambda v: v > 0, "must be > 0 kg m^2"),
             "link_damping": (lambda v: v >= 0, "must be >= 0 N m s/rad"),
             "motor_damping": (lambda v: v >= 0, "must be >= 0 N m s/rad"),
             "max_deflection": (lambda v: v > 0, "must be > 0 rad"),
             "sigma": (lambda v: True, ""),
+            "motor_friction": (lambda v: v >= 0, "must be >= 0 N m"),
         }
         for name, (ok, rule) in rules.items():
             value = getattr(self, name)
@@ -157,6 +171,10 @@ class JointSpec:
         sigma: Stiffness-adjuster position σ [rad].
         motor: False for a joint without a motor: its spring ties the link to a fixed
             anchor (θ held at 0) and no input reaches it (Fig. 2 right).
+        max_motor_torque: |τ_m| the drive can give [N m] (inf: no limit, the default; ``"urdf"``:
+            the URDF's effort limit where it is > 0).
+        motor_friction: Coulomb friction on the motor side [N m], regularised as
+            f tanh(θ̇ / 0.01 rad/s) (0: none, the default).
     """
 
     name: str
@@ -167,10 +185,14 @@ class JointSpec:
     max_deflection: float = DEFAULT_MAX_DEFLECTION
     sigma: float = DEFAULT_SIGMA
     motor: bool = True
+    max_motor_torque: float | str = math.inf
+    motor_friction: float = 0.0
 
     def __post_init__(self) -> None:
         try:
             JointOverrides(
+                max_motor_torque=self.max_motor_torque,
+                motor_friction=self.motor_friction,
                 motor=self.motor,
                 motor_inertia=self.motor_inertia,
                 link_damping=self.link_damping,
@@ -181,8 +203,10 @@ class JointSpec:
             object.__setattr__(self, "sigma", self.spring.check_sigma(self.sigma))
         except SpecError as e:
             raise e.located(joint=self.name) from None
-        for name in ("motor_inertia", "link_damping", "motor_damping", "max_deflection"):
+        for name in ("motor_inertia", "link_damping", "motor_damping", "max_deflection", "motor_friction"):
             object.__setattr__(self, name, float(getattr(self, name)))
+        if self.max_motor_torque != "urdf":
+            object.__setattr__(self, "max_motor_torque", float(self.max_motor_torque))
 
 
 @dataclass(frozen=True)

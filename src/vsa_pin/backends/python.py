@@ -21,6 +21,7 @@ __all__ = ["MAX_STEP", "PythonBackend", "PythonIntegrator", "PythonQbarSolver"]
 FloatArray = NDArray[np.float64]
 
 MAX_STEP = 0.5  # [rad] largest Newton step on any joint (the kernel's MAX_STEP too)
+FRICTION_VELOCITY = 0.01  # [rad/s] motor Coulomb friction f tanh(θ̇ / this) (the kernel's too)
 
 
 def _lu_solve(J: FloatArray, b: FloatArray) -> FloatArray | None:
@@ -181,6 +182,8 @@ class PythonIntegrator(Integrator):
         config = r.configuration if r.has_continuous_joints else None
         torque = bank.torque
         d_q, d_th, inv_b = np.asarray(r.link_damping), np.asarray(r.motor_damping), r.inverse_motor_inertia
+        friction = np.asarray(r.motor_friction)
+        rubs = bool(np.any(friction))
         n2, n3 = 2 * n, 3 * n
 
         def rhs(x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None) -> FloatArray:
@@ -188,7 +191,10 @@ class PythonIntegrator(Integrator):
             tau = torque(th - q)
             link = tau - d_q * dq if tau_ext is None else tau + tau_ext - d_q * dq
             ddq = aba(model, data, q if config is None else config(q), dq, link)
-            return cat((dq, ddq, dth, tm_b - (tau + d_th * dth) * inv_b))
+            motor = tau + d_th * dth
+            if rubs:  # Coulomb friction on the motor, regularised
+                motor = motor + friction * np.tanh(dth / FRICTION_VELOCITY)
+            return cat((dq, ddq, dth, tm_b - motor * inv_b))
 
         return rhs
 

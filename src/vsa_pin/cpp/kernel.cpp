@@ -40,6 +40,7 @@ using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
 namespace {
 
 constexpr double MAX_STEP = 0.5;  // [rad] largest Newton step on any joint (backends/python.py)
+constexpr double FRICTION_VELOCITY = 0.01;  // [rad/s] motor friction f tanh(dtheta / this) (backends/python.py)
 
 // why run_link_side stopped; exported as LOOP_STATUS, the names and values of backends.LoopStatus
 enum LoopStatus { DONE = 0, NON_FINITE = 1, DEFLECTION_LIMIT = 2, QBAR_FAILED = 3 };
@@ -124,6 +125,8 @@ class Robot {
   bool any_continuous = false;
   std::vector<Spring> springs;
   Vec inv_b, d_q, d_th;           // 1/B (0 for joints without a motor), D_q, D_theta
+  Vec tau_max, friction;          // |tau_m| limit [N m] (inf: none), motor Coulomb friction [N m]
+  bool rubs = false;              // some motor has friction
 
   void add_joint(int kind, const Array &axis, int parent, const Array &placement, double mass,
                  const Array &lever, const Array &inertia, double armature, const std::string &name) {
@@ -146,6 +149,8 @@ class Robot {
     inv_b = Vec::Zero(n);
     d_q = Vec::Zero(n);
     d_th = Vec::Zero(n);
+    tau_max = Vec::Constant(n, INFINITY);
+    friction = Vec::Zero(n);
   }
 
   void set_gravity(const Array &g) {
@@ -157,6 +162,12 @@ class Robot {
     inv_b = Eigen::Map<const Vec>(in(inv_b_, n, "inv_b"), n);
     d_q = Eigen::Map<const Vec>(in(d_q_, n, "link_damping"), n);
     d_th = Eigen::Map<const Vec>(in(d_th_, n, "motor_damping"), n);
+  }
+
+  void set_limits(const Array &tau_max_, const Array &friction_) {
+    tau_max = Eigen::Map<const Vec>(in(tau_max_, n, "max_motor_torque"), n);
+    friction = Eigen::Map<const Vec>(in(friction_, n, "motor_friction"), n);
+    rubs = (friction.array() != 0.0).any();
   }
 
   // params: linear [k]; progressive [k_min, k_max, phi_s]; antagonistic [2k cosh(a sigma), a];
@@ -422,7 +433,11 @@ class Integrator {
     d.segment(0, n) = s.segment(n, n);
     d.segment(n, n) = ddq;
     d.segment(2 * n, n) = s.segment(3 * n, n);
-    for (int j = 0; j < n; ++j) d[3 * n + j] = tm[j] - (tau[j] + r->d_th[j] * dth[j]) * r->inv_b[j];
+    for (int j = 0; j < n; ++j) {
+      double motor = tau[j] + r->d_th[j] * dth[j];
+      if (r->rubs) motor += r->friction[j] * std::tanh(dth[j] / FRICTION_VELOCITY);  // regularised Coulomb
+      d[3 * n + j] = tm[j] - motor * r->inv_b[j];
+    }
   }
 
   void bind(const Array &tm_b, const py::object &tau_ext, Array &ext_arr) {
@@ -583,6 +598,7 @@ class Integrator {
       } else {
         tmv = u;
       }
+      tmv = tmv.cwiseMax(-r->tau_max).cwiseMin(r->tau_max);  // the drive saturates
       std::copy(u.data(), u.data() + n, U.mutable_data(row, 0));
       std::copy(tmv.data(), tmv.data() + n, TM.mutable_data(row, 0));
       std::copy(ctl.q.data(), ctl.q.data() + n, QB.mutable_data(row, 0));
@@ -630,6 +646,7 @@ PYBIND11_MODULE(_kernel, m) {
            py::arg("name"))
       .def("set_gravity", &Robot::set_gravity)
       .def("set_motors", &Robot::set_motors)
+      .def("set_limits", &Robot::set_limits)
       .def("set_spring", &Robot::set_spring)
       .def("springs", &Robot::springs_py)
       .def("gravity", &Robot::gravity_py)

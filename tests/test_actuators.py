@@ -1,0 +1,81 @@
+"""Real drives: torque limits that saturate τ_m, Coulomb friction on the motors; defaults change nothing."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import vsa_pin
+from vsa_pin import controllers as C
+
+from .helpers import MGL, ROBOTS
+
+pytestmark = pytest.mark.usefixtures("backend")
+
+
+def pendulum(**joint):  # type: ignore[no-untyped-def]
+    defaults = {"motor_inertia": 0.05, "link_damping": 0.5, "motor_damping": 0.2, "max_deflection": 3.2,
+                "spring": {"type": "linear", "stiffness": 30.0}, **joint}
+    return vsa_pin.VSARobot.from_dict({"urdf": "pendulum.urdf", "defaults": defaults}, base_dir=ROBOTS)
+
+
+def test_defaults_reproduce_todays_run():
+    """Zero friction and no torque limit give the same run, bit for bit, as a spec without the keys."""
+    logs = []
+    for robot in (pendulum(), pendulum(motor_friction=0.0, max_motor_torque=math.inf)):
+        plant = vsa_pin.Plant(robot, 1e-3)
+        plant.reset([0.3])
+        logs.append(vsa_pin.simulate(plant, C.LinkSideController(robot, 10.0, 1.0, [0.8]), 0.5, 1000.0,
+                                     [vsa_pin.Impulse(0.1, 0.15, 2.0, "hinge")], progress=False))
+    for name in ("q", "theta", "u", "tau_m", "H", "V"):
+        assert np.array_equal(getattr(logs[0], name), getattr(logs[1], name)), name
+
+
+def test_torque_limit_holds_the_torque_and_the_arm_sags():
+    """A limit below what q_d needs holds τ_m at the limit; the arm settles where gravity equals it: mgl sin q = limit."""
+    limit = 0.5 * MGL * math.sin(1.2)
+    robot = pendulum(max_motor_torque=limit)
+    plant = vsa_pin.Plant(robot, 1e-3)
+    plant.reset([0.0], theta=[0.0])
+    log = vsa_pin.simulate(plant, C.LinkSideController(robot, 20.0, 1.0, [1.2]), 15.0, 1000.0, progress=False)
+    assert np.all(np.abs(log.tau_m) <= limit * (1 + 1e-12))
+    assert log.tau_m[-1, 0] == pytest.approx(limit, rel=1e-9) and log.u[-1, 0] > limit  # commanded more than applied
+    assert log.q[-1, 0] == pytest.approx(math.asin(limit / MGL), abs=1e-5)
+    s = vsa_pin.metrics.summary(log)
+    assert s["saturation_fraction"] > 0.5
+
+
+def test_urdf_limits():
+    """max_motor_torque: urdf takes the URDF's effort limits (the Panda's 87 and 12 N m)."""
+    robot = vsa_pin.VSARobot.from_dict({
+        "urdf": "example-robot-data:panda",
+        "locked_joints": {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0},
+        "defaults": {"motor_inertia": 0.5, "max_motor_torque": "urdf", "spring": {"type": "linear", "stiffness": 800.0}},
+    })
+    assert np.allclose(robot.max_motor_torque, [87, 87, 87, 87, 12, 12, 12])
+
+
+def test_motor_friction_never_adds_energy():
+    """With motor friction as the only loss, the plant's energy never rises (sampled every step)."""
+    robot = pendulum(link_damping=0.0, motor_damping=0.0, motor_friction=0.3)
+    plant = vsa_pin.Plant(robot, 1e-3)
+    plant.reset([0.4], dq=[0.0], theta=[0.9], dtheta=[2.0])
+    energies = [plant.energy()]
+    for _ in range(2000):
+        plant.step([0.0])
+        energies.append(plant.energy())
+    rises = np.diff(energies)
+    assert rises.max() <= 1e-9 and energies[-1] < energies[0] - 0.01
+
+
+@pytest.mark.parametrize(("joint", "message"), [
+    ({"motor_friction": -0.1}, "motor_friction: must be >= 0 N m (got -0.1)"),
+    ({"max_motor_torque": 0.0}, "max_motor_torque: must be a torque > 0 N m, or 'urdf' for the URDF's effort limit (got 0.0)"),
+    ({"max_motor_torque": "lots"}, "max_motor_torque: must be a torque > 0 N m, or 'urdf' for the URDF's effort limit (got 'lots')"),
+])
+def test_bad_drive_keys_are_refused(joint, message):
+    """Negative friction, a zero or non-numeric torque limit: a clear error naming the key."""
+    with pytest.raises(vsa_pin.SpecError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        pendulum(**joint)

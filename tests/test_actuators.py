@@ -79,3 +79,38 @@ def test_bad_drive_keys_are_refused(joint, message):
     """Negative friction, a zero or non-numeric torque limit: a clear error naming the key."""
     with pytest.raises(vsa_pin.SpecError, match=message.replace("(", r"\(").replace(")", r"\)")):
         pendulum(**joint)
+
+
+def _arm(**joint):  # type: ignore[no-untyped-def]
+    spec = {"urdf": "vsa_arm2.urdf", "gravity": [0.0, 0.0, 0.0],
+            "defaults": {"motor_inertia": 0.15, "link_damping": 0.0, "motor_damping": 0.0, "max_deflection": 0.5,
+                         "spring": {"type": "linear", "stiffness": 200.0}, **joint}}
+    return vsa_pin.VSARobot.from_dict(spec, base_dir=ROBOTS)
+
+
+def test_end_stops_hold_the_limit_and_keep_the_energy():
+    """A link thrown past its limit (2.6 rad) meets the stop's spring, turns back, and the energy with the stop's potential is kept."""
+    robot = _arm(end_stops={"stiffness": 2000.0, "damping": 0.0})
+    plant = vsa_pin.Plant(robot, 1e-3, atol=1e-12, rtol=1e-12)  # the stop's kink costs ~1e-5 J per crossing at 1e-8
+    plant.reset([0.0, 2.4], dq=[0.0, 3.0], theta=[0.0, 2.4], dtheta=[0.0, 3.0])
+    e0 = plant.energy()
+    peak = 2.4
+    for _ in range(400):
+        plant.step([0.0, 0.0])
+        peak = max(peak, float(plant.state.q[1]))
+        assert plant.energy() == pytest.approx(e0, rel=1e-7)
+    assert 2.6 < peak < 2.75 and plant.state.q[1] < peak  # past the limit by a little, then back
+    free = _arm()
+    p2 = vsa_pin.Plant(free, 1e-3)
+    p2.reset([0.0, 2.4], dq=[0.0, 3.0], theta=[0.0, 2.4], dtheta=[0.0, 3.0])
+    for _ in range(400):
+        p2.step([0.0, 0.0])
+    assert p2.state.q[1] > 2.75  # without stops nothing holds the link at the limit
+
+
+def test_bad_end_stops_are_refused():
+    """end_stops needs a stiffness > 0 and a damping ≥ 0."""
+    with pytest.raises(vsa_pin.SpecError, match=r"end_stops.stiffness: must be > 0 N m/rad \(got 0\)"):
+        _arm(end_stops={"stiffness": 0.0})
+    with pytest.raises(vsa_pin.SpecError, match=r"end_stops: must be a mapping"):
+        _arm(end_stops=5)

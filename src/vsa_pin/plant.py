@@ -216,7 +216,8 @@ class Plant:
             minv = np.maximum(minv, np.diagonal(Mi))
         omega = float(np.sqrt(np.max(kmax * (self._inv_b + minv))))
         rub = np.asarray(r.motor_friction) * self._inv_b / FRICTION_VELOCITY  # the friction's slope at rest
-        return max(omega, float(np.max(rub)))
+        stop = np.sqrt(np.asarray(r.end_stop_stiffness) * minv)  # an end stop's spring on the link
+        return max(omega, float(np.max(rub)), float(np.max(stop)))
 
     @property
     def backend(self) -> str:
@@ -241,11 +242,12 @@ class Plant:
         return self._bank.torque(x[2 * n : 3 * n] - x[:n])
 
     def energy(self) -> float:
-        """Total energy [J]: link and motor kinetic energy + gravity + elastic potential (58), (59)."""
+        """Total energy [J]: link and motor kinetic energy + gravity + elastic potential (58), (59),
+        and the end stops' springs."""
         r, n, x = self.robot, self.n, self._x
         q, dq, th, dth = x[:n], x[n : 2 * n], x[2 * n : 3 * n], x[3 * n :]
         kin = r.kinetic_energy(q, dq) + 0.5 * float(dth @ (np.asarray(r.motor_inertia) * dth))
-        return kin + r.gravity_potential(q) + float(np.sum(self._bank.potential(th - q)))
+        return kin + r.gravity_potential(q) + float(np.sum(self._bank.potential(th - q))) + r.end_stop_potential(q)
 
     # ------------------------------------------------------------------ dynamics
     def dynamics(self, x: FloatArray, tau_m: FloatArray, tau_ext: FloatArray | None = None) -> FloatArray:

@@ -63,6 +63,8 @@ class VSARobot:
         max_deflection: Mechanical limit of |θ − q| [rad] per joint.
         max_motor_torque: |τ_m| each drive can give [N m] (inf: no limit).
         motor_friction: Coulomb friction f on each motor [N m], applied as f tanh(θ̇ / 0.01 rad/s).
+        end_stop_stiffness, end_stop_damping: Compliant stops at the position limits [N m/rad,
+            N m s/rad] (0: none): see :meth:`end_stop_torque`.
         lower_limit, upper_limit: Joint position limits [rad or m] (±inf for continuous joints).
         engine: The robot's :class:`~vsa_pin.backends.Backend`, chosen once here: where the
             q̄ solve, (66), the plant's steps and batch energies run. :attr:`backend` names it.
@@ -118,6 +120,8 @@ class VSARobot:
             for k, j in enumerate(self.joints)
         ])
         self.motor_friction = _frozen([j.motor_friction for j in self.joints])
+        self.end_stop_stiffness = _frozen([j.end_stops[0] for j in self.joints])
+        self.end_stop_damping = _frozen([j.end_stops[1] for j in self.joints])
         lower, upper = [], []
         idx_q = [model.joints[i].idx_q for i in range(1, model.njoints)]
         for kind, iq in zip(self.joint_kinds, idx_q):
@@ -283,6 +287,19 @@ class VSARobot:
     def link_acceleration(self, q: FloatArray, dq: FloatArray, tau: FloatArray) -> FloatArray:
         """q̈ [rad/s^2] solving M q̈ + C q̇ + g = τ (ABA; float arrays, no checks)."""
         return pin.aba(self.model, self.data, self.configuration(q), dq, tau)
+
+    def end_stop_torque(self, q: FloatArray, dq: FloatArray) -> FloatArray:
+        """τ [N m] of the end stops: −max(0, k δ + d δ̇) past the upper limit by δ, +max(0, k δ − d q̇) below the lower."""
+        k, d = np.asarray(self.end_stop_stiffness), np.asarray(self.end_stop_damping)
+        over = np.maximum(0.0, k * (q - self.upper_limit) + d * dq) * (q > self.upper_limit)
+        under = np.maximum(0.0, k * (self.lower_limit - q) - d * dq) * (q < self.lower_limit)
+        return np.where(k > 0, under - over, 0.0)
+
+    def end_stop_potential(self, q: FloatArray) -> float:
+        """Σ ½ k δ² [J] of the end stops' springs, δ how far q is past a limit."""
+        k = np.asarray(self.end_stop_stiffness)
+        past = np.where(k > 0, np.maximum(q - self.upper_limit, 0.0) + np.maximum(self.lower_limit - q, 0.0), 0.0)
+        return float(0.5 * np.sum(k * past**2))
 
     def kinetic_energy(self, q: VectorLike, dq: VectorLike) -> float:
         """Link kinetic energy ½ q̇ᵀ M(q) q̇ [J]."""

@@ -36,8 +36,8 @@ TOP_KEYS = ("defaults", "description", "gravity", "joints", "locked_joints", "na
 """Keys accepted at the top level of a spec."""
 
 JOINT_KEYS = (
-    "link_damping", "max_deflection", "max_motor_torque", "motor", "motor_damping", "motor_friction", "motor_inertia",
-    "sigma", "spring",
+    "end_stops", "link_damping", "max_deflection", "max_motor_torque", "motor", "motor_damping", "motor_friction",
+    "motor_inertia", "sigma", "spring",
 )
 """Per-joint keys, accepted under ``defaults`` and under each entry of ``joints``."""
 
@@ -97,6 +97,21 @@ def _plain(value: Any) -> Any:
     return value
 
 
+def _end_stops(value: object) -> tuple[float, float]:
+    """(stiffness [N m/rad], damping [N m s/rad]) of compliant end stops, from ``{stiffness, damping}``."""
+    if isinstance(value, tuple) and len(value) == 2:
+        value = {"stiffness": value[0], "damping": value[1]}
+    if not isinstance(value, Mapping) or not set(value) <= {"stiffness", "damping"} or "stiffness" not in value:
+        raise SpecError(f"must be a mapping {{stiffness: N m/rad, damping: N m s/rad}} (got {value!r})", key="end_stops")
+    k = _number(value["stiffness"], "end_stops.stiffness")
+    d = _number(value.get("damping", 0.0), "end_stops.damping")
+    if not k > 0:
+        raise SpecError(f"must be > 0 N m/rad (got {k:g})", key="end_stops.stiffness")
+    if d < 0:
+        raise SpecError(f"must be >= 0 N m s/rad (got {d:g})", key="end_stops.damping")
+    return (k, d)
+
+
 @dataclass(frozen=True)
 class JointOverrides:
     """Per-joint values as written under ``defaults`` or ``joints.NAME``; None = not given."""
@@ -110,10 +125,13 @@ class JointOverrides:
     motor: bool | None = None
     max_motor_torque: float | str | None = None
     motor_friction: float | None = None
+    end_stops: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         if self.motor is not None and not isinstance(self.motor, bool):
             raise SpecError(f"must be true or false (got {self.motor!r})", key="motor")
+        if self.end_stops is not None:
+            object.__setattr__(self, "end_stops", _end_stops(self.end_stops))
         limit = self.max_motor_torque
         if limit is not None and limit != "urdf" and not (isinstance(limit, float) and limit == math.inf):
             if isinstance(limit, str) and limit.strip().lower() in ("inf", ".inf", "none"):
@@ -175,6 +193,9 @@ class JointSpec:
             the URDF's effort limit where it is > 0).
         motor_friction: Coulomb friction on the motor side [N m], regularised as
             f tanh(θ̇ / 0.01 rad/s) (0: none, the default).
+        end_stops: (stiffness [N m/rad], damping [N m s/rad]) of compliant stops at the URDF's
+            position limits, (0, 0) for none (the default): past a limit by δ the link meets
+            max(0, k δ + d δ̇) against it.
     """
 
     name: str
@@ -187,9 +208,12 @@ class JointSpec:
     motor: bool = True
     max_motor_torque: float | str = math.inf
     motor_friction: float = 0.0
+    end_stops: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
         try:
+            if self.end_stops != (0.0, 0.0):
+                object.__setattr__(self, "end_stops", _end_stops(self.end_stops))
             JointOverrides(
                 max_motor_torque=self.max_motor_torque,
                 motor_friction=self.motor_friction,

@@ -184,12 +184,16 @@ class PythonIntegrator(Integrator):
         d_q, d_th, inv_b = np.asarray(r.link_damping), np.asarray(r.motor_damping), r.inverse_motor_inertia
         friction = np.asarray(r.motor_friction)
         rubs = bool(np.any(friction))
+        stops = bool(np.any(np.asarray(r.end_stop_stiffness)))
+        stop = r.end_stop_torque
         n2, n3 = 2 * n, 3 * n
 
         def rhs(x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None) -> FloatArray:
             q, dq, th, dth = x[:n], x[n:n2], x[n2:n3], x[n3:]
             tau = torque(th - q)
             link = tau - d_q * dq if tau_ext is None else tau + tau_ext - d_q * dq
+            if stops:  # compliant end stops at the position limits
+                link = link + stop(q, dq)
             ddq = aba(model, data, q if config is None else config(q), dq, link)
             motor = tau + d_th * dth
             if rubs:  # Coulomb friction on the motor, regularised

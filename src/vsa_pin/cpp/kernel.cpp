@@ -127,6 +127,8 @@ class Robot {
   Vec inv_b, d_q, d_th;           // 1/B (0 for joints without a motor), D_q, D_theta
   Vec tau_max, friction;          // |tau_m| limit [N m] (inf: none), motor Coulomb friction [N m]
   bool rubs = false;              // some motor has friction
+  Vec lower, upper, stop_k, stop_d;  // position limits and the end stops' stiffness and damping (0: none)
+  bool stops = false;
 
   void add_joint(int kind, const Array &axis, int parent, const Array &placement, double mass,
                  const Array &lever, const Array &inertia, double armature, const std::string &name) {
@@ -151,6 +153,10 @@ class Robot {
     d_th = Vec::Zero(n);
     tau_max = Vec::Constant(n, INFINITY);
     friction = Vec::Zero(n);
+    lower = Vec::Constant(n, -INFINITY);
+    upper = Vec::Constant(n, INFINITY);
+    stop_k = Vec::Zero(n);
+    stop_d = Vec::Zero(n);
   }
 
   void set_gravity(const Array &g) {
@@ -168,6 +174,22 @@ class Robot {
     tau_max = Eigen::Map<const Vec>(in(tau_max_, n, "max_motor_torque"), n);
     friction = Eigen::Map<const Vec>(in(friction_, n, "motor_friction"), n);
     rubs = (friction.array() != 0.0).any();
+  }
+
+  void set_end_stops(const Array &lower_, const Array &upper_, const Array &k_, const Array &d_) {
+    lower = Eigen::Map<const Vec>(in(lower_, n, "lower"), n);
+    upper = Eigen::Map<const Vec>(in(upper_, n, "upper"), n);
+    stop_k = Eigen::Map<const Vec>(in(k_, n, "end_stop_stiffness"), n);
+    stop_d = Eigen::Map<const Vec>(in(d_, n, "end_stop_damping"), n);
+    stops = (stop_k.array() != 0.0).any();
+  }
+
+  // the end stops' torque on link j at q, dq (robot.end_stop_torque)
+  inline double end_stop(int j, double q, double dq) const {
+    if (stop_k[j] == 0.0) return 0.0;
+    if (q > upper[j]) return -std::max(0.0, stop_k[j] * (q - upper[j]) + stop_d[j] * dq);
+    if (q < lower[j]) return std::max(0.0, stop_k[j] * (lower[j] - q) - stop_d[j] * dq);
+    return 0.0;
   }
 
   // params: linear [k]; progressive [k_min, k_max, phi_s]; antagonistic [2k cosh(a sigma), a];
@@ -427,6 +449,8 @@ class Integrator {
     for (int j = 0; j < n; ++j) phi[j] = th[j] - q[j];
     r->spring_eval(phi.data(), tau.data(), k.data());
     for (int j = 0; j < n; ++j) link[j] = tau[j] - r->d_q[j] * dq[j] + (ext ? ext[j] : 0.0);
+    if (r->stops)
+      for (int j = 0; j < n; ++j) link[j] += r->end_stop(j, q[j], dq[j]);
     r->configuration(q, qc);
     v = s.segment(n, n);
     const Vec &ddq = vsa::aba(*r->model, *data, qc, v, link);
@@ -647,6 +671,7 @@ PYBIND11_MODULE(_kernel, m) {
       .def("set_gravity", &Robot::set_gravity)
       .def("set_motors", &Robot::set_motors)
       .def("set_limits", &Robot::set_limits)
+      .def("set_end_stops", &Robot::set_end_stops)
       .def("set_spring", &Robot::set_spring)
       .def("springs", &Robot::springs_py)
       .def("gravity", &Robot::gravity_py)

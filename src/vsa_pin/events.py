@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .controllers.base import Gain
 from .exceptions import VsaPinError
 from .trajectory import Trajectory
 
@@ -104,8 +105,6 @@ def check_events(timed: Sequence[Any], impulses: Sequence[Impulse], robot: Any, 
     Gains must be valid gains (:class:`~vsa_pin.controllers.Gain`), targets finite, σ within
     the springs' range, torques finite, and times within [0, duration] (an impulse: t0 in it).
     """
-    from .controllers.base import Gain
-
     for ev in [*timed, *impulses]:
         t = ev.t0 if isinstance(ev, Impulse) else ev.t
         try:

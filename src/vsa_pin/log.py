@@ -178,7 +178,7 @@ def expand_log(
     starts = [s[0] for s in settings if s[0] < len(t)] + [len(t)]
     settings = settings[: len(starts) - 1]
     counts = np.diff(starts)
-    for j, name in enumerate(("q_des", "sigma", "kp", "kd"), start=1):
+    for j, name in enumerate(("sigma", "kp", "kd"), start=1):
         out[name] = np.repeat(np.stack([s[j] for s in settings]), counts, axis=0)
     tau_ext = np.zeros((len(t), n))
     ends = np.append(t[1:], t[-1])  # the last sample has no interval: the torque acting at it

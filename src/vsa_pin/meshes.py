@@ -68,7 +68,8 @@ def _replace(obj: Any, vertices: np.ndarray, faces: np.ndarray, color: Any = Non
     return new
 
 
-def _copy_with(geom: pin.GeometryModel, objects: list[Any]) -> pin.GeometryModel:
+def _model_of(objects: list[Any]) -> pin.GeometryModel:
+    """A geometry model holding these objects."""
     out = pin.GeometryModel()
     for obj in objects:
         out.addGeometryObject(obj)
@@ -98,7 +99,7 @@ def light_geometry(geom: pin.GeometryModel, max_file_bytes: int = MAX_FILE_BYTES
             except Exception:  # no colour in the file: the URDF's
                 color = None
         objects.append(_replace(obj, vertices, faces, color))
-    return _copy_with(geom, objects)
+    return _model_of(objects)
 
 
 def ghost_geometry(geom: pin.GeometryModel) -> pin.GeometryModel:
@@ -111,4 +112,4 @@ def ghost_geometry(geom: pin.GeometryModel) -> pin.GeometryModel:
             continue
         hull = mesh.convex_hull
         objects.append(_replace(obj, np.asarray(hull.vertices), np.asarray(hull.faces)))
-    return _copy_with(geom, objects)
+    return _model_of(objects)

@@ -34,15 +34,23 @@ VERDICTS = ("converged", "offset", "oscillating", "diverged", "stopped")
 _TIMES = re.compile(r"\b(t|t1)=([-+0-9.eE]+)")
 
 
-def _last_input(log: Any) -> float:
-    """Time [s] of the last input: a push's end, a gain, target or σ change (the start if none)."""
+def _event_times(log: Any) -> tuple[list[float], list[float]]:
+    """Absolute times [s] of the log's gain, target and σ changes, and of its pushes' ends (from ``meta["events"]``)."""
     t0 = float(log.t[0])
-    last = t0
+    changes, ends = [], []
     for text in log.meta.get("events", ()):
         times = dict(_TIMES.findall(str(text)))
-        when = times.get("t1", times.get("t"))
-        if when is not None:
-            last = max(last, t0 + float(when))
+        if "t1" in times:
+            ends.append(t0 + float(times["t1"]))
+        elif "t" in times:
+            changes.append(t0 + float(times["t"]))
+    return changes, ends
+
+
+def _last_input(log: Any) -> float:
+    """Time [s] of the last input: a push's end, a gain, target or σ change (the start if none)."""
+    changes, ends = _event_times(log)
+    last = max([float(log.t[0]), *changes, *ends])
     pushed = np.flatnonzero(np.abs(log.tau_ext).sum(axis=1) > 0)
     if pushed.size:
         last = max(last, float(log.t[min(pushed[-1] + 1, len(log.t) - 1)]))
@@ -60,9 +68,9 @@ def _energy_decreasing(log: Any) -> bool | None:
         return None
     v = np.asarray(getattr(log, name), dtype=float)
     quiet = np.abs(log.tau_ext).sum(axis=1) == 0  # no push over [tᵢ, tᵢ₊₁)
-    changes = {round(float(log.t[0]) + float(dict(_TIMES.findall(str(e))).get("t", "nan")), 12) for e in log.meta.get("events", ())}
+    changes = [round(t, 12) for t in _event_times(log)[0]]
     ok = np.isfinite(v[:-1]) & np.isfinite(v[1:]) & quiet[:-1]
-    ok &= ~np.isin(np.round(log.t[1:], 12), list(changes)) & ~np.isin(np.round(log.t[:-1], 12), list(changes))
+    ok &= ~np.isin(np.round(log.t[1:], 12), changes) & ~np.isin(np.round(log.t[:-1], 12), changes)
     if not ok.any():
         return None
     rise = np.diff(v)[ok]

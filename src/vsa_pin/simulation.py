@@ -19,7 +19,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .backends import LoopStatus
-from .controllers import Controller, TorqueFeedback
+from .controllers import (
+    Controller,
+    LinkSideController,
+    MotorPDController,
+    TorqueFeedback,
+)
 from .equilibrium import QbarResult, solve_qbar
 from .events import (
     GainChange,
@@ -116,7 +121,7 @@ def simulate(
     log_tau_m = np.empty((samples, n)) if feedback is not None or limited else log_u
     qbar_rows = np.full((samples, n), np.nan)
     qdes_rows = np.empty((samples, n))  # the target of each cycle (a reference moves it every cycle)
-    settings: list[tuple[int, FloatArray, FloatArray, FloatArray, FloatArray]] = []  # change only at events
+    settings: list[tuple[int, FloatArray, FloatArray, FloatArray]] = []  # (row, σ, K_P, K_D): change only at events
     ext_of = [(t0 + ev.t0, t0 + ev.t1, ev.vector(robot)) for ev in impulses]
     cuts = sorted({t for a, b, _ in ext_of for t in (a, b)})
     bar = _progress_bar(cycles, progress)
@@ -140,7 +145,7 @@ def simulate(
                 next_event += 1
                 changed = True
             if changed:
-                settings.append((i, inner.q_des.copy(), robot.sigma.copy(), inner.kp.matrix.copy(), inner.kd.matrix.copy()))
+                settings.append((i, robot.sigma.copy(), inner.kp.matrix.copy(), inner.kd.matrix.copy()))
             run = fused(i) if fused is not None and not redo else 0
             redo = False
             if run:  # the fused loop, up to the next event, impulse edge or bar update
@@ -281,8 +286,6 @@ def _reference_rows(controller: Controller, times: FloatArray) -> FloatArray:
 def _energy_function(controller: Any, gains: list[FloatArray]) -> str | None:
     """The log's energy that is the controller's Lyapunov function: V for (66), V₁ for (65) when every
     K_P of the run was above its gain bound (at the final target); None for the others."""
-    from .controllers import LinkSideController, MotorPDController
-
     if isinstance(controller, LinkSideController):
         return "V"
     if isinstance(controller, MotorPDController):

@@ -139,8 +139,8 @@ class Controller(ABC):
 
     def _target(self, q_des: VectorLike) -> FloatArray:
         q = self.robot.vector(q_des, "q_des").copy()
-        bad = [n for n, v in zip(self.robot.joint_names, q) if not np.isfinite(v)]
-        if bad:
+        if not np.all(np.isfinite(q)):  # one reduction per call: references call this every cycle
+            bad = [n for n, v in zip(self.robot.joint_names, q) if not np.isfinite(v)]
             raise VsaPinError(f"q_des must be finite; it is not for joints: {', '.join(bad)}")
         return q
 

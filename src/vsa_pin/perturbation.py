@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
 from .exceptions import UnknownJointError, UnknownNameError, VsaPinError
 
@@ -172,5 +172,3 @@ def as_payload(value: Payload | Mapping[str, Any] | None) -> Payload | None:
         return value
     return Payload(**dict(value))
 
-
-ArrayLikeScale = ArrayLike | Mapping[str, float]

@@ -11,7 +11,10 @@ Prints:
   call with its logging and energies) of (66) at 3.33 kHz, plant dt = 1/3330 s, per
   integrator (target ≥ 10×), and its largest link error against the same loop with a tight
   plant (adaptive, tol 1e-11);
-* the cost per cycle on arms of 2, 7 and 15 joints.
+* the cost per cycle on arms of 2, 7 and 15 joints;
+* the same closed loop under reality: a controller on the nominal model of a plant with
+  +20 % link mass and an unknown 1 kg payload, reading 17-bit encoders with noise and one
+  cycle of delay (target >= 10x), against the ideal run in the same process.
 
 Run:  python benchmarks/bench_control.py [--spec robots/panda.yaml] [--seconds 2]
 """
@@ -105,6 +108,29 @@ def scaling(native: bool | None, seconds: float = 0.3) -> list[tuple[str, int, f
     return out
 
 
+ENCODER = 2 * np.pi / 2**17
+REAL_SENSORS = vsa_pin.Sensors(
+    noise={"q": ENCODER, "theta": ENCODER, "tau": 0.02}, resolution={"q": ENCODER, "theta": ENCODER}, delay=1, seed=0,
+)
+
+
+def reality(robots: list[tuple[str, vsa_pin.VSARobot]], seconds: float) -> list[tuple[str, str, float]]:
+    """Per backend: × real time of (66) ideal, and with model error and noisy, quantised, delayed sensors."""
+    out = []
+    for backend, nominal in robots:
+        q0 = Q0[: nominal.nq]
+        tip = nominal.model.frames[-1].name
+        truth = nominal.perturbed(mass_scale=1.2, payload=vsa_pin.Payload(tip, 1.0))
+        for name, plant_robot, sensors in (("ideal", nominal, None), ("model error + sensors", truth, REAL_SENSORS)):
+            plant = vsa_pin.Plant(plant_robot, 1 / 3330, on_deflection="ignore")
+            plant.reset(q0)
+            ctrl = C.LinkSideController(nominal, kp=20.0, kd=3.0, q_des=q0)
+            t0 = time.perf_counter()
+            vsa_pin.simulate(plant, ctrl, seconds, 3330.0, progress=False, log_qbar=False, sensors=sensors)
+            out.append((backend, name, seconds / (time.perf_counter() - t0)))
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--spec", default=str(ROOT / "robots" / "panda.yaml"), help="VSA spec (default: the Panda)")
@@ -125,6 +151,11 @@ def main() -> None:
     print(f"  {'backend':8s} {'plant integrator':28s} {'x real time':>12s} {'max |q - q_ref| [rad]':>22s}")
     for backend, name, speed, err in closed_loop(robots, args.seconds):
         print(f"  {backend:8s} {name:28s} {speed:12.2f} {err:22.2e}")
+    print(f"\nreality: (66) on +20 % link mass and an unknown 1 kg payload, 17-bit encoders with noise, 1 cycle of delay "
+          f"({args.seconds:g} s; target >= 10x real time)")
+    print(f"  {'backend':8s} {'run':24s} {'x real time':>12s}")
+    for backend, name, speed in reality(robots, args.seconds):
+        print(f"  {backend:8s} {name:24s} {speed:12.2f}")
     print("\ncost per cycle by size (median (66) compute; adaptive plant step; closed-loop cycle incl. logging)")
     print(f"  {'backend':8s} {'arm':10s} {'joints':>6s} {'(66) us':>9s} {'plant us':>9s} {'cycle us':>9s} {'x real time':>12s}")
     for backend, robot in robots:

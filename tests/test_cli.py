@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 import yaml
 
 import vsa_pin
@@ -146,3 +147,50 @@ def test_missing_output_folder_is_refused_before_the_run(tmp_path):
     assert p.returncode == 1 and "Traceback" not in p.stderr
     assert f"the folder {tmp_path / 'nodir'} does not exist" in p.stderr
     assert "simulated" not in p.stdout
+
+
+def test_simulate_with_model_error_sensors_and_metrics(tmp_path):
+    """--payload, --mass-scale, --noise, --resolution NNbit, --delay: the plant is perturbed, the log holds the readings, metrics are printed."""
+    p = run(
+        "simulate", str(ROBOTS / "vsa_arm2.yaml"), "--q-des", "2.8,-0.3", "--duration", "0.5", "--no-view",
+        "--payload", "forearm:0.5", "--mass-scale", "1.2", "--stiffness-scale", "0.9", "--noise", "theta:1e-5",
+        "--resolution", "theta:17bit", "--delay", "1", "--velocity", "difference", "--seed", "4", "--out", str(tmp_path / "r.npz"),
+    )
+    assert p.returncode == 0, p.stderr
+    assert "model error: the plant is mass x1.2, stiffness x0.9, payload 0.5 kg at 'forearm'" in p.stdout
+    assert "metrics: verdict " in p.stdout and "steady-state error " in p.stdout and "energy decreasing: " in p.stdout
+    log = vsa_pin.SimLog.load(tmp_path / "r.npz")
+    step = 2 * np.pi / 2**17
+    assert np.allclose(log.theta_meas / step, np.round(log.theta_meas / step), atol=1e-6)
+    assert len(log.meta["plant_model"]["perturbations"]) == 2 and log.meta["controller_model"]["perturbations"] == []
+
+
+def test_simulate_follows_a_trajectory_file(tmp_path):
+    """--trajectory reads a CSV with a header in any column order; the log's q_des is the reference, the run lasts to its end + 1 s."""
+    f = tmp_path / "reach.csv"
+    f.write_text("# a reach\nt, elbow, shoulder\n0, -0.3, 2.8\n0.4, -0.1, 2.6\n")
+    p = run("simulate", str(ROBOTS / "vsa_arm2.yaml"), "--trajectory", str(f), "--kp", "200", "--no-view", "--out", str(tmp_path / "r"))
+    assert p.returncode == 0, p.stderr
+    log = vsa_pin.SimLog.load(tmp_path / "r.npz")
+    assert log.t[-1] == pytest.approx(1.4) and np.allclose(log.q_des[-1], [2.6, -0.1]) and np.allclose(log.q_des[0], [2.8, -0.3])
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (("--noise", "speed:1"), "--noise: unknown signal 'speed'; signals are: q, dq, theta, dtheta, tau"),
+    (("--noise", "q"), "--noise: expected SIGNAL:STD, e.g. q:1e-4 (got 'q')"),
+    (("--noise", "q:-1"), "Sensors noise['q'] must be ≥ 0"),
+    (("--payload", "nowhere:1"), "nowhere"),
+    (("--trajectory", "missing.csv"), "missing.csv: no such trajectory file"),
+    (("--mass-scale", "0"), "mass_scale"),
+])
+def test_bad_reality_options_are_one_line_errors(args, message):
+    """Unknown signals, malformed pairs, negative noise, unknown frames, missing files: one error line, exit 1."""
+    p = run("simulate", str(ROBOTS / "vsa_arm2.yaml"), "--duration", "0.05", "--no-view", *args)
+    assert p.returncode == 1 and "Traceback" not in p.stderr
+    assert message in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr
+
+
+def test_delay_must_be_whole_cycles():
+    """--delay 1.5 is a command-line error (exit 2) saying what it expects."""
+    p = run("simulate", "panda", "--delay", "1.5", "--no-view")
+    assert p.returncode == 2 and "expected a whole number of control cycles ≥ 0 (got '1.5')" in p.stderr

@@ -103,3 +103,16 @@ def test_summary_of_real_runs():
     plant.reset([math.pi])
     strong = C.MotorPDController(r, 10 * weak.minimum_gain(), 0.5, [math.pi])
     assert vsa_pin.simulate(plant, strong, 0.1, 1000.0, progress=False).meta["energy"] == "V1"
+
+
+def test_settling_counts_from_the_end_of_a_moving_reference():
+    """With q_d ramping 0 → 1 until t = 2 s and q lagging as 1 − e^(−(t−2)/τ) after, settling counts from 2 s, and V may rise only while q_d moves."""
+    tau = 0.3
+    qd = np.clip(T / 2.0, 0.0, 1.0)
+    q = np.where(T >= 2.0, 1.0 - 0.2 * np.exp(-(T - 2.0) / tau), 0.8 * qd)
+    V = np.where(T < 2.0, T, 2.0 - (1.0 - np.exp(-(T - 2.0) / tau)))  # rises during the ramp, falls after
+    log = hand_log(T, q, energy="V", V=V)
+    log.q_des[:] = qd[:, None]
+    s = metrics.summary(log)
+    assert s["settling_time"] == pytest.approx(tau * math.log(50.0), abs=0.011)  # 0.2 e^(−x/τ) = 2 % of the 0.2 step
+    assert s["energy_decreasing"] is True and s["verdict"] == "converged"

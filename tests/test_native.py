@@ -174,6 +174,29 @@ def test_simulate_compiled_loop_equals_python(integrator: str, feedback: bool, m
         assert np.allclose(getattr(a, f), getattr(b, f), rtol=0, atol=1e-9), f
 
 
+def test_compiled_loop_with_model_error_and_sensors_equals_python(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A nominal controller on a heavier plant, reading noisy delayed sensors through (56): the compiled loop logs what Python logs."""
+    runs = []
+    from vsa_pin.backends.compiled import CompiledBackend
+
+    compiled = CompiledBackend.run_link_side
+    monkeypatch.setattr(CompiledBackend, "run_link_side", lambda self, *a: runs.append(a[3]) or compiled(self, *a))
+    sens = vsa_pin.Sensors(noise={"q": 1e-4, "theta": 1e-4, "dtheta": 1e-3, "tau": 0.05}, bias={"tau": 0.2}, delay=1, seed=5)
+    logs = []
+    for native in (True, False):
+        nominal = vsa_pin.load_robot(ROBOTS / "panda.yaml", native=native)
+        truth = nominal.perturbed(mass_scale=1.2, payload=vsa_pin.Payload("panda_link7", 1.0))
+        plant = vsa_pin.Plant(truth, 1 / 3330, on_deflection="ignore")
+        plant.reset(Q0)
+        ctrl = C.TorqueFeedback(C.LinkSideController(nominal, 50.0, 3.0, Q0), 0.5 * np.asarray(nominal.motor_inertia))
+        events = [vsa_pin.Impulse(0.0301, 0.0702, np.full(7, 4.0))]
+        logs.append(vsa_pin.simulate(plant, ctrl, 0.2, events=events, sensors=sens, progress=False))
+    assert sum(runs) > 0.9 * 0.2 * 3330  # most cycles ran in the compiled loop
+    a, b = logs
+    for f in ("q", "theta", "u", "tau_m", "qbar", "q_meas", "dtheta_meas", "tau_meas"):
+        assert np.allclose(getattr(a, f), getattr(b, f), rtol=0, atol=1e-8), f
+
+
 def test_simulate_sigma_change_reaches_the_kernel() -> None:
     """A SigmaChange mid-run changes the kernel's springs: the VSA arm's run matches pure Python."""
     logs = []

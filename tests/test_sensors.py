@@ -95,3 +95,19 @@ def test_bad_sensors_are_refused(kwargs, message):
     """Negative noise or resolution, a non-integer or negative delay, an unknown signal or velocity: a clear error."""
     with pytest.raises(vsa_pin.VsaPinError, match=re.escape(message)):
         vsa_pin.Sensors(**kwargs)
+
+
+@pytest.mark.parametrize("velocity", ["exact", "difference"])
+def test_compiled_loop_reads_as_the_cycle_loop(backend, monkeypatch, velocity):
+    """The fused (66) loop and the cycle-by-cycle loop read the same sensors: same draws, same state, to 1e-12."""
+    sens = vsa_pin.Sensors(noise={"q": 1e-4, "theta": 2e-4, "tau": 0.05, "dtheta": 1e-3}, resolution={"theta": 2 * math.pi / 2**17},
+                           bias={"tau": [0.1, -0.1]}, delay=2, velocity=velocity, seed=11)
+
+    def ctrl(robot):  # type: ignore[no-untyped-def]
+        return C.TorqueFeedback(C.LinkSideController(robot, 20.0, 2.0, Q), 0.05)
+
+    fused = _run(sens, ctrl, duration=0.2)
+    monkeypatch.setattr(vsa_pin.simulation, "_fused_runs", lambda *a: None)
+    slow = _run(sens, ctrl, duration=0.2)
+    for name in ("q", "theta", "u", "tau_m", "q_meas", "theta_meas", "dtheta_meas", "tau_meas"):
+        assert np.allclose(getattr(fused, name), getattr(slow, name), rtol=0, atol=1e-12), name

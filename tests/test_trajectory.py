@@ -102,3 +102,36 @@ def test_target_change_to_a_trajectory(panda):
     after = log.t - log.t[0] >= 0.5 - 1e-9
     assert np.array_equal(log.q_des[~after], np.broadcast_to(Q0, log.q_des[~after].shape))
     assert np.allclose(log.q_des[after], tr(log.t[after] - log.t[0]), atol=1e-12)
+
+
+def test_trajectory_files(tmp_path, panda):
+    """CSV without a header is in joint order, with one in any order; YAML takes rows or a joint mapping: all give the same path."""
+    names = list(panda.joint_names)
+    a = np.zeros(7)
+    b = np.linspace(0.1, 0.7, 7)
+    (tmp_path / "plain.csv").write_text("0," + ",".join(map(str, a)) + "\n2," + ",".join(map(str, b)) + "\n")
+    rev = names[::-1]
+    (tmp_path / "named.csv").write_text("t," + ",".join(rev) + "\n0," + ",".join(map(str, a[::-1])) + "\n2," + ",".join(map(str, b[::-1])) + "\n")
+    (tmp_path / "rows.yaml").write_text(f"times: [0, 2]\npositions: [{a.tolist()}, {b.tolist()}]\n")
+    (tmp_path / "map.yaml").write_text("times: [0, 2]\npositions:\n" + "".join(f"  {n}: [{x}, {y}]\n" for n, x, y in zip(names, a, b)))
+    for f in ("plain.csv", "named.csv", "rows.yaml", "map.yaml"):
+        tr = vsa_pin.Trajectory.load(tmp_path / f, names)
+        assert np.allclose(tr.position(2.0), b) and np.allclose(tr.position(1.0), 0.5 * (a + b)), f
+
+
+@pytest.mark.parametrize(("name", "text", "message"), [
+    ("a.csv", "t,j1,j2\n0,0,0\n", "line 1: unknown joint 'j1'; joints are: panda_joint1"),
+    ("a.csv", "0,0,0\n", "line 1: expected the time and 7 joint positions, got 3 values"),
+    ("a.csv", "0,0,0,0,0,0,0,x\n", "line 1: 'x' is not a number"),
+    ("a.yaml", "times: [0, 1]\n", "a YAML trajectory needs the keys 'times' and 'positions'"),
+    ("a.yaml", "times: [0, 0]\npositions: [[0,0,0,0,0,0,0],[0,0,0,0,0,0,0]]\n", "trajectory times must increase"),
+    ("a.yaml", "times: [0, 1]\npositions: {panda_joint1: [0, 1]}\n", "positions: missing joint 'panda_joint2'"),
+    ("a.txt", "", "unsupported trajectory file type '.txt'; choices are: .csv, .yaml, .yml"),
+])
+def test_bad_trajectory_files_name_file_and_line(tmp_path, panda, name, text, message):
+    """A trajectory file breaking a rule: a TrajectoryError naming the file and the line, row or joint."""
+    f = tmp_path / name
+    f.write_text(text)
+    with pytest.raises(vsa_pin.TrajectoryError) as e:
+        vsa_pin.Trajectory.load(f, panda.joint_names)
+    assert str(e.value).startswith(f"{f}: ") and message in str(e.value)

@@ -86,6 +86,82 @@ def _impulse(robot: VSARobot, text: str) -> Any:
     return Impulse(values[0], values[1], values[2], joint)
 
 
+def _pair(text: str, option: str, example: str) -> tuple[str, str]:
+    """KEY:VALUE of a repeatable option, or an error naming the option and its form."""
+    key, sep, value = text.rpartition(":")
+    if not sep or not key.strip() or not value.strip():
+        raise VsaPinError(f"{option}: expected {example.split(' ')[0]}, e.g. {example.split(' ')[1]} (got {text!r})")
+    return key.strip(), value.strip()
+
+
+def _perturbed(args: argparse.Namespace, robot: VSARobot) -> VSARobot:
+    """The plant's robot: the spec with the model error asked for (the controller keeps the spec)."""
+    from .perturbation import Payload
+
+    changes: dict[str, Any] = {}
+    if args.mass_scale is not None:
+        changes["mass_scale"] = _mass_scale(args.mass_scale)
+    if args.stiffness_scale is not None:
+        changes["stiffness_scale"] = _vector(robot, args.stiffness_scale, "stiffness_scale", 1.0)
+    truth = robot.perturbed(**changes) if changes else robot
+    for text in args.payload or []:
+        frame, mass = _pair(text, "--payload", "FRAME:MASS panda_link7:1.0")
+        truth = truth.perturbed(payload=Payload(frame, _number(mass, "--payload", text)))
+    return truth
+
+
+def _mass_scale(text: str) -> float | dict[str, float]:
+    """--mass-scale: one factor for every link, or 'link=s,link=s'."""
+    parts = [p.strip() for p in text.split(",") if p.strip()]
+    if parts and all("=" in p for p in parts):
+        return {k.strip(): _number(v, "--mass-scale", text) for k, _, v in (p.partition("=") for p in parts)}
+    if len(parts) != 1:
+        raise VsaPinError(f"--mass-scale: expected one factor or 'link=s,...' (got {text!r})")
+    return _number(parts[0], "--mass-scale", text)
+
+
+def _sensor_value(robot: VSARobot, text: str, signal: str, option: str) -> Any:
+    """A sensor's value: a number, 'a,b,c', 'joint=x,...', or 'NNbit' (a full turn over 2^NN counts, 2π/2^NN)."""
+    bits = text.lower().removesuffix("s").removesuffix("bit")
+    if bits != text.lower() and bits.strip().isdigit():
+        return 2.0 * math.pi / 2 ** int(bits)
+    return _vector(robot, text, signal, 0.0, option=option)
+
+
+def _sensors(args: argparse.Namespace, robot: VSARobot) -> Any:
+    """The Sensors of --noise, --resolution, --delay, --velocity and --seed (None: ideal)."""
+    from .sensors import SIGNALS, Sensors
+
+    tables: dict[str, dict[str, Any]] = {"noise": {}, "resolution": {}}
+    for option, what, example in (("--noise", "noise", "SIGNAL:STD q:1e-4"), ("--resolution", "resolution", "SIGNAL:STEP theta:17bit")):
+        for text in getattr(args, what) or []:
+            signal, value = _pair(text, option, example)
+            if signal not in SIGNALS:
+                raise VsaPinError(f"{option}: unknown signal '{signal}'; signals are: {', '.join(SIGNALS)}")
+            tables[what][signal] = _sensor_value(robot, value, signal, option)
+    sensors = Sensors(
+        noise=tables["noise"] or None, resolution=tables["resolution"] or None, delay=args.delay,
+        velocity=args.velocity, seed=args.seed,
+    )
+    return None if sensors.ideal else sensors
+
+
+def _metrics_lines(log: SimLog) -> list[str]:
+    """The run's metrics summary (vsa_pin.metrics.summary), as printed."""
+    from .metrics import summary
+
+    m = summary(log)
+    energy = {True: "yes", False: "NO", None: "n/a (no energy function)"}[m["energy_decreasing"]]
+    settling = "never" if math.isnan(m["settling_time"]) else f"{m['settling_time']:.3g} s"
+    return [
+        f"metrics: verdict {m['verdict']}",
+        f"  steady-state error {m['steady_state_error']:.3g} rad (max |q - q_d| over the last 10 %); rms {m['rms_error']:.3g} rad",
+        f"  overshoot {m['overshoot']:.3g} rad; settling time {settling} after the last input",
+        f"  peak deflection {100 * m['peak_deflection_ratio']:.1f} % of max_deflection; "
+        f"motors at their torque limit {100 * m['saturation_fraction']:.1f} % of cycles; energy decreasing: {energy}",
+    ]
+
+
 def _viewer(robot: VSARobot, no_view: bool) -> Any:
     if no_view:
         return None
@@ -103,7 +179,9 @@ def _default_pose(robot: VSARobot) -> np.ndarray:
     return np.clip(q, lo + 0.05, hi - 0.05)
 
 
-def _run(args: argparse.Namespace, robot: VSARobot, controller: Any, q0: Any, events: list[Any], duration: float) -> SimLog:
+def _run(
+    args: argparse.Namespace, robot: VSARobot, controller: Any, q0: Any, events: list[Any], duration: float, sensors: Any = None
+) -> SimLog:
     from .plant import Plant
     from .simulation import simulate
 
@@ -115,7 +193,10 @@ def _run(args: argparse.Namespace, robot: VSARobot, controller: Any, q0: Any, ev
         print(f"open {viewer.url} in a browser; starting in 5 s", file=sys.stderr)
         time.sleep(5.0)
     try:
-        log = simulate(plant, controller, duration, args.control_rate, events, viewer=viewer, realtime=getattr(args, "realtime", False))
+        log = simulate(
+            plant, controller, duration, args.control_rate, events, viewer=viewer, realtime=getattr(args, "realtime", False),
+            sensors=sensors,
+        )
         if viewer is not None:
             viewer.flush()
     finally:
@@ -237,8 +318,23 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from .robot import load_robot
 
     robot = load_robot(_spec_path(args.spec))
-    q_des = _vector(robot, args.q_des, "q_des", _default_pose(robot))
-    q0 = _vector(robot, args.q0, "q0", q_des)
+    reference = None
+    if args.trajectory is not None:
+        from .trajectory import Trajectory
+
+        if args.q_des is not None:
+            raise VsaPinError("--trajectory and --q-des both give the target; give one")
+        reference = Trajectory.load(args.trajectory, robot.joint_names)
+        q_des = reference
+        q_start = reference.position(0.0)
+    else:
+        q_des = q_start = _vector(robot, args.q_des, "q_des", _default_pose(robot))
+    q0 = _vector(robot, args.q0, "q0", q_start)
+    duration = args.duration
+    if duration is None:  # the trajectory and a second to settle, else 2 s
+        duration = float(reference.times[-1]) + 1.0 if reference is not None else 2.0
+    plant_robot = _perturbed(args, robot)
+    sensors = _sensors(args, robot)
     kp = _vector(robot, args.kp, "kp", np.full(robot.nq, 50.0))
     kd = _vector(robot, args.kd, "kd", np.full(robot.nq, 2.0))
     cls = getattr(C, CONTROLLERS[args.controller])
@@ -252,16 +348,26 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         ctrl = C.TorqueFeedback(ctrl, b_theta)
     events = [_impulse(robot, text) for text in args.impulse or []]
     outputs = [_output_path(o, p, args.force) for o, p in (("--out", args.out), ("--plot", args.plot), ("--html", args.html))]
-    log = _run(args, robot, ctrl, q0, events, args.duration)
+    if plant_robot is not robot:
+        print(f"model error: the plant is {', '.join(p.describe() for p in plant_robot.perturbations)}; the controller "
+              "uses the spec as written")
+    if sensors is not None:
+        print(f"sensors: {sensors}")
+    if reference is not None and reference.times[-1] > duration:
+        print(f"warning: the trajectory ends at {reference.times[-1]:g} s, after the run (--duration {duration:g} s)", file=sys.stderr)
+    log = _run(args, plant_robot, ctrl, q0, events, duration, sensors)
     print(
         f"{args.controller} {getattr(ctrl, 'equation', '')}: simulated {_simulated(log)} at {args.control_rate:g} Hz "
         f"in {log.meta['wall_time']:.1f} s ({_backend_line(robot)}); final |q - q_d| = {log.final_error():.2e} rad"
     )
     if len(log.t) == 1:
         print(
-            f"warning: --duration {args.duration:g} s is shorter than one control period "
+            f"warning: --duration {duration:g} s is shorter than one control period "
             f"({1.0 / args.control_rate:.3g} s): no cycle ran", file=sys.stderr,
         )
+    else:
+        for line in _metrics_lines(log):
+            print(line)
     for e in log.meta["plant_events"][:5]:
         print(f"event: {e}")
     return _stopped_code(log, _outputs(log, robot, *outputs))
@@ -337,6 +443,17 @@ def _positive(unit: str) -> Any:
     return parse
 
 
+def _cycles(text: str) -> int:
+    """An argparse type: a whole number of control cycles ≥ 0."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number of control cycles ≥ 0 (got {text!r})") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a whole number of control cycles ≥ 0 (got {text!r})")
+    return value
+
+
 def _common_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--control-rate", type=_positive("Hz"), default=3330.0, metavar="HZ", help="controller rate [Hz] (default 3330, the paper's)")
     p.add_argument("--no-view", action="store_true", help="no live view in the browser (headless)")
@@ -377,9 +494,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--kd", metavar="NMS_PER_RAD", help="K_D on the motor velocity [N m s/rad] (default 2)")
     p.add_argument("--q-des", metavar="RAD", help="desired link position q_d [rad] (default: a pose inside the limits)")
     p.add_argument("--q0", metavar="RAD", help="initial link position [rad] (default q_d), the motors holding it")
-    p.add_argument("--duration", type=_positive("s"), default=2.0, metavar="S", help="simulated time [s] (default 2)")
+    p.add_argument("--duration", type=_positive("s"), metavar="S", help="simulated time [s] (default 2, or the trajectory's end + 1)")
+    p.add_argument("--trajectory", type=Path, metavar="FILE", help="follow a reference through waypoints (CSV: t, one column per joint, optional header; YAML: times, positions)")
     p.add_argument("--torque-feedback", metavar="B_THETA", help="wrap in the torque loop (56) scaling the motor inertia to B_THETA [kg m^2]")
     p.add_argument("--impulse", action="append", metavar="JOINT:T0:T1:TORQUE", help="push joint JOINT with TORQUE [N m] from T0 to T1 [s]; repeatable")
+    g = p.add_argument_group("model error (the plant differs, the controller uses the spec)")
+    g.add_argument("--payload", action="append", metavar="FRAME:MASS", help="a point mass [kg] fixed at a frame; repeatable")
+    g.add_argument("--mass-scale", metavar="S", help="link masses and inertias x S: one factor, or 'link=s,...'")
+    g.add_argument("--stiffness-scale", metavar="S", help="spring torques x S: 'x', 'a,b,c' or 'joint=x,...'")
+    g = p.add_argument_group("sensors (what the controller reads)")
+    g.add_argument("--noise", action="append", metavar="SIGNAL:STD", help="white noise on q, dq, theta, dtheta or tau [rad, rad/s, N m]; repeatable")
+    g.add_argument("--resolution", action="append", metavar="SIGNAL:STEP", help="quantisation step, or NNbit for 2*pi/2^NN (theta:17bit); repeatable")
+    g.add_argument("--delay", type=_cycles, default=0, metavar="CYCLES", help="whole control cycles between sampling and reading (default 0)")
+    g.add_argument("--velocity", choices=["exact", "difference"], default="exact", help="velocities as measured, or filtered differences of the read positions")
+    g.add_argument("--seed", type=int, metavar="N", help="seed of the sensor noise (default: a fresh draw each run)")
     p.add_argument("--out", type=Path, metavar="RUN.npz", help="write the log (.npz: t, q, dq, theta, dtheta, u, tau_m, tau, qbar, ...)")
     p.add_argument("--plot", type=Path, metavar="RUN.png", help="write a plot")
     p.add_argument("--html", type=Path, metavar="RUN.html", help="write an offline HTML replay")

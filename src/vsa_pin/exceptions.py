@@ -20,6 +20,7 @@ __all__ = [
     "PurePythonWarning",
     "SimulationError",
     "SpecError",
+    "TrajectoryError",
     "UnknownJointError",
     "UnknownNameError",
     "UrdfError",
@@ -142,6 +143,10 @@ class UrdfError(VsaPinError):
         self.file = None if file is None else str(file)
         prefix = f"{self.file}: " if self.file else ""
         super().__init__(f"{prefix}urdf '{self.source}': {rule}")
+
+
+class TrajectoryError(VsaPinError, ValueError):
+    """A reference trajectory, or its file, breaks a rule (the message names the file, row or joint)."""
 
 
 class ConvergenceError(VsaPinError, RuntimeError):

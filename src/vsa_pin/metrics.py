@@ -2,8 +2,8 @@
 
 Every metric reads the log alone (its arrays and ``meta``), so it applies to a saved log as
 well as to a fresh one. Errors are e = q − q_d [rad] per joint; "the last input" is the end
-of the last push, or the last gain, target or σ change, whichever is later (the run's start
-if there is none).
+of the last push, the last gain, target or σ change, or the end of a moving reference
+q_d(t), whichever is later (the run's start if there is none).
 """
 
 from __future__ import annotations
@@ -35,8 +35,12 @@ _TIMES = re.compile(r"\b(t|t1)=([-+0-9.eE]+)")
 
 
 def _event_times(log: Any) -> tuple[list[float], list[float]]:
-    """Absolute times [s] of the log's gain, target and σ changes, and of its pushes' ends (from ``meta["events"]``)."""
+    """Absolute times [s] of the log's gain, target and σ changes, and of its pushes' ends
+    (``meta["inputs"]``, times from the run's start; logs saved before it: read from ``meta["events"]``)."""
     t0 = float(log.t[0])
+    inputs = log.meta.get("inputs")
+    if isinstance(inputs, dict):
+        return [t0 + float(t) for t in inputs.get("changes", ())], [t0 + float(b) for _, b in inputs.get("pushes", ())]
     changes, ends = [], []
     for text in log.meta.get("events", ()):
         times = dict(_TIMES.findall(str(text)))
@@ -54,7 +58,18 @@ def _last_input(log: Any) -> float:
     pushed = np.flatnonzero(np.abs(log.tau_ext).sum(axis=1) > 0)
     if pushed.size:
         last = max(last, float(log.t[min(pushed[-1] + 1, len(log.t) - 1)]))
+    moved = np.flatnonzero(_target_moves(log))  # a reference q_d(t): its last move
+    if moved.size:
+        last = max(last, float(log.t[moved[-1] + 1]))
     return min(last, float(log.t[-1]))
+
+
+def _target_moves(log: Any) -> NDArray[np.bool_]:
+    """Per interval [tᵢ, tᵢ₊₁): whether q_d changed over it (a reference trajectory, a target change)."""
+    qd = np.asarray(log.q_des, dtype=float)
+    if len(qd) < 2:
+        return np.zeros(0, dtype=bool)
+    return np.any(np.abs(np.diff(qd, axis=0)) > 1e-12 * (1.0 + np.abs(qd[1:])), axis=1)
 
 
 def _energy_decreasing(log: Any) -> bool | None:
@@ -69,7 +84,7 @@ def _energy_decreasing(log: Any) -> bool | None:
     v = np.asarray(getattr(log, name), dtype=float)
     quiet = np.abs(log.tau_ext).sum(axis=1) == 0  # no push over [tᵢ, tᵢ₊₁)
     changes = [round(t, 12) for t in _event_times(log)[0]]
-    ok = np.isfinite(v[:-1]) & np.isfinite(v[1:]) & quiet[:-1]
+    ok = np.isfinite(v[:-1]) & np.isfinite(v[1:]) & quiet[:-1] & ~_target_moves(log)  # V is for a fixed q_d
     ok &= ~np.isin(np.round(log.t[1:], 12), changes) & ~np.isin(np.round(log.t[:-1], 12), changes)
     if not ok.any():
         return None
@@ -92,7 +107,7 @@ def summary(log: Any, tolerance: float = TOLERANCE) -> dict[str, Any]:
         saturation_fraction: share of cycles with a motor at its torque limit (0 when the
             run had no limits).
         energy_decreasing: whether V (66), or V₁ (65) above its gain bound, never rose between
-            inputs; None for controllers without an energy function.
+            inputs while q_d stood still; None for controllers without an energy function.
         verdict: by these rules, in order: ``"stopped"`` if the run ended early
             (``meta["stopped"]``); ``"diverged"`` if the state is not finite, or the error's
             range over the second half after the last input is more than twice that of the

@@ -83,6 +83,24 @@ class Perturbation:
     damping_scale: Any = 1.0
     sigma_offset: Any = 0.0
 
+    def describe(self) -> str:
+        """The changes in words: ``mass x1.2, payload 1 kg at 'panda_link7'`` (``unchanged`` if none)."""
+        words = []
+        defaults = {"mass_scale": 1.0, "stiffness_scale": 1.0, "motor_inertia_scale": 1.0, "damping_scale": 1.0, "sigma_offset": 0.0}
+        labels = {"mass_scale": "mass x", "stiffness_scale": "stiffness x", "motor_inertia_scale": "motor inertia x",
+                  "damping_scale": "damping x", "sigma_offset": "sigma + "}
+        for name, default in defaults.items():
+            v = getattr(self, name)
+            if isinstance(v, Mapping):
+                words.append(f"{labels[name].rstrip(' x+')} " + ", ".join(f"{k} {labels[name][-1]}{x:g}" for k, x in v.items()))
+            elif not np.all(np.asarray(v, dtype=float) == default):
+                arr = np.asarray(v, dtype=float)
+                one = arr.ndim == 0 or bool(np.all(arr == arr.flat[0]))
+                words.append(labels[name] + (f"{float(arr.flat[0]):g}" if one else "[" + ", ".join(f"{x:g}" for x in arr) + "]"))
+        if self.payload is not None:
+            words.append(f"payload {self.payload.mass:g} kg at '{self.payload.frame}'")
+        return ", ".join(words) or "unchanged"
+
     def record(self) -> dict[str, Any]:
         """A JSON-friendly description."""
         out = {}

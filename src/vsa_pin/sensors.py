@@ -16,15 +16,13 @@ as drives do: v[i] = α v[i − 1] + (1 − α)(p[i] − p[i − 1]) / T, a firs
 backward difference with α = exp(−2π f_c T), T the control period and the cut-off
 f_c = 1 / (20 T) (167 Hz at 3.33 kHz).
 
-A Python-only feature: with non-ideal sensors the compiled kernel still takes the plant's
-steps and the q̄ solve, but the loop runs cycle by cycle in Python (about 3.5× real time on the
-Panda under (66), against about 18× for ideal sensors).
+Both backends carry the sensors: the compiled loop of (66) reads them inside the kernel, the same
+model line by line (``Reading`` in kernel.cpp), with the same draws.
 """
 
 from __future__ import annotations
 
 import math
-from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -99,49 +97,86 @@ class Sensors:
 
 
 class SensorModel:
-    """One run's sensors: :meth:`measure` turns the true signals of a cycle into what is read."""
+    """One run's sensors, reading the run's logs: row i of what is read comes from row max(i − d, 0) of
+    the true states and torques.
 
-    def __init__(self, sensors: Sensors, robot: Any, period: float) -> None:
+    Cycle i always draws the i-th block of standard normals (one (5, n) block per cycle, signals in
+    :data:`SIGNALS` order), whichever backend loop reads it, so a seeded run is the same cycle by
+    cycle and in the compiled loop.
+    """
+
+    def __init__(self, sensors: Sensors, robot: Any, period: float, samples: int) -> None:
         self.sensors = sensors
         self.period = float(period)
         self.rng = np.random.default_rng(sensors.seed)
-        n = robot.nq
+        n = self.n = robot.nq
 
         def per_joint(table: Mapping[str, Any] | None, signal: str, default: float) -> FloatArray:
             value = (table or {}).get(signal)
             return np.full(n, default) if value is None else robot.vector(value, f"{signal}", fill=default)
 
-        self.noise = {s: per_joint(sensors.noise, s, 0.0) for s in SIGNALS}
-        self.step = {s: per_joint(sensors.resolution, s, 0.0) for s in SIGNALS}
-        self.bias = {s: per_joint(sensors.bias, s, 0.0) for s in SIGNALS}
-        self.history: deque[dict[str, FloatArray]] = deque(maxlen=sensors.delay + 1)
+        self.noise = np.stack([per_joint(sensors.noise, s, 0.0) for s in SIGNALS])
+        self.step = np.stack([per_joint(sensors.resolution, s, 0.0) for s in SIGNALS])
+        self.bias = np.stack([per_joint(sensors.bias, s, 0.0) for s in SIGNALS])
+        self.noisy = bool(np.any(self.noise))
         self.alpha = math.exp(-2.0 * math.pi * (1.0 / (20.0 * self.period)) * self.period)
-        self._last: dict[str, FloatArray] | None = None
+        self.tau = np.zeros((samples, n))  # the true τ of each row
+        self.rows = np.zeros((samples, 5, n))  # what was read: q, q̇, θ, θ̇, τ
+        self._normals = np.empty((0, 5, n))
+        self._first = 0  # the cycle of _normals[0]
 
-    def _read(self, signal: str, value: FloatArray) -> FloatArray:
-        out = value + self.bias[signal]
-        if np.any(self.noise[signal]):
-            out = out + self.noise[signal] * self.rng.standard_normal(value.shape)
-        step = self.step[signal]
+    def normals(self, i: int, count: int) -> FloatArray | None:
+        """The standard normals of cycles i … i + count − 1, (count, 5, n); None without noise."""
+        if not self.noisy:
+            return None
+        end = self._first + len(self._normals)
+        if i < self._first:
+            raise VsaPinError("sensor noise was asked for a cycle already past")  # the loops only go forward
+        if i + count > end:
+            fresh = self.rng.standard_normal((i + count - end, 5, self.n))
+            self._normals = np.concatenate([self._normals[i - self._first :], fresh])
+            self._first = i
+        lo = i - self._first
+        return self._normals[lo : lo + count]
+
+    def kernel_setting(self, i: int, count: int) -> tuple[Any, ...]:
+        """The compiled loop's sensor argument for cycles i … i + count − 1 (kernel.cpp, ``Reading``)."""
+        nrm = self.normals(i, count)
+        return (
+            self.noise, self.step, self.bias, int(self.sensors.delay), self.sensors.velocity == "difference", self.alpha,
+            None if nrm is None else np.ascontiguousarray(nrm), self.tau, self.rows,
+        )
+
+    def _read(self, k: int, value: FloatArray, nrm: FloatArray | None) -> FloatArray:
+        out = value + self.bias[k]
+        if nrm is not None:
+            out = out + self.noise[k] * nrm[k]
+        step = self.step[k]
         if np.any(step):
             out = np.where(step > 0, np.round(out / np.where(step > 0, step, 1.0)) * step, out)
         return out
 
-    def measure(self, t: float, x: FloatArray, tau: FloatArray) -> tuple[State, FloatArray]:
-        """The state and the joint torque τ [N m] read at time t [s], from the true x = (q, q̇, θ, θ̇) and τ."""
-        n = tau.shape[0]
-        self.history.append({"q": x[:n], "dq": x[n : 2 * n], "theta": x[2 * n : 3 * n], "dtheta": x[3 * n :], "tau": tau})
-        true = self.history[0]  # d cycles ago (the oldest kept), or the first sample while the delay fills
-        read = {s: self._read(s, np.asarray(true[s], dtype=float)) for s in ("q", "theta", "tau")}
+    def measure(self, i: int, t: float, x_log: FloatArray, tau: FloatArray) -> tuple[State, FloatArray]:
+        """The state and the joint torque τ [N m] read at cycle i (time t [s]); ``x_log`` holds the true
+        x = (q, q̇, θ, θ̇) of rows 0 … i and ``tau`` the true τ of row i."""
+        n = self.n
+        self.tau[i] = tau
+        src = max(i - self.sensors.delay, 0)  # d cycles ago, or the first sample while the delay fills
+        x = x_log[src]
+        truth = (x[:n], x[n : 2 * n], x[2 * n : 3 * n], x[3 * n :], self.tau[src])
+        got = self.normals(i, 1)
+        nrm = None if got is None else got[0]
+        row = self.rows[i]
+        for k in (0, 2, 4):
+            row[k] = self._read(k, truth[k], nrm)
         if self.sensors.velocity == "difference":
-            for pos, vel in (("q", "dq"), ("theta", "dtheta")):
-                if self._last is None:
-                    read[vel] = np.zeros(n)
+            for pos in (0, 2):
+                if i == 0:
+                    row[pos + 1] = 0.0
                 else:
-                    diff = (read[pos] - self._last[pos]) / self.period
-                    read[vel] = self.alpha * self._last[vel] + (1.0 - self.alpha) * diff
+                    prev = self.rows[i - 1]
+                    row[pos + 1] = self.alpha * prev[pos + 1] + (1.0 - self.alpha) * ((row[pos] - prev[pos]) / self.period)
         else:
-            for vel in ("dq", "dtheta"):
-                read[vel] = self._read(vel, np.asarray(true[vel], dtype=float))
-        self._last = read
-        return State(t, read["q"], read["dq"], read["theta"], read["dtheta"]), read["tau"]
+            for k in (1, 3):
+                row[k] = self._read(k, truth[k], nrm)
+        return State(t, row[0].copy(), row[1].copy(), row[2].copy(), row[3].copy()), row[4].copy()

@@ -77,8 +77,8 @@ def simulate(
             simulation is never slowed unless ``realtime``).
         realtime: Pace the simulation to wall-clock time (for watching it).
         sensors: What the controller reads (:class:`~vsa_pin.Sensors`); default ideal: the
-            true state, and a run bit-for-bit as without. Non-ideal sensors run cycle by
-            cycle (Python; the kernel still takes the plant's steps and the q̄ solve).
+            true state, and a run bit-for-bit as without. The compiled loop of (66) reads
+            them in the kernel.
 
     A plant made with ``on_deflection="raise"`` ends the run where a spring passes its
     ``max_deflection`` (a real joint would be switched off there): the log stops at that
@@ -129,9 +129,8 @@ def simulate(
     qbar_last: QbarResult | None = None
     stopped = None
     next_event = 0
-    reading = None if sensors is None or sensors.ideal else SensorModel(sensors, robot, period)
-    measured = None if reading is None else np.empty((samples, 5, n))  # q, q̇, θ, θ̇, τ as read
-    fused = None if reading is not None else _fused_runs(plant, inner, period, viewer, realtime, log_t, cycles, timed, cuts)
+    reading = None if sensors is None or sensors.ideal else SensorModel(sensors, robot, period, samples)
+    fused = _fused_runs(plant, inner, period, viewer, realtime, log_t, cycles, timed, cuts)
     ratio = feedback.ratio if feedback is not None else None
     wall0 = time.perf_counter()
     redo = False  # the next cycle runs cycle by cycle: the fused loop stopped before it
@@ -157,7 +156,7 @@ def simulate(
                     qdes_rows[i : i + run] = inner.q_des
                 tau_ext = external_torque(ext_of, t)
                 done, status = robot.engine.run_link_side(
-                    plant, solver, setting, run, tau_ext, ratio, (log_x, log_u, log_tau_m, qbar_rows), i
+                    plant, solver, setting, run, tau_ext, ratio, (log_x, log_u, log_tau_m, qbar_rows), i, reading
                 )
                 inner.track(log_t[i + done - 1] - t0)  # the controller aims where its last cycle did
                 stepped_last = status not in (LoopStatus.NON_FINITE, LoopStatus.DEFLECTION_LIMIT)
@@ -176,9 +175,8 @@ def simulate(
                 s = plant.state
                 log_x[i] = plant.x
                 tau_read = plant.spring_torque() if feedback is not None or reading is not None else None  # the true spring
-                if reading is not None and measured is not None and tau_read is not None:
-                    s, tau_read = reading.measure(t, plant.x, tau_read)
-                    measured[i] = (s.q, s.dq, s.theta, s.dtheta, tau_read)
+                if reading is not None and tau_read is not None:
+                    s, tau_read = reading.measure(i, t, log_x, tau_read)
                 if feedback is not None:
                     log_u[i], tau_m = feedback.command(s, tau_read)
                 else:
@@ -239,6 +237,7 @@ def simulate(
         "spec": str(robot.spec.file) if robot.spec.file else robot.spec.urdf,
         "spec_file": str(Path(robot.spec.file).resolve()) if robot.spec.file else None,
         "events": [repr(e) for e in list(timed) + list(impulses)],
+        "inputs": {"changes": [float(e.t) for e in timed], "pushes": [[float(e.t0), float(e.t1)] for e in impulses]},
         "plant_events": [str(e) for e in plant.events],
         "stopped": stopped,
         "max_deflection": list(map(float, robot.max_deflection)),
@@ -253,10 +252,10 @@ def simulate(
         "spec_sha256": robot.spec.sha256,
         "seeds": {},
     }
-    if measured is not None:
+    if reading is not None:
         meta["sensors"] = repr(sensors)
         meta["seeds"] = {"sensors": None if sensors is None else sensors.seed}
-        rows = measured[:samples]
+        rows = reading.rows[:samples]
         reads = {f"{name}_meas": rows[:, k] for k, name in enumerate(("q", "dq", "theta", "dtheta", "tau"))}
         return SimLog(t=log_t, **log, kp=log_kp, kd=log_kd, H=H, V=V, V1=V1, meta=meta, **reads)
     return SimLog(t=log_t, **log, kp=log_kp, kd=log_kd, H=H, V=V, V1=V1, meta=meta)

@@ -136,7 +136,7 @@ class Backend(ABC):
 
     def run_link_side(
         self, plant: Any, solver: QbarSolver, setting: dict[str, Any], cycles: int, tau_ext: FloatArray | None,
-        ratio: FloatArray | None, logs: tuple[FloatArray, ...], row: int,
+        ratio: FloatArray | None, logs: tuple[FloatArray, ...], row: int, sensors: Any = None,
     ) -> tuple[int, LoopStatus]:
         """Run up to ``cycles`` control periods of ``plant.dt`` of (66) on ``plant`` in one call
         (only where :attr:`fuses_link_side`).
@@ -144,7 +144,8 @@ class Backend(ABC):
         ``solver`` and ``setting`` are the controller's
         (:meth:`~vsa_pin.controllers.LinkSideController.loop_setting`), ``ratio`` B B_θ⁻¹ of
         a torque loop (56) around it (or None), ``logs`` the (x, u, τ_m, q̄) arrays written
-        from ``row`` on; τ_ext [N m] is held over the whole stretch. A cycle whose step would
+        from ``row`` on; τ_ext [N m] is held over the whole stretch. With ``sensors`` (a
+        :class:`~vsa_pin.sensors.SensorModel`) the controller reads them, not the plant. A cycle whose step would
         change which springs are past ``max_deflection``, or end non-finite, is logged but
         not stepped, and one whose q̄ solve fails is not logged past x: the caller redoes it
         cycle by cycle, which reports it. The plant takes the state reached

@@ -103,7 +103,7 @@ class CompiledBackend(Backend):
 
     def run_link_side(
         self, plant: Any, solver: QbarSolver, setting: dict[str, Any], cycles: int, tau_ext: FloatArray | None,
-        ratio: FloatArray | None, logs: tuple[FloatArray, ...], row: int,
+        ratio: FloatArray | None, logs: tuple[FloatArray, ...], row: int, sensors: Any = None,
     ) -> tuple[int, LoopStatus]:
         x_log, u_log, tm_log, qb_log = logs
         raw: Any = plant.stepper.raw
@@ -111,7 +111,8 @@ class CompiledBackend(Backend):
             solver=cast(CompiledQbarSolver, solver).raw, x0=plant.x, cycles=cycles, period=plant.dt, tau_ext=tau_ext, ratio=ratio,
             adaptive=plant.integrator == "adaptive", h=plant.substep, substeps=plant.fixed_substeps, atol=plant.atol,
             rtol=plant.rtol, limit=plant.deflection_limits, over=plant.past_limit, x_log=x_log, u_log=u_log,
-            tau_m_log=tm_log, qbar_log=qb_log, row=row, **setting,
+            tau_m_log=tm_log, qbar_log=qb_log, row=row,
+            sensors=None if sensors is None else sensors.kernel_setting(row, cycles), **setting,
         )
         status = LoopStatus(code)
         stepped = done - 1 if status in (LoopStatus.NON_FINITE, LoopStatus.DEFLECTION_LIMIT) else done

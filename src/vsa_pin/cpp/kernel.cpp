@@ -582,11 +582,94 @@ class Integrator {
   // is left undone (its row is logged when it got as far as u) so that the caller redoes it
   // on its own path, which reports it. Returns (cycles done, x, h, accepted, rejected, the
   // LoopStatus it stopped with).
+  // What the controller reads at log row `row` (sensors.py): Q(x[row - d] + bias + noise), velocities
+  // exact or filtered differences of the read positions; writes the true tau and the reading to their logs
+  struct Reading {
+    const double *sd = nullptr, *step = nullptr, *bias = nullptr;  // (5, n): q, dq, theta, dtheta, tau
+    const double *normals = nullptr;                               // (cycles, 5, n) standard normals, or none
+    int delay = 0;
+    bool difference = false;
+    double alpha = 0.0, period = 0.0;
+    double *tau_log = nullptr, *meas = nullptr;  // (rows, n) true tau, (rows, 5, n) readings
+    Array keep[6];
+  };
+
+  static const double *block(const py::handle &obj, Array &keep, py::ssize_t rows, int n, const char *what) {
+    keep = obj.cast<Array>();
+    if (keep.ndim() != 2 || keep.shape(0) != rows || keep.shape(1) != n || !(keep.flags() & py::array::c_style))
+      throw std::invalid_argument(std::string(what) + " needs " + std::to_string(rows) + " rows of " + std::to_string(n));
+    return keep.data();
+  }
+
+  Reading reading_of(const py::object &sensors, int cycles, py::ssize_t rows_needed) {
+    Reading s;
+    if (sensors.is_none()) return s;
+    const py::tuple t = sensors.cast<py::tuple>();
+    if (t.size() != 9) throw std::invalid_argument("sensors needs (noise, step, bias, delay, difference, alpha, normals, tau_log, meas_log)");
+    s.sd = block(t[0], s.keep[0], 5, n, "sensor noise");
+    s.step = block(t[1], s.keep[1], 5, n, "sensor step");
+    s.bias = block(t[2], s.keep[2], 5, n, "sensor bias");
+    s.delay = t[3].cast<int>();
+    s.difference = t[4].cast<bool>();
+    s.alpha = t[5].cast<double>();
+    if (!t[6].is_none()) {
+      s.keep[3] = t[6].cast<Array>();
+      if (s.keep[3].ndim() != 3 || s.keep[3].shape(0) < cycles || s.keep[3].shape(1) != 5 || s.keep[3].shape(2) != n ||
+          !(s.keep[3].flags() & py::array::c_style))
+        throw std::invalid_argument("sensor normals need (cycles, 5, n)");
+      s.normals = s.keep[3].data();
+    }
+    py::array_t<double> tl = t[7].cast<py::array_t<double>>(), ml = t[8].cast<py::array_t<double>>();
+    if (tl.ndim() != 2 || tl.shape(0) < rows_needed || tl.shape(1) != n || !(tl.flags() & py::array::c_style) ||
+        ml.ndim() != 3 || ml.shape(0) < rows_needed || ml.shape(1) != 5 || ml.shape(2) != n || !(ml.flags() & py::array::c_style))
+      throw std::invalid_argument("sensor logs too short");
+    s.tau_log = tl.mutable_data();
+    s.meas = ml.mutable_data();
+    s.keep[4] = tl;
+    s.keep[5] = ml;
+    return s;
+  }
+
+  // the reading at `row`, the done-th cycle of this call (x is the true state there)
+  void read(Reading &s, py::ssize_t row, int done, const py::array_t<double> &X) {
+    for (int j = 0; j < n; ++j) phi[j] = x[2 * n + j] - x[j];
+    r->spring_eval(phi.data(), tau.data(), k.data());
+    std::copy(tau.data(), tau.data() + n, s.tau_log + row * n);
+    const py::ssize_t src = std::max<py::ssize_t>(row - s.delay, 0);
+    const double *xs_ = X.data(src, 0), *ts = s.tau_log + src * n;
+    const double *nrm = s.normals ? s.normals + static_cast<std::ptrdiff_t>(done) * 5 * n : nullptr;
+    double *m = s.meas + row * 5 * n;
+    const double *prev = row > 0 ? m - 5 * n : nullptr;
+    auto put = [&](int sig, const double *truth) {
+      for (int j = 0; j < n; ++j) {
+        const int i = sig * n + j;
+        double v = truth[j] + s.bias[i];
+        if (nrm) v = v + s.sd[i] * nrm[i];
+        if (s.step[i] > 0.0) v = std::nearbyint(v / s.step[i]) * s.step[i];  // half to even, as NumPy
+        m[i] = v;
+      }
+    };
+    put(0, xs_);          // q
+    put(2, xs_ + 2 * n);  // theta
+    put(4, ts);           // tau
+    if (s.difference) {
+      for (int pos : {0, 2})
+        for (int j = 0; j < n; ++j) {
+          const int ip = pos * n + j, iv = (pos + 1) * n + j;
+          if (!prev) m[iv] = 0.0;
+          else m[iv] = s.alpha * prev[iv] + (1.0 - s.alpha) * ((m[ip] - prev[ip]) / s.period);
+        }
+    } else {
+      put(1, xs_ + n);
+      put(3, xs_ + 3 * n);
+    }
+  }
+
   py::tuple run_link_side(QbarSolver &ctl, const Array &x0, int cycles, double period, py::object tau_ext,
                           const Array &q_des, const Array &kp, const Array &kd, double tol, double rtol_qbar, int max_iter,
                           py::object ratio_, bool adaptive_, double h, int substeps, double atol, double rtol,
                           const Array &limit_, py::array_t<bool> over_, py::array_t<double> X, py::array_t<double> U,
-                          py::array_t<double> TM, py::array_t<double> QB, py::ssize_t row0) {
+                          py::array_t<double> TM, py::array_t<double> QB, py::ssize_t row0, py::object sensors) {
     // the controller's robot is its model (nominal), this one the plant (true): the same joints
     if (ctl.n != n) throw std::invalid_argument("the controller and the plant must have the same joints");
     // q_des: one target for every cycle, or one row per cycle (a reference q_d(t))
@@ -603,6 +686,8 @@ class Integrator {
     for (auto *a : {&X, &U, &TM, &QB})
       if (a->ndim() != 2 || !(a->flags() & py::array::c_style) || a->shape(0) < row0 + cycles)
         throw std::invalid_argument("log arrays too short");
+    Reading reading = reading_of(sensors, cycles, row0 + cycles);
+    if (reading.tau_log) reading.period = period;
     x = Eigen::Map<const Vec>(in(x0, 4 * n, "x"), 4 * n);
     Vec u(n), tmv(n), tm_b(n), x_prev(4 * n);
     tm = tm_b.data();
@@ -611,14 +696,25 @@ class Integrator {
       const py::ssize_t row = row0 + done;
       std::copy(x.data(), x.data() + 4 * n, X.mutable_data(row, 0));
       const double *qd_now = qd_rows ? qd + static_cast<std::ptrdiff_t>(done) * n : qd;
-      if (!ctl.link_side_core(x.data() + 2 * n, x.data() + 3 * n, qd_now, Kp, Kd, tol, rtol_qbar, max_iter, u.data())) {
+      const double *th_read = x.data() + 2 * n, *dth_read = x.data() + 3 * n, *tau_read = nullptr;
+      if (reading.tau_log) {  // the controller reads the sensors, not the plant
+        read(reading, row, done, X);
+        const double *m = reading.meas + row * 5 * n;
+        th_read = m + 2 * n;
+        dth_read = m + 3 * n;
+        tau_read = m + 4 * n;
+      }
+      if (!ctl.link_side_core(th_read, dth_read, qd_now, Kp, Kd, tol, rtol_qbar, max_iter, u.data())) {
         status = QBAR_FAILED;
         break;
       }
-      if (ratio) {  // (56): tau_m = B B_theta^-1 u + (I - B B_theta^-1) tau
-        for (int j = 0; j < n; ++j) phi[j] = x[2 * n + j] - x[j];
-        r->spring_eval(phi.data(), tau.data(), k.data());
-        for (int j = 0; j < n; ++j) tmv[j] = ratio[j] * u[j] + (1.0 - ratio[j]) * tau[j];
+      if (ratio) {  // (56): tau_m = B B_theta^-1 u + (I - B B_theta^-1) tau, tau as read
+        if (!tau_read) {
+          for (int j = 0; j < n; ++j) phi[j] = x[2 * n + j] - x[j];
+          r->spring_eval(phi.data(), tau.data(), k.data());
+          tau_read = tau.data();
+        }
+        for (int j = 0; j < n; ++j) tmv[j] = ratio[j] * u[j] + (1.0 - ratio[j]) * tau_read[j];
       } else {
         tmv = u;
       }
@@ -705,5 +801,5 @@ PYBIND11_MODULE(_kernel, m) {
            py::arg("period"), py::arg("tau_ext"), py::arg("q_des"), py::arg("kp"), py::arg("kd"), py::arg("tol"),
            py::arg("rtol_qbar"), py::arg("max_iter"), py::arg("ratio"), py::arg("adaptive"), py::arg("h"), py::arg("substeps"),
            py::arg("atol"), py::arg("rtol"), py::arg("limit"), py::arg("over"), py::arg("x_log"), py::arg("u_log"),
-           py::arg("tau_m_log"), py::arg("qbar_log"), py::arg("row"));
+           py::arg("tau_m_log"), py::arg("qbar_log"), py::arg("row"), py::arg("sensors") = py::none());
 }

@@ -9,6 +9,7 @@ nav:
   - Theory: theory.md
   - Controllers: controllers.md
   - The paper's experiments: paper.md
+  - Controllers meet reality: reality.md
   - Benchmarks: benchmarks.md
   - Design: design.md
   - API reference: api.md

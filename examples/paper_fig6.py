@@ -15,9 +15,9 @@ import sys
 import warnings
 from pathlib import Path
 
+import _cli  # examples/_cli.py: the options every example shares
 import numpy as np
 
-import _cli  # examples/_cli.py: the options every example shares
 import vsa_pin
 from vsa_pin import GainChange, Impulse, controllers
 

@@ -14,9 +14,9 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+import _cli  # examples/_cli.py: the options every example shares
 import numpy as np
 
-import _cli  # examples/_cli.py: the options every example shares
 import vsa_pin
 from vsa_pin import Impulse, controllers
 

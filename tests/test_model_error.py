@@ -102,6 +102,8 @@ def test_static_error_under_an_unknown_payload():
     q, _, _ = fsolve(statics, [0.6, 0.7, 0.6], xtol=1e-14)
     assert abs(q - q_des[0]) > 1e-2  # the payload the controller does not know pulls the arm off q_d
     assert log.q[-1, 0] == pytest.approx(q, abs=1e-6)
+    rest_q, rest_theta = C.LinkSideController(nominal, kp, 2.0, q_des).rest_pose(true)
+    assert rest_q[0] == pytest.approx(q, abs=1e-9) and rest_theta[0] == pytest.approx(log.theta[-1, 0], abs=1e-6)
     assert log.meta["plant_model"]["perturbations"][0]["payload"]["mass"] == 0.3
     assert log.meta["controller_model"]["perturbations"] == []
 
@@ -115,3 +117,22 @@ def test_sigma_change_reaches_both_models():
     plant.reset(q)
     vsa_pin.simulate(plant, C.LinkSideController(nominal, 20.0, 2.0, q), 0.05, 1000.0, [vsa_pin.SigmaChange(0.02, [0.1, 0.1])], progress=False)
     assert np.allclose(nominal.sigma, 0.1) and np.allclose(true.sigma, 0.11)
+
+
+def test_rest_pose_predicts_the_offset_on_a_vsa_arm():
+    """On the 2-DoF VSA arm with +20 % mass and a payload, inside the torque loop (56): started at rest_pose the run stays there (1e-9 rad), started at q_d it heads there."""
+    nominal = vsa_pin.load_robot(ROBOTS / "vsa_arm2.yaml")
+    true = nominal.perturbed(mass_scale=1.2, payload=vsa_pin.Payload("forearm", 0.5))
+    q_des = np.array([2.0, -0.5])
+    inner = C.LinkSideController(nominal, 200.0, 10.0, q_des)
+    q, theta = inner.rest_pose(true)
+    assert np.max(np.abs(q - q_des)) > 0.05  # the model error's offset
+    assert np.allclose(inner.rest_pose()[0], q_des, atol=1e-9)  # on its own model, (66) rests at q_d
+    ctrl = C.TorqueFeedback(inner, np.asarray(nominal.motor_inertia) / 3)
+    plant = vsa_pin.Plant(true, 1 / 3330)
+    plant.reset(q, theta=theta)
+    still = vsa_pin.simulate(plant, ctrl, 1.0, progress=False)
+    assert np.max(np.abs(still.q - q)) < 1e-9 and np.max(np.abs(still.theta - theta)) < 1e-9
+    plant.reset(q_des)
+    log = vsa_pin.simulate(plant, ctrl, 8.0, progress=False)
+    assert np.max(np.abs(log.q[-1] - q)) < 1e-3 < np.max(np.abs(log.q[-1] - q_des))

@@ -5,6 +5,8 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import numpy as np
+
 from .helpers import ROOT
 
 
@@ -78,6 +80,37 @@ def test_paper_examples_run(tmp_path):
         assert "plot" in out
     for name in ("fig6a.png", "fig6b.png", "fig6c.png", "fig7.png", "fig1.png", "fig5.png"):
         assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_reality_examples_run(tmp_path):
+    """The Fig. 6 reality rerun (shortened) and the Panda reach run and write their PNGs; the reach's error falls as K_P rises."""
+    for script, args in (("paper_fig6_reality.py", ["--duration", "1.0"]), ("panda_reach.py", ["--duration", "2.5"])):
+        out = subprocess.run(
+            [sys.executable, str(ROOT / "examples" / script), "--out", str(tmp_path), *args],
+            capture_output=True, text=True, timeout=600, check=True,
+        ).stdout
+        assert "plot in" in out
+    assert (tmp_path / "fig6_reality.png").read_bytes()[:4] == b"\x89PNG" and (tmp_path / "panda_reach.png").stat().st_size > 1000
+    worst = [float(line.split("max ")[1].split(" rad")[0]) for line in out.splitlines() if line.startswith("K_P")]
+    assert len(worst) == 2 and worst[1] < 0.5 * worst[0]
+
+
+def test_fig6_under_reality_shows_what_its_doc_says():
+    """Fig. 6 rerun on the heavier arm: (66) holds the offset the statics predict (mean over 6–8 s, to 5 mrad); (67) is switched off sooner; (65) falls at K_P 20."""
+    sys.path.insert(0, str(ROOT / "examples"))
+    try:
+        import paper_fig6_reality as ex
+    finally:
+        sys.path.remove(str(ROOT / "examples"))
+    offsets = ex.predicted_offsets()
+    real = ex.run("b", True, 8.0)
+    window = (real.t > 6.0) & (real.t <= 8.0)
+    assert np.max(np.abs(np.mean(real.q[window] - ex.fig6.Q_DES, axis=0) - offsets[200.0])) < 5e-3
+    assert np.max(np.abs(offsets[200.0])) > 0.04 and np.max(np.abs(offsets[20.0])) > 0.4
+    ideal_c, real_c = ex.run("c", False, 5.0), ex.run("c", True, 5.0)
+    assert real_c.meta["stopped"] and ideal_c.meta["stopped"] and real_c.t[-1] < ideal_c.t[-1] - 1.0
+    fallen = ex.run("a", True, 16.0)
+    assert np.max(np.abs(fallen.q[-1] - ex.fig6.Q_DES)) > 1.0
 
 
 def test_docs_build_without_warnings(tmp_path):

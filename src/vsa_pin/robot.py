@@ -291,9 +291,12 @@ class VSARobot:
     def end_stop_torque(self, q: FloatArray, dq: FloatArray) -> FloatArray:
         """τ [N m] of the end stops: −max(0, k δ + d δ̇) past the upper limit by δ, +max(0, k δ − d q̇) below the lower."""
         k, d = np.asarray(self.end_stop_stiffness), np.asarray(self.end_stop_damping)
-        over = np.maximum(0.0, k * (q - self.upper_limit) + d * dq) * (q > self.upper_limit)
-        under = np.maximum(0.0, k * (self.lower_limit - q) - d * dq) * (q < self.lower_limit)
-        return np.where(k > 0, under - over, 0.0)
+        on = k > 0  # joints without stops may have infinite limits: never touch them
+        past = np.where(on, q - np.where(on, self.upper_limit, 0.0), 0.0)
+        short = np.where(on, np.where(on, self.lower_limit, 0.0) - q, 0.0)
+        over = np.maximum(0.0, k * past + d * dq) * (past > 0)
+        under = np.maximum(0.0, k * short - d * dq) * (short > 0)
+        return np.where(on, under - over, 0.0)
 
     def end_stop_potential(self, q: FloatArray) -> float:
         """Σ ½ k δ² [J] of the end stops' springs, δ how far q is past a limit."""

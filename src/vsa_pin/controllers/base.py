@@ -27,6 +27,13 @@ Target = VectorLike | Trajectory | Callable[[float], Any]
 """What a controller may aim at: q_d [rad] as a vector or mapping, or a reference q_d(t)."""
 
 
+class _Rest:
+    """Measurements of a robot at rest (rest_pose's evaluations)."""
+
+    def __init__(self, q: FloatArray, dq: FloatArray, theta: FloatArray, dtheta: FloatArray) -> None:
+        self.t, self.q, self.dq, self.theta, self.dtheta = 0.0, q, dq, theta, dtheta
+
+
 class Measurements(Protocol):
     """What a controller may read: link q [rad], q̇ [rad/s], motor θ [rad], θ̇ [rad/s]."""
 
@@ -176,6 +183,52 @@ class Controller(ABC):
     def qbar(self) -> FloatArray | None:
         """q̄ [rad] computed in the last cycle, if the controller computes it."""
         return None
+
+    def rest_pose(self, plant_robot: VSARobot | None = None, q0: VectorLike | None = None) -> tuple[FloatArray, FloatArray]:
+        """The pose (q, θ) [rad] where this controller holds ``plant_robot`` at rest, q_d fixed: the statics.
+
+        At rest (q̇ = θ̇ = 0) the true links balance, ψ(θ − q) + τ_stop(q) = g(q) (53), and the
+        motors need τ_m = ψ(θ − q) (54), so the command must equal the spring torque,
+        u(q, θ) = ψ(θ − q) (also inside the torque loop (56)). With ``plant_robot`` the plant
+        the controller does not know (model error; default: its own model) this is the
+        offset the model error predicts. It says nothing about whether the rest is stable.
+
+        Args:
+            plant_robot: The true robot (same joints as the controller's).
+            q0: Start of the search [rad] (default q_d).
+
+        Raises:
+            ConvergenceError: No rest pose was found from ``q0``.
+        """
+        from scipy.optimize import root
+
+        from ..exceptions import ConvergenceError
+
+        true = plant_robot if plant_robot is not None else self.robot
+        n = true.nq
+        zero = np.zeros(n)
+        start = self.q_des if q0 is None else true.vector(q0, "q0")
+        scale = 1.0 + float(np.max(np.abs(true.gravity(start))))
+
+        def residual(x: FloatArray) -> FloatArray:
+            q, theta = x[:n], x[n:]
+            tau = true.spring_torque(theta - q)
+            link = tau + true.end_stop_torque(q, zero) - true.gravity(q)
+            u = self.compute(_Rest(q, zero, theta, zero))
+            return np.concatenate([link, u - tau]) / scale
+
+        x0 = np.concatenate([start, true.motor_position_for(start)])
+        try:
+            sol = root(residual, x0, method="hybr", options={"xtol": 1e-14})
+        finally:
+            self.reset()
+        worst = float(np.max(np.abs(sol.fun))) * scale
+        if not np.all(np.isfinite(sol.x)) or worst > 1e-9 * scale:
+            raise ConvergenceError(
+                f"no rest pose of {type(self).__name__} on this robot found from q0 = {np.round(start, 4).tolist()}: "
+                f"the statics are off by {worst:.3g} N m; try another q0"
+            )
+        return sol.x[:n].copy(), sol.x[n:].copy()
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.equation}, kp={self.kp.matrix.diagonal()}, q_des={self.q_des})"

@@ -9,7 +9,7 @@ flexible-joint :class:`Plant`; the controllers (65), (66), (67) and the torque l
 
 from typing import Any
 
-from . import backends, controllers, energy, metrics
+from . import backends, controllers, energy, metrics, sweeps
 from .conditions import ConditionReport, JointCondition, check_conditions
 from .equilibrium import QbarResult, qbar_jacobian, solve_qbar
 from .events import GainChange, Impulse, SigmaChange, TargetChange
@@ -20,6 +20,7 @@ from .exceptions import (
     NativeUnavailable,
     NonFiniteStateError,
     PurePythonWarning,
+    ScenarioError,
     SimulationError,
     SpecError,
     TrajectoryError,
@@ -33,9 +34,11 @@ from .log import SimLog
 from .perturbation import Payload
 from .plant import Plant, PlantEvent, State
 from .robot import VSARobot, load_robot
+from .scenario import Scenario
 from .sensors import Sensors
 from .simulation import simulate
 from .spec import JointSpec, VSASpec, load_spec
+from .sweeps import sweep
 from .trajectory import Trajectory
 from .version import __version__ as __version__
 
@@ -64,6 +67,8 @@ __all__ = [
     "PlantEvent",
     "PurePythonWarning",
     "QbarResult",
+    "Scenario",
+    "ScenarioError",
     "Sensors",
     "SigmaChange",
     "SimLog",
@@ -91,4 +96,6 @@ __all__ = [
     "qbar_jacobian",
     "simulate",
     "solve_qbar",
+    "sweep",
+    "sweeps",
 ]

@@ -26,7 +26,8 @@ if TYPE_CHECKING:
 
 __all__ = ["main"]
 
-CONTROLLERS = {"motor-pd": "MotorPDController", "link-side": "LinkSideController", "link-pd": "LinkPDController"}
+CONTROLLERS = ("link-pd", "link-side", "motor-pd")
+"""The names of vsa_pin.controllers.BY_NAME (kept here so --help needs no import of the model)."""
 
 
 def _spec_path(value: str) -> Path:
@@ -170,15 +171,6 @@ def _viewer(robot: VSARobot, no_view: bool) -> Any:
     return Viewer.try_start(robot)
 
 
-def _default_pose(robot: VSARobot) -> np.ndarray:
-    """A pose away from the limits: the middle of the range, the Panda's 'ready' pose if it is one."""
-    lo, hi = robot.sampling_range()
-    q = np.clip(0.0, lo, hi)
-    if robot.joint_names[:7] == tuple(f"panda_joint{i}" for i in range(1, 8)):
-        q = np.array([0.0, 0.3, 0.0, -1.5, 0.0, 1.8, 0.8])
-    return np.clip(q, lo + 0.05, hi - 0.05)
-
-
 def _run(
     args: argparse.Namespace, robot: VSARobot, controller: Any, q0: Any, events: list[Any], duration: float, sensors: Any = None
 ) -> SimLog:
@@ -275,7 +267,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         raise VsaPinError(f"--out {out}: exists and is not a folder; the demo writes demo.png and demo.html into a folder")
     robot = load_robot(_spec_path(args.arm))
-    q_des = _default_pose(robot)
+    q_des = robot.default_pose()
     out.mkdir(parents=True, exist_ok=True)
     rep = robot.check_conditions()
     print(f"{robot.spec.name or args.arm}: {robot.nq} elastic joints; conditions (7), (8) {'hold' if rep.ok else 'FAIL'}")
@@ -328,7 +320,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         q_des = reference
         q_start = reference.position(0.0)
     else:
-        q_des = q_start = _vector(robot, args.q_des, "q_des", _default_pose(robot))
+        q_des = q_start = _vector(robot, args.q_des, "q_des", robot.default_pose())
     q0 = _vector(robot, args.q0, "q0", q_start)
     duration = args.duration
     if duration is None:  # the trajectory and a second to settle, else 2 s
@@ -337,10 +329,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     sensors = _sensors(args, robot)
     kp = _vector(robot, args.kp, "kp", np.full(robot.nq, 50.0))
     kd = _vector(robot, args.kd, "kd", np.full(robot.nq, 2.0))
-    cls = getattr(C, CONTROLLERS[args.controller])
+    cls = C.BY_NAME[args.controller]
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", C.GainBelowBoundWarning)
-        ctrl = cls(robot, kp=kp, kd=kd, q_des=q_des)
+        ctrl: Any = cls(robot, kp=kp, kd=kd, q_des=q_des)
     for w in caught:
         print(f"warning: {w.message}", file=sys.stderr)
     if args.torque_feedback is not None:

@@ -18,6 +18,7 @@ __all__ = [
     "NativeUnavailable",
     "NonFiniteStateError",
     "PurePythonWarning",
+    "ScenarioError",
     "SimulationError",
     "SpecError",
     "TrajectoryError",
@@ -143,6 +144,10 @@ class UrdfError(VsaPinError):
         self.file = None if file is None else str(file)
         prefix = f"{self.file}: " if self.file else ""
         super().__init__(f"{prefix}urdf '{self.source}': {rule}")
+
+
+class ScenarioError(VsaPinError, ValueError):
+    """A :class:`~vsa_pin.Scenario` or a sweep's parameters break a rule (the message names the field and lists the valid ones)."""
 
 
 class TrajectoryError(VsaPinError, ValueError):

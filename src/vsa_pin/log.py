@@ -15,7 +15,7 @@ from .energy import link_side_shaping, motor_pd_shaping, plant_energy, unique_ro
 from .exceptions import ConvergenceError, VsaPinError
 from .plant import State
 
-__all__ = ["ENERGY_ARRAYS", "LOG_ARRAYS", "LOG_FORMAT", "MEASURED_ARRAYS", "SimLog", "expand_log", "log_energies", "sigma_groups"]
+__all__ = ["ENERGY_ARRAYS", "LOG_ARRAYS", "LOG_FORMAT", "MEASURED_ARRAYS", "PEAK_ARRAYS", "SimLog", "expand_log", "log_energies", "sigma_groups"]
 
 FloatArray = NDArray[np.float64]
 
@@ -25,18 +25,22 @@ ENERGY_ARRAYS = ("H", "V", "V1")
 MEASURED_ARRAYS = ("q_meas", "dq_meas", "theta_meas", "dtheta_meas", "tau_meas")
 """What the controller read (:class:`~vsa_pin.Sensors`); the true signals where the sensors are ideal."""
 
-LOG_FORMAT = 3
+PEAK_ARRAYS = ("deflection_peak",)
+"""Per sample, the largest |θ − q| [rad] of the cycles it stands for (a thinned log keeps the peaks)."""
+
+LOG_FORMAT = 4
 """Version of the saved-log format this vsa_pin writes; it reads every version up to it.
 
 1: the arrays and ``meta`` (no format key); 2: ``meta`` adds ``format``, ``vsa_pin_version``,
 ``backend``, ``spec_text``, ``spec_sha256``, ``seeds`` and ``joint_kinds``; 3: the measured
-signals (older logs read them as the true ones).
+signals (older logs read them as the true ones); 4: ``deflection_peak`` and thinned logs
+(``meta["log_stride"]``, ``meta["cycles"]``).
 """
 
 
 @dataclass(repr=False)
 class SimLog:
-    """What a run did, sampled at every control cycle tᵢ (and at the end).
+    """What a run did, sampled at every control cycle tᵢ, or every k-th in a thinned log (and at the end).
 
     States are sampled at tᵢ: ``t`` [s]; ``q, dq, theta, dtheta``; ``tau`` the spring torque
     ψ(θ − q) [N m]; ``qbar`` q̄(θ) [rad]. Inputs are what was applied over [tᵢ, tᵢ₊₁): ``u``
@@ -46,6 +50,9 @@ class SimLog:
     torque acting then); ``q_des`` [rad], ``sigma`` [rad] and the gain matrices ``kp``,
     ``kd`` in force. Energies ``H`` (39), ``V`` (28) and ``V1`` (11) [J] are computed with
     the motor inertia the controller sees (B_θ under a torque loop).
+
+    ``deflection_peak`` is the largest |θ − q| [rad] over the cycles a sample stands for
+    (``simulate(…, log_rate=…)``); in a log of every cycle, |θ − q| itself.
 
     ``q_meas``, ``dq_meas``, ``theta_meas``, ``dtheta_meas`` and ``tau_meas`` are what the
     controller read at tᵢ through its :class:`~vsa_pin.Sensors` (the true signals where they
@@ -74,6 +81,7 @@ class SimLog:
     V: FloatArray
     V1: FloatArray
     meta: dict[str, Any] = field(default_factory=dict)
+    deflection_peak: FloatArray | None = None
     q_meas: FloatArray | None = None
     dq_meas: FloatArray | None = None
     theta_meas: FloatArray | None = None
@@ -81,6 +89,8 @@ class SimLog:
     tau_meas: FloatArray | None = None
 
     def __post_init__(self) -> None:
+        if self.deflection_peak is None:  # a log of every cycle: each sample is its own peak
+            self.deflection_peak = np.abs(np.asarray(self.theta) - np.asarray(self.q))
         for name in MEASURED_ARRAYS:  # ideal sensors: what was read is the truth
             if getattr(self, name) is None:
                 setattr(self, name, getattr(self, name.removesuffix("_meas")))
@@ -106,7 +116,7 @@ class SimLog:
         path = Path(path)
         if path.suffix != ".npz":
             path = path.with_name(path.name + ".npz")
-        arrays = {name: getattr(self, name) for name in LOG_ARRAYS + ENERGY_ARRAYS + MEASURED_ARRAYS}
+        arrays = {name: getattr(self, name) for name in LOG_ARRAYS + ENERGY_ARRAYS + MEASURED_ARRAYS + PEAK_ARRAYS}
         meta = {**self.meta, "format": self.meta.get("format", LOG_FORMAT)}
         np.savez_compressed(path, meta=np.array(json.dumps(meta)), **arrays)
         return path
@@ -120,7 +130,7 @@ class SimLog:
         try:
             with np.load(path, allow_pickle=False) as data:
                 arrays = {name: data[name] for name in LOG_ARRAYS + ENERGY_ARRAYS}
-                arrays.update({name: data[name] for name in MEASURED_ARRAYS if name in data.files})
+                arrays.update({name: data[name] for name in MEASURED_ARRAYS + PEAK_ARRAYS if name in data.files})
                 meta = json.loads(str(data["meta"]))
         except (OSError, KeyError, ValueError) as e:
             raise VsaPinError(f"{path}: not a vsa_pin log ({e})") from None
@@ -183,7 +193,8 @@ def expand_log(
     tau_ext = np.zeros((len(t), n))
     ends = np.append(t[1:], t[-1])  # the last sample has no interval: the torque acting at it
     for a, b, vec in ext_of:
-        overlap = np.round(np.clip(np.minimum(ends, b) - np.maximum(t, a), 0.0, None) / period, 12)  # share of the period
+        span = np.where(ends > t, ends - t, period)  # each sample's interval (a control period, or more in a thinned log)
+        overlap = np.round(np.clip(np.minimum(ends, b) - np.maximum(t, a), 0.0, None) / span, 12)  # share of the interval
         at_end = (t[-1] >= a - 1e-12) & (t[-1] < b - 1e-12)
         overlap[-1] = float(at_end)
         tau_ext += overlap[:, None] * vec

@@ -110,8 +110,9 @@ def summary(log: Any, tolerance: float = TOLERANCE) -> dict[str, Any]:
             inputs while q_d stood still; None for controllers without an energy function.
         verdict: by these rules, in order: ``"stopped"`` if the run ended early
             (``meta["stopped"]``); ``"diverged"`` if the state is not finite, or the error's
-            range over the second half after the last input is more than twice that of the
-            first half and wider than the band; ``"converged"`` if q settled (in the band over
+            swing (its peak-to-peak about its straight-line trend, so a slow drift toward
+            an offset is not a swing) over the second half after the last input is more
+            than twice that of the first half and wider than twice the band; ``"converged"`` if q settled (in the band over
             the last 10 % of the run) within ``tolerance`` [rad] of q_d; ``"offset"`` if it
             settled farther from q_d; ``"oscillating"`` if it did not settle.
     """
@@ -140,9 +141,12 @@ def summary(log: Any, tolerance: float = TOLERANCE) -> dict[str, Any]:
     limit = log.meta.get("max_deflection")
     peak = math.nan
     if limit is not None:
-        peak = float(np.max(np.abs(np.asarray(log.theta) - q) / np.asarray(limit, dtype=float)))
+        deflection = getattr(log, "deflection_peak", None)  # the peaks between samples of a thinned log
+        if deflection is None:
+            deflection = np.abs(np.asarray(log.theta) - q)
+        peak = float(np.max(np.asarray(deflection) / np.asarray(limit, dtype=float)))
     saturated = log.meta.get("saturated_cycles")
-    saturation = 0.0 if saturated is None else float(saturated) / max(1, n - 1)
+    saturation = 0.0 if saturated is None else float(saturated) / max(1, int(log.meta.get("cycles", n - 1)))
     verdict = _verdict(log, finite, e[start:], band, bool(np.all(np.abs(q[tail] - final) <= band)), steady, tolerance)
     return {
         "steady_state_error": steady,
@@ -156,15 +160,21 @@ def summary(log: Any, tolerance: float = TOLERANCE) -> dict[str, Any]:
     }
 
 
+def _swing(e: FloatArray) -> FloatArray:
+    """Per joint, the peak-to-peak of e about its straight-line trend: how much it swings, not how far it drifts."""
+    x = np.linspace(-1.0, 1.0, len(e))
+    slope = (x @ (e - e.mean(axis=0))) / (x @ x)
+    return np.ptp(e - e.mean(axis=0) - np.outer(x, slope), axis=0)  # type: ignore[no-any-return]
+
+
 def _verdict(log: Any, finite: bool, e: FloatArray, band: FloatArray, settled: bool, steady: float, tolerance: float) -> str:
     if log.meta.get("stopped"):
         return "stopped"
     if not finite:
         return "diverged"
     half = len(e) // 2
-    if half >= 2:
-        first = np.ptp(e[:half], axis=0)
-        second = np.ptp(e[half:], axis=0)
+    if half >= 3:
+        first, second = _swing(e[:half]), _swing(e[half:])
         if np.any((second > 2.0 * first) & (second > 2.0 * band)):
             return "diverged"
     if settled:

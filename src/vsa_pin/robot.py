@@ -411,6 +411,17 @@ class VSARobot:
         lo, hi = self.sampling_range()
         return lo + (hi - lo) * rng.random((n, self.nq))
 
+    def default_pose(self) -> FloatArray:
+        """A pose away from the limits [rad]: 0 clipped 0.05 inside each range; the Panda's 'ready' pose on a Panda.
+
+        The target of ``vsa-pin simulate`` and of a :class:`~vsa_pin.Scenario` that gives none.
+        """
+        lo, hi = self.sampling_range()
+        q = np.clip(0.0, lo, hi)
+        if self.joint_names[:7] == tuple(f"panda_joint{i}" for i in range(1, 8)):
+            q = np.concatenate([[0.0, 0.3, 0.0, -1.5, 0.0, 1.8, 0.8], q[7:]])
+        return np.clip(q, lo + 0.05, hi - 0.05)
+
     def sampling_range(self) -> tuple[FloatArray, FloatArray]:
         """Joint limits [rad or m], with ±π in place of an unlimited (continuous) joint's ±inf."""
         lo = np.where(np.isfinite(self.lower_limit), self.lower_limit, -math.pi)

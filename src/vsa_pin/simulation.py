@@ -60,6 +60,7 @@ def simulate(
     viewer: Any = None,
     realtime: bool = False,
     sensors: Sensors | None = None,
+    log_rate: float | None = None,
 ) -> SimLog:
     """Run ``controller`` on ``plant`` for ``duration`` [s] from the plant's current state.
 
@@ -79,6 +80,10 @@ def simulate(
         sensors: What the controller reads (:class:`~vsa_pin.Sensors`); default ideal: the
             true state, and a run bit-for-bit as without. The compiled loop of (66) reads
             them in the kernel.
+        log_rate: Rate [Hz] of the log's samples (None: every control cycle). The log keeps
+            every k-th cycle, k = round(control_rate / log_rate) ≥ 1, and the last;
+            ``deflection_peak`` keeps the largest |θ − q| of the cycles each sample stands
+            for, and ``tau_ext`` the mean push over its interval.
 
     A plant made with ``on_deflection="raise"`` ends the run where a spring passes its
     ``max_deflection`` (a real joint would be switched off there): the log stops at that
@@ -91,6 +96,9 @@ def simulate(
     """
     if not (control_rate > 0 and math.isfinite(control_rate)):
         raise VsaPinError(f"control_rate must be a positive number of Hz (got {control_rate!r})")
+    if log_rate is not None and not (isinstance(log_rate, (int, float)) and math.isfinite(log_rate) and log_rate > 0):
+        raise VsaPinError(f"log_rate must be a positive number of Hz or None (got {log_rate!r})")
+    stride = 1 if log_rate is None else max(1, int(round(control_rate / log_rate)))
     if not (duration >= 0 and math.isfinite(duration)):
         raise VsaPinError(f"duration must be a non-negative number of seconds (got {duration!r})")
     robot = plant.robot
@@ -215,8 +223,20 @@ def simulate(
     log_t, log_x, log_u, log_tau_m, qbar_rows, qdes_rows = (
         a[:samples] for a in (log_t, log_x, log_u, log_tau_m, qbar_rows, qdes_rows)
     )
+    saturated = int(np.sum(np.any(np.abs(log_tau_m[:-1]) >= limit * (1 - 1e-12), axis=1))) if limited else 0
+    keep = _log_rows(samples, stride)
+    phi = np.abs(log_x[:, 2 * n : 3 * n] - log_x[:, :n])
+    peak = np.maximum.reduceat(phi, keep, axis=0) if len(keep) else phi[:0]
+    measured_rows = reading.rows[:samples] if reading is not None else None
+    if stride > 1:
+        log_t, log_x, log_u, log_tau_m, qbar_rows, qdes_rows = (
+            a[keep] for a in (log_t, log_x, log_u, log_tau_m, qbar_rows, qdes_rows)
+        )
+        if measured_rows is not None:
+            measured_rows = measured_rows[keep]
+        settings = _thin_settings(settings, keep)
     log = expand_log(robot, log_x, log_t, settings, ext_of, period)
-    log.update(u=log_u, tau_m=log_tau_m, qbar=qbar_rows, q_des=qdes_rows)
+    log.update(u=log_u, tau_m=log_tau_m, qbar=qbar_rows, q_des=qdes_rows, deflection_peak=peak)
     log_kp, log_kd = log.pop("kp"), log.pop("kd")
     b_true = feedback.motor_inertia_scaled if feedback is not None else np.asarray(robot.motor_inertia)
     H, V, V1 = log_energies(robot, log_t, log, log_kp, b_true)
@@ -241,7 +261,9 @@ def simulate(
         "plant_events": [str(e) for e in plant.events],
         "stopped": stopped,
         "max_deflection": list(map(float, robot.max_deflection)),
-        "saturated_cycles": int(np.sum(np.any(np.abs(log_tau_m[:-1]) >= limit * (1 - 1e-12), axis=1))) if limited else 0,
+        "saturated_cycles": saturated,
+        "cycles": samples - 1,
+        "log_stride": stride,
         "plant_model": _model_record(robot),
         "controller_model": _model_record(model),
         "energy": _energy_function(inner, [k for *_, k, _ in settings]),
@@ -252,13 +274,35 @@ def simulate(
         "spec_sha256": robot.spec.sha256,
         "seeds": {},
     }
-    if reading is not None:
+    if measured_rows is not None:
         meta["sensors"] = repr(sensors)
         meta["seeds"] = {"sensors": None if sensors is None else sensors.seed}
-        rows = reading.rows[:samples]
+        rows = measured_rows
         reads = {f"{name}_meas": rows[:, k] for k, name in enumerate(("q", "dq", "theta", "dtheta", "tau"))}
         return SimLog(t=log_t, **log, kp=log_kp, kd=log_kd, H=H, V=V, V1=V1, meta=meta, **reads)
     return SimLog(t=log_t, **log, kp=log_kp, kd=log_kd, H=H, V=V, V1=V1, meta=meta)
+
+
+def _log_rows(samples: int, stride: int) -> NDArray[np.intp]:
+    """The cycles a log keeps: every ``stride``-th, and the last."""
+    keep = np.arange(0, samples, stride)
+    if samples and keep[-1] != samples - 1:
+        keep = np.append(keep, samples - 1)
+    return keep
+
+
+def _thin_settings(settings: list[tuple[Any, ...]], keep: NDArray[np.intp]) -> list[tuple[Any, ...]]:
+    """The settings by the thinned log's rows: each sample shows the setting in force at its cycle."""
+    out: list[tuple[Any, ...]] = []
+    for row, *values in settings:
+        j = int(np.searchsorted(keep, row, side="left"))  # the first kept sample at or after the change
+        if j >= len(keep):
+            continue
+        if out and out[-1][0] == j:
+            out[-1] = (j, *values)
+        else:
+            out.append((j, *values))
+    return out
 
 
 FUSED_RUN = 1000

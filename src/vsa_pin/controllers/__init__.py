@@ -6,7 +6,15 @@ from .link_side import LinkSideController
 from .motor_pd import GainBelowBoundWarning, MotorPDController
 from .torque_feedback import TorqueFeedback
 
+BY_NAME: dict[str, type[Controller]] = {
+    "link-pd": LinkPDController,
+    "link-side": LinkSideController,
+    "motor-pd": MotorPDController,
+}
+"""The controllers by their command-line and :class:`~vsa_pin.Scenario` names."""
+
 __all__ = [
+    "BY_NAME",
     "Controller",
     "Gain",
     "GainBelowBoundWarning",

@@ -164,7 +164,7 @@ def _swing(e: FloatArray) -> FloatArray:
     """Per joint, the peak-to-peak of e about its straight-line trend: how much it swings, not how far it drifts."""
     x = np.linspace(-1.0, 1.0, len(e))
     slope = (x @ (e - e.mean(axis=0))) / (x @ x)
-    return np.ptp(e - e.mean(axis=0) - np.outer(x, slope), axis=0)  # type: ignore[no-any-return]
+    return np.ptp(e - e.mean(axis=0) - np.outer(x, slope), axis=0)
 
 
 def _verdict(log: Any, finite: bool, e: FloatArray, band: FloatArray, settled: bool, steady: float, tolerance: float) -> str:

@@ -171,7 +171,7 @@ def test_interrupt_keeps_the_partial_log():
                 raise KeyboardInterrupt
             return super().compute(state)
 
-    log = vsa_pin.simulate(plant, Interrupting(robot, 3000.0, 30.0, Q), 1.0, 1000.0, progress=False)
+    log = vsa_pin.simulate(plant, Interrupting(robot, 3000.0, 30.0, Q), 1.0, 1000.0, progress=False, log_rate=None)
     assert log.meta["stopped"] == "interrupted" and len(log.t) == 50
     assert np.isfinite(log.H).all() and log.t[-1] == pytest.approx(0.049)
 

@@ -22,7 +22,7 @@ def _run(sensors=None, controller=None, duration=0.1, push=True):  # type: ignor
     plant.reset(Q)
     ctrl = controller(robot) if controller else C.LinkSideController(robot, 20.0, 2.0, Q)
     events = [vsa_pin.Impulse(0.01, 0.03, [3.0, -2.0])] if push else []
-    return vsa_pin.simulate(plant, ctrl, duration, events=events, sensors=sensors, progress=False)
+    return vsa_pin.simulate(plant, ctrl, duration, events=events, sensors=sensors, progress=False, log_rate=None)  # every cycle
 
 
 def test_ideal_sensors_change_nothing():

@@ -38,7 +38,7 @@ def test_impulse_gain_and_target_events():
     plant = vsa_pin.Plant(r, 1e-3)
     plant.reset([0.3])
     events = [Impulse(0.1005, 0.2, 2.0, "hinge"), GainChange(0.3, kp=9.0), TargetChange(0.4, [0.7])]
-    log = vsa_pin.simulate(plant, C.LinkSideController(r, 3.0, 0.2, [0.3]), 0.5, 1000.0, events, progress=False)
+    log = vsa_pin.simulate(plant, C.LinkSideController(r, 3.0, 0.2, [0.3]), 0.5, 1000.0, events, progress=False, log_rate=None)
     on = log.tau_ext[:, 0] != 0
     assert log.t[on][0] == pytest.approx(0.100) and log.t[on][-1] == pytest.approx(0.199)
     assert log.tau_ext[on, 0][0] == pytest.approx(1.0)  # [0.100, 0.101): pushed over its second half
@@ -46,7 +46,7 @@ def test_impulse_gain_and_target_events():
     assert np.sum(log.tau_ext[:-1, 0]) * 1e-3 == pytest.approx(2.0 * (0.2 - 0.1005))  # the impulse ∫τ dt is kept
     assert log.kp[log.t < 0.3 - 1e-9, 0, 0].max() == 3.0 and log.kp[log.t >= 0.3 - 1e-9, 0, 0].min() == 9.0
     assert log.q_des[log.t >= 0.4 - 1e-9, 0].min() == 0.7
-    quiet = vsa_pin.simulate(vsa_pin.Plant(r, 1e-3), C.LinkSideController(r, 3.0, 0.2, [0.3]), 0.2, 1000.0, progress=False)
+    quiet = vsa_pin.simulate(vsa_pin.Plant(r, 1e-3), C.LinkSideController(r, 3.0, 0.2, [0.3]), 0.2, 1000.0, progress=False, log_rate=None)
     assert abs(log.q[200, 0] - quiet.q[200, 0]) > 1e-3  # the push moved the link
 
 
@@ -56,7 +56,7 @@ def test_push_shorter_than_a_period_is_logged():
     plant = vsa_pin.Plant(r, 1e-3)
     plant.reset([0.3])
     log = vsa_pin.simulate(plant, C.LinkSideController(r, 3.0, 0.2, [0.3]), 0.01, 1000.0,
-                           [Impulse(0.0052, 0.0057, 4.0, "hinge")], progress=False)
+                           [Impulse(0.0052, 0.0057, 4.0, "hinge")], progress=False, log_rate=None)
     assert np.flatnonzero(log.tau_ext[:, 0]).tolist() == [5]
     assert log.tau_ext[5, 0] == pytest.approx(4.0 * 0.5)
     assert any("Impulse(t0=0.0052" in e for e in log.meta["events"])

@@ -15,7 +15,7 @@ from .energy import link_side_shaping, motor_pd_shaping, plant_energy, unique_ro
 from .exceptions import ConvergenceError, VsaPinError
 from .plant import State
 
-__all__ = ["ENERGY_ARRAYS", "LOG_ARRAYS", "LOG_FORMAT", "MEASURED_ARRAYS", "PEAK_ARRAYS", "SimLog", "expand_log", "log_energies", "sigma_groups"]
+__all__ = ["ENERGY_ARRAYS", "LOG_ARRAYS", "LOG_FORMAT", "MEASURED_ARRAYS", "PEAK_ARRAYS", "PIECEWISE_ARRAYS", "Piecewise", "SimLog", "expand_log", "log_energies", "sigma_groups"]
 
 FloatArray = NDArray[np.float64]
 
@@ -33,9 +33,79 @@ LOG_FORMAT = 4
 
 1: the arrays and ``meta`` (no format key); 2: ``meta`` adds ``format``, ``vsa_pin_version``,
 ``backend``, ``spec_text``, ``spec_sha256``, ``seeds`` and ``joint_kinds``; 3: the measured
-signals (older logs read them as the true ones); 4: ``deflection_peak`` and thinned logs
-(``meta["log_stride"]``, ``meta["cycles"]``).
+signals (older logs read them as the true ones); 4: ``deflection_peak``, thinned logs
+(``meta["log_stride"]``, ``meta["cycles"]``), and σ, K_P, K_D stored once per change.
 """
+
+
+class Piecewise:
+    """A per-sample array stored once per change: the rows where a value starts, and the values.
+
+    It reads like the full (samples, …) array (``log.kp[i]``, slices, ``np.asarray(log.kp)``,
+    iteration) but keeps only the changes: gains and σ change at events, not per sample.
+    """
+
+    def __init__(self, starts: Any, values: Any, length: int) -> None:
+        self.starts = np.asarray(starts, dtype=np.int64).reshape(-1)
+        self.values = np.asarray(values)
+        self.length = int(length)
+        if len(self.starts) != len(self.values) or (len(self.starts) and self.starts[0] != 0) or np.any(np.diff(self.starts) <= 0):
+            raise VsaPinError("a piecewise log array needs increasing starts from row 0, one per value")
+
+    @classmethod
+    def of(cls, rows: Any) -> Piecewise:
+        """The changes of a full per-sample array."""
+        rows = np.asarray(rows)
+        if len(rows) == 0:
+            return cls(np.zeros(0, dtype=np.int64), rows, 0)
+        flat = rows.reshape(len(rows), -1)
+        starts = np.concatenate([[0], np.flatnonzero(np.any(flat[1:] != flat[:-1], axis=1)) + 1])
+        return cls(starts, rows[starts], len(rows))
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return (self.length, *self.values.shape[1:])
+
+    @property
+    def ndim(self) -> int:
+        return self.values.ndim
+
+    @property
+    def dtype(self) -> Any:
+        return self.values.dtype
+
+    def __len__(self) -> int:
+        return self.length
+
+    def _which(self, rows: Any) -> Any:
+        return np.searchsorted(self.starts, rows, side="right") - 1
+
+    def __getitem__(self, key: Any) -> Any:
+        if isinstance(key, tuple):
+            return self[key[0]][(slice(None), *key[1:]) if not np.isscalar(key[0]) else key[1:]]
+        if isinstance(key, (int, np.integer)):
+            i = int(key) + (self.length if key < 0 else 0)
+            if not 0 <= i < self.length:
+                raise IndexError(f"row {key} of {self.length}")
+            return self.values[self._which(i)]
+        return self.values[self._which(np.arange(self.length)[key])]
+
+    def __iter__(self) -> Iterator[Any]:
+        for k, start in enumerate(self.starts):
+            end = self.starts[k + 1] if k + 1 < len(self.starts) else self.length
+            for _ in range(int(end - start)):
+                yield self.values[k]
+
+    def __array__(self, dtype: Any = None, copy: Any = None) -> FloatArray:
+        out = np.repeat(self.values, np.diff(np.append(self.starts, self.length)), axis=0)
+        return out if dtype is None else out.astype(dtype)
+
+    def __repr__(self) -> str:
+        return f"Piecewise({len(self.starts)} values over {self.length} samples, shape {self.shape})"
+
+
+PIECEWISE_ARRAYS = ("sigma", "kp", "kd")
+"""The log arrays stored once per change (:class:`Piecewise`)."""
 
 
 @dataclass(repr=False)
@@ -74,9 +144,9 @@ class SimLog:
     tau_ext: FloatArray
     qbar: FloatArray
     q_des: FloatArray
-    sigma: FloatArray
-    kp: FloatArray
-    kd: FloatArray
+    sigma: Any
+    kp: Any
+    kd: Any
     H: FloatArray
     V: FloatArray
     V1: FloatArray
@@ -89,6 +159,9 @@ class SimLog:
     tau_meas: FloatArray | None = None
 
     def __post_init__(self) -> None:
+        for name in PIECEWISE_ARRAYS:  # full per-sample arrays (older logs, hand-built ones) are kept by change
+            if not isinstance(getattr(self, name), Piecewise):
+                setattr(self, name, Piecewise.of(getattr(self, name)))
         if self.deflection_peak is None:  # a log of every cycle: each sample is its own peak
             self.deflection_peak = np.abs(np.asarray(self.theta) - np.asarray(self.q))
         for name in MEASURED_ARRAYS:  # ideal sensors: what was read is the truth
@@ -116,7 +189,10 @@ class SimLog:
         path = Path(path)
         if path.suffix != ".npz":
             path = path.with_name(path.name + ".npz")
-        arrays = {name: getattr(self, name) for name in LOG_ARRAYS + ENERGY_ARRAYS + MEASURED_ARRAYS + PEAK_ARRAYS}
+        arrays = {name: getattr(self, name) for name in LOG_ARRAYS + ENERGY_ARRAYS + MEASURED_ARRAYS + PEAK_ARRAYS if name not in PIECEWISE_ARRAYS}
+        for name in PIECEWISE_ARRAYS:
+            pw = getattr(self, name)
+            arrays[f"{name}_starts"], arrays[f"{name}_values"] = pw.starts, pw.values
         meta = {**self.meta, "format": self.meta.get("format", LOG_FORMAT)}
         np.savez_compressed(path, meta=np.array(json.dumps(meta)), **arrays)
         return path
@@ -129,7 +205,12 @@ class SimLog:
             path = path.with_name(path.name + ".npz")
         try:
             with np.load(path, allow_pickle=False) as data:
-                arrays = {name: data[name] for name in LOG_ARRAYS + ENERGY_ARRAYS}
+                arrays: dict[str, Any] = {name: data[name] for name in LOG_ARRAYS + ENERGY_ARRAYS if name not in PIECEWISE_ARRAYS}
+                for name in PIECEWISE_ARRAYS:  # format 4: by change; before: per sample
+                    if f"{name}_starts" in data.files:
+                        arrays[name] = Piecewise(data[f"{name}_starts"], data[f"{name}_values"], len(data["t"]))
+                    else:
+                        arrays[name] = data[name]
                 arrays.update({name: data[name] for name in MEASURED_ARRAYS + PEAK_ARRAYS if name in data.files})
                 meta = json.loads(str(data["meta"]))
         except (OSError, KeyError, ValueError) as e:
@@ -185,11 +266,10 @@ def expand_log(
     and average each impulse over the control periods [tᵢ, tᵢ + period) it overlaps."""
     n = robot.nq
     out = {"q": x[:, :n], "dq": x[:, n : 2 * n], "theta": x[:, 2 * n : 3 * n], "dtheta": x[:, 3 * n :]}
-    starts = [s[0] for s in settings if s[0] < len(t)] + [len(t)]
-    settings = settings[: len(starts) - 1]
-    counts = np.diff(starts)
+    starts = [s[0] for s in settings if s[0] < len(t)]
+    settings = settings[: len(starts)]
     for j, name in enumerate(("sigma", "kp", "kd"), start=1):
-        out[name] = np.repeat(np.stack([s[j] for s in settings]), counts, axis=0)
+        out[name] = Piecewise(starts, np.stack([s[j] for s in settings]), len(t))  # type: ignore[assignment]
     tau_ext = np.zeros((len(t), n))
     ends = np.append(t[1:], t[-1])  # the last sample has no interval: the torque acting at it
     for a, b, vec in ext_of:
@@ -208,7 +288,7 @@ def expand_log(
 
 def sigma_groups(robot: Any, sigma_rows: FloatArray) -> Iterator[NDArray[np.intp]]:
     """The rows logged at each σ (it changes only at events), with the robot at that σ meanwhile."""
-    values, which = unique_rows(sigma_rows)
+    values, which = unique_rows(np.asarray(sigma_rows))
     for k, sigma in enumerate(values):
         with robot.at_sigma(sigma):
             yield np.flatnonzero(which == k)

@@ -105,7 +105,7 @@ class SensorModel:
     cycle and in the compiled loop.
     """
 
-    def __init__(self, sensors: Sensors, robot: Any, period: float, samples: int) -> None:
+    def __init__(self, sensors: Sensors, robot: Any, period: float, rows: int) -> None:
         self.sensors = sensors
         self.period = float(period)
         self.rng = np.random.default_rng(sensors.seed)
@@ -120,8 +120,9 @@ class SensorModel:
         self.bias = np.stack([per_joint(sensors.bias, s, 0.0) for s in SIGNALS])
         self.noisy = bool(np.any(self.noise))
         self.alpha = math.exp(-2.0 * math.pi * (1.0 / (20.0 * self.period)) * self.period)
-        self.tau = np.zeros((samples, n))  # the true τ of each row
-        self.rows = np.zeros((samples, 5, n))  # what was read: q, q̇, θ, θ̇, τ
+        self.tau = np.zeros((rows, n))  # the true τ of each buffer row (the run's Recorder moves them)
+        self.rows = np.zeros((rows, 5, n))  # what was read: q, q̇, θ, θ̇, τ
+        self.base = 0  # the cycle of buffer row 0
         self._normals = np.empty((0, 5, n))
         self._first = 0  # the cycle of _normals[0]
 
@@ -139,9 +140,9 @@ class SensorModel:
         lo = i - self._first
         return self._normals[lo : lo + count]
 
-    def kernel_setting(self, i: int, count: int) -> tuple[Any, ...]:
-        """The compiled loop's sensor argument for cycles i … i + count − 1 (kernel.cpp, ``Reading``)."""
-        nrm = self.normals(i, count)
+    def kernel_setting(self, row: int, count: int) -> tuple[Any, ...]:
+        """The compiled loop's sensor argument for buffer rows row … row + count − 1 (kernel.cpp, ``Reading``)."""
+        nrm = self.normals(self.base + row, count)
         return (
             self.noise, self.step, self.bias, int(self.sensors.delay), self.sensors.velocity == "difference", self.alpha,
             None if nrm is None else np.ascontiguousarray(nrm), self.tau, self.rows,
@@ -156,17 +157,17 @@ class SensorModel:
             out = np.where(step > 0, np.round(out / np.where(step > 0, step, 1.0)) * step, out)
         return out
 
-    def measure(self, i: int, t: float, x_log: FloatArray, tau: FloatArray) -> tuple[State, FloatArray]:
-        """The state and the joint torque τ [N m] read at cycle i (time t [s]); ``x_log`` holds the true
-        x = (q, q̇, θ, θ̇) of rows 0 … i and ``tau`` the true τ of row i."""
+    def measure(self, i: int, r: int, t: float, x_log: FloatArray, tau: FloatArray) -> tuple[State, FloatArray]:
+        """The state and the joint torque τ [N m] read at cycle i (buffer row r, time t [s]); ``x_log``
+        holds the true x = (q, q̇, θ, θ̇) of the rows up to r and ``tau`` the true τ now."""
         n = self.n
-        self.tau[i] = tau
-        src = max(i - self.sensors.delay, 0)  # d cycles ago, or the first sample while the delay fills
+        self.tau[r] = tau
+        src = max(r - self.sensors.delay, 0)  # d cycles ago, or the first sample while the delay fills
         x = x_log[src]
         truth = (x[:n], x[n : 2 * n], x[2 * n : 3 * n], x[3 * n :], self.tau[src])
         got = self.normals(i, 1)
         nrm = None if got is None else got[0]
-        row = self.rows[i]
+        row = self.rows[r]
         for k in (0, 2, 4):
             row[k] = self._read(k, truth[k], nrm)
         if self.sensors.velocity == "difference":
@@ -174,7 +175,7 @@ class SensorModel:
                 if i == 0:
                     row[pos + 1] = 0.0
                 else:
-                    prev = self.rows[i - 1]
+                    prev = self.rows[r - 1]
                     row[pos + 1] = self.alpha * prev[pos + 1] + (1.0 - self.alpha) * ((row[pos] - prev[pos]) / self.period)
         else:
             for k in (1, 3):

@@ -39,13 +39,20 @@ from .events import (
 from .exceptions import DeflectionLimitError, VsaPinError
 from .log import LOG_FORMAT, SimLog, expand_log, log_energies
 from .plant import Plant
+from .recorder import Recorder
 from .sensors import SensorModel, Sensors
 from .trajectory import Trajectory
 from .version import __version__
 
-__all__ = ["GainChange", "Impulse", "SigmaChange", "SimLog", "TargetChange", "simulate"]
+__all__ = ["DEFAULT_LOG_RATE", "GainChange", "Impulse", "SigmaChange", "SimLog", "TargetChange", "simulate"]
 
 FloatArray = NDArray[np.float64]
+
+
+DEFAULT_LOG_RATE = 500.0
+"""The log's default rate [Hz]: every 7th cycle at 3.33 kHz (476 Hz), ample for arm dynamics,
+and a 60 s run of a 7-joint arm keeps about 20 MB (every cycle: 43 MB, and 140 MB when the gains
+were logged per sample)."""
 
 
 def simulate(
@@ -60,7 +67,7 @@ def simulate(
     viewer: Any = None,
     realtime: bool = False,
     sensors: Sensors | None = None,
-    log_rate: float | None = None,
+    log_rate: float | None = DEFAULT_LOG_RATE,
 ) -> SimLog:
     """Run ``controller`` on ``plant`` for ``duration`` [s] from the plant's current state.
 
@@ -80,7 +87,8 @@ def simulate(
         sensors: What the controller reads (:class:`~vsa_pin.Sensors`); default ideal: the
             true state, and a run bit-for-bit as without. The compiled loop of (66) reads
             them in the kernel.
-        log_rate: Rate [Hz] of the log's samples (None: every control cycle). The log keeps
+        log_rate: Rate [Hz] of the log's samples (default :data:`DEFAULT_LOG_RATE`; None or
+            the control rate: every control cycle). The log keeps
             every k-th cycle, k = round(control_rate / log_rate) ≥ 1, and the last;
             ``deflection_peak`` keeps the largest |θ − q| of the cycles each sample stands
             for, and ``tau_ext`` the mean push over its interval.
@@ -122,13 +130,11 @@ def simulate(
 
     samples = cycles + 1
     log_t: FloatArray = t0 + period * np.arange(samples, dtype=float)
-    log_x = np.empty((samples, 4 * n))
-    log_u = np.empty((samples, n))
     limit = np.asarray(robot.max_motor_torque)
     limited = bool(np.isfinite(limit).any())  # the drives saturate: the applied torque is logged apart from u
-    log_tau_m = np.empty((samples, n)) if feedback is not None or limited else log_u
-    qbar_rows = np.full((samples, n), np.nan)
-    qdes_rows = np.empty((samples, n))  # the target of each cycle (a reference moves it every cycle)
+    history = 1 if sensors is None or sensors.ideal else sensors.delay + 1  # rows the sensors read back
+    rec = Recorder(samples, n, stride, feedback is not None or limited, history, limit if limited else None)
+    log_x, log_u, log_tau_m, qbar_rows, qdes_rows = rec.x, rec.u, rec.tau_m, rec.qbar, rec.q_des  # this chunk's rows
     settings: list[tuple[int, FloatArray, FloatArray, FloatArray]] = []  # (row, σ, K_P, K_D): change only at events
     ext_of = [(t0 + ev.t0, t0 + ev.t1, ev.vector(robot)) for ev in impulses]
     cuts = sorted({t for a, b, _ in ext_of for t in (a, b)})
@@ -137,7 +143,8 @@ def simulate(
     qbar_last: QbarResult | None = None
     stopped = None
     next_event = 0
-    reading = None if sensors is None or sensors.ideal else SensorModel(sensors, robot, period, samples)
+    reading = None if sensors is None or sensors.ideal else SensorModel(sensors, robot, period, rec.capacity)
+    rec.reading = reading
     fused = _fused_runs(plant, inner, period, viewer, realtime, log_t, cycles, timed, cuts)
     ratio = feedback.ratio if feedback is not None else None
     wall0 = time.perf_counter()
@@ -153,18 +160,20 @@ def simulate(
                 changed = True
             if changed:
                 settings.append((i, robot.sigma.copy(), inner.kp.matrix.copy(), inner.kd.matrix.copy()))
-            run = fused(i) if fused is not None and not redo else 0
+            rec.make_room(i)
+            r = i - rec.base  # this cycle's row in the chunk
+            run = min(fused(i), rec.capacity - r) if fused is not None and not redo else 0
             redo = False
             if run:  # the fused loop, up to the next event, impulse edge or bar update
                 solver, setting = inner.loop_setting()  # type: ignore[attr-defined]  # _fused_runs checked it has one
                 if inner.reference is not None:  # q_d(t) of each cycle of the stretch, one row each
                     setting = {**setting, "q_des": _reference_rows(inner, log_t[i : i + run] - t0)}
-                    qdes_rows[i : i + run] = setting["q_des"]
+                    qdes_rows[r : r + run] = setting["q_des"]
                 else:
-                    qdes_rows[i : i + run] = inner.q_des
+                    qdes_rows[r : r + run] = inner.q_des
                 tau_ext = external_torque(ext_of, t)
                 done, status = robot.engine.run_link_side(
-                    plant, solver, setting, run, tau_ext, ratio, (log_x, log_u, log_tau_m, qbar_rows), i, reading
+                    plant, solver, setting, run, tau_ext, ratio, (log_x, log_u, log_tau_m, qbar_rows), r, reading
                 )
                 inner.track(log_t[i + done - 1] - t0)  # the controller aims where its last cycle did
                 stepped_last = status not in (LoopStatus.NON_FINITE, LoopStatus.DEFLECTION_LIMIT)
@@ -176,29 +185,29 @@ def simulate(
                     redo = status == LoopStatus.QBAR_FAILED
                     continue
                 i += done - 1  # its step is redone below, where the plant reports what happened
-                tau_m, t = log_tau_m[i], log_t[i]
+                tau_m, t = log_tau_m[i - rec.base], log_t[i]
             else:
                 inner.track(t - t0)
-                qdes_rows[i] = inner.q_des
+                qdes_rows[r] = inner.q_des
                 s = plant.state
-                log_x[i] = plant.x
+                log_x[r] = plant.x
                 tau_read = plant.spring_torque() if feedback is not None or reading is not None else None  # the true spring
                 if reading is not None and tau_read is not None:
-                    s, tau_read = reading.measure(i, t, log_x, tau_read)
+                    s, tau_read = reading.measure(i, r, t, log_x, tau_read)
                 if feedback is not None:
-                    log_u[i], tau_m = feedback.command(s, tau_read)
+                    log_u[r], tau_m = feedback.command(s, tau_read)
                 else:
-                    log_u[i] = tau_m = inner.compute(s)
+                    log_u[r] = tau_m = inner.compute(s)
                 if limited:
                     tau_m = np.clip(tau_m, -limit, limit)
                 if log_tau_m is not log_u:
-                    log_tau_m[i] = tau_m
+                    log_tau_m[r] = tau_m
                 qb = inner.qbar
                 if qb is None and log_qbar:
                     qbar_last = solve_qbar(robot, s.theta, q0=qbar_last, raise_on_failure=False)
                     qb = qbar_last.q
                 if qb is not None:
-                    qbar_rows[i] = qb
+                    qbar_rows[r] = qb
                 if i == cycles:
                     break
             try:
@@ -220,21 +229,11 @@ def simulate(
         if bar is not None:
             bar.close()
     wall = time.perf_counter() - wall0
-    log_t, log_x, log_u, log_tau_m, qbar_rows, qdes_rows = (
-        a[:samples] for a in (log_t, log_x, log_u, log_tau_m, qbar_rows, qdes_rows)
-    )
-    saturated = int(np.sum(np.any(np.abs(log_tau_m[:-1]) >= limit * (1 - 1e-12), axis=1))) if limited else 0
-    keep = _log_rows(samples, stride)
-    phi = np.abs(log_x[:, 2 * n : 3 * n] - log_x[:, :n])
-    peak = np.maximum.reduceat(phi, keep, axis=0) if len(keep) else phi[:0]
-    measured_rows = reading.rows[:samples] if reading is not None else None
+    kept, (log_x, log_u, log_tau_m, qbar_rows, qdes_rows, peak, measured_rows) = rec.finish(samples)
+    log_t = log_t[kept]
+    saturated = rec.saturated
     if stride > 1:
-        log_t, log_x, log_u, log_tau_m, qbar_rows, qdes_rows = (
-            a[keep] for a in (log_t, log_x, log_u, log_tau_m, qbar_rows, qdes_rows)
-        )
-        if measured_rows is not None:
-            measured_rows = measured_rows[keep]
-        settings = _thin_settings(settings, keep)
+        settings = _thin_settings(settings, kept)
     log = expand_log(robot, log_x, log_t, settings, ext_of, period)
     log.update(u=log_u, tau_m=log_tau_m, qbar=qbar_rows, q_des=qdes_rows, deflection_peak=peak)
     log_kp, log_kd = log.pop("kp"), log.pop("kd")
@@ -242,7 +241,7 @@ def simulate(
     H, V, V1 = log_energies(robot, log_t, log, log_kp, b_true)
     if model is not robot:  # H on the true plant; V and V₁ on the controller's model (its σ, its B)
         b_model = feedback.motor_inertia_scaled if feedback is not None else np.asarray(model.motor_inertia)
-        shifted = {**log, "sigma": log["sigma"] - robot.sigma_offset + model.sigma_offset}
+        shifted = {**log, "sigma": np.asarray(log["sigma"]) - robot.sigma_offset + model.sigma_offset}
         _, V, V1 = log_energies(model, log_t, shifted, log_kp, b_model)
     meta: dict[str, Any] = {
         "joint_names": list(robot.joint_names),
@@ -281,14 +280,6 @@ def simulate(
         reads = {f"{name}_meas": rows[:, k] for k, name in enumerate(("q", "dq", "theta", "dtheta", "tau"))}
         return SimLog(t=log_t, **log, kp=log_kp, kd=log_kd, H=H, V=V, V1=V1, meta=meta, **reads)
     return SimLog(t=log_t, **log, kp=log_kp, kd=log_kd, H=H, V=V, V1=V1, meta=meta)
-
-
-def _log_rows(samples: int, stride: int) -> NDArray[np.intp]:
-    """The cycles a log keeps: every ``stride``-th, and the last."""
-    keep = np.arange(0, samples, stride)
-    if samples and keep[-1] != samples - 1:
-        keep = np.append(keep, samples - 1)
-    return keep
 
 
 def _thin_settings(settings: list[tuple[Any, ...]], keep: NDArray[np.intp]) -> list[tuple[Any, ...]]:

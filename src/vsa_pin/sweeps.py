@@ -349,7 +349,7 @@ def read_table(path: str | Path) -> Any:
     if path.suffix.lower() == ".csv":
         df = pd.read_csv(path)
         if "error" in df:
-            df["error"] = df["error"].fillna("").astype(str)
+            df["error"] = df["error"].astype(object).where(df["error"].notna(), "").astype(str)
         return df
     return pd.read_parquet(path)
 

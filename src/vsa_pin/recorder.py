@@ -1,0 +1,124 @@
+"""What a run keeps while it runs: every cycle in a short buffer, thinned into the log as the buffer fills.
+
+``simulate`` writes each control cycle's row (state, command, applied torque, q̄, target, and
+what the sensors read) into buffers of :data:`CHUNK` cycles. When they fill, the
+:class:`Recorder` moves every ``stride``-th row into the log, keeps for each log sample the
+largest spring deflection |θ − q| of the cycles it stands for (``deflection_peak``), counts
+the cycles with a saturated drive, and keeps the last few rows (what a delayed sensor reads
+back). Memory is the log's plus a fixed buffer, whatever the run's length.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["CHUNK", "Recorder", "log_rows"]
+
+FloatArray = NDArray[np.float64]
+
+CHUNK = 4096
+"""Cycles the buffers hold between two moves into the log."""
+
+
+def log_rows(samples: int, stride: int) -> NDArray[np.intp]:
+    """The cycles a log of ``samples`` cycles keeps: every ``stride``-th, and the last."""
+    keep = np.arange(0, samples, stride)
+    if samples and keep[-1] != samples - 1:
+        keep = np.append(keep, samples - 1)
+    return keep
+
+
+class Recorder:
+    """A run's rows (module doc). Buffer row r holds cycle ``base + r``.
+
+    Args:
+        samples: Cycles the run will log at most (its control cycles + 1).
+        n: Joints.
+        stride: The log keeps every ``stride``-th cycle, and the last.
+        own_tau_m: Whether the applied torque differs from u (a torque loop, drive limits).
+        history: Rows to keep behind the newest when the buffers move (≥ 1; delay + 1 for sensors).
+        limit: The drives' torque limits [N m] (counted as saturated at them), or None.
+    """
+
+    def __init__(self, samples: int, n: int, stride: int, own_tau_m: bool, history: int, limit: FloatArray | None) -> None:
+        self.n, self.stride, self.history, self.limit = n, stride, max(1, history), limit
+        self.capacity = min(samples, CHUNK) + self.history + 1
+        cap = self.capacity
+        self.x = np.empty((cap, 4 * n))
+        self.u = np.empty((cap, n))
+        self.tau_m = np.empty((cap, n)) if own_tau_m else self.u
+        self.qbar = np.full((cap, n), np.nan)
+        self.q_des = np.empty((cap, n))
+        self.base = 0  # the cycle of buffer row 0
+        self.flushed = 0  # cycles below this are in the log
+        self.reading: Any = None  # the run's SensorModel (its buffers move with these)
+        out = len(log_rows(samples, stride))
+        self.out: dict[str, Any] = {
+            "x": np.empty((out, 4 * n)), "u": np.empty((out, n)), "tau_m": np.empty((out, n)) if own_tau_m else None,
+            "qbar": np.empty((out, n)), "q_des": np.empty((out, n)),
+        }
+        self.peak = np.zeros((out, n))
+        self.measured: FloatArray | None = None
+        self.saturated = 0  # cycles with a drive at its limit (the last cycle's torque is never applied: not counted)
+
+    def _buffers(self) -> list[FloatArray]:
+        bufs = [self.x, self.u, self.qbar, self.q_des]
+        if self.tau_m is not self.u:
+            bufs.append(self.tau_m)
+        if self.reading is not None:
+            bufs += [self.reading.tau, self.reading.rows]
+        return bufs
+
+    def _take(self, lo: int, hi: int, last: bool = False) -> None:
+        """Move cycles lo … hi − 1 into the log (``last``: hi − 1 is the run's final sample)."""
+        if hi <= lo:
+            return
+        if self.reading is not None and self.measured is None:
+            self.measured = np.empty((len(self.peak), 5, self.n))
+        n, stride = self.n, self.stride
+        r0, r1 = lo - self.base, hi - self.base
+        cycles = np.arange(lo, hi)
+        index = cycles // stride
+        if last and (hi - 1) % stride:
+            index[-1] += 1  # the final sample off the stride: a sample of its own
+        x = self.x[r0:r1]
+        np.maximum.at(self.peak, index, np.abs(x[:, 2 * n : 3 * n] - x[:, :n]))
+        if self.limit is not None:
+            applied = self.tau_m[r0 : r1 - 1] if last else self.tau_m[r0:r1]
+            self.saturated += int(np.sum(np.any(np.abs(applied) >= self.limit * (1 - 1e-12), axis=1)))
+        keep = (cycles % stride == 0) | (last & (cycles == hi - 1))
+        rows, at = np.flatnonzero(keep) + r0, index[keep]
+        for name, buf in (("x", self.x), ("u", self.u), ("tau_m", self.tau_m), ("qbar", self.qbar), ("q_des", self.q_des)):
+            target = self.out[name]
+            if target is not None:
+                target[at] = buf[rows]
+        if self.measured is not None:
+            self.measured[at] = self.reading.rows[rows]
+
+    def make_room(self, i: int) -> None:
+        """Before cycle i: if fewer than two rows are free, move what is done into the log and keep the last rows."""
+        if self.capacity - (i - self.base) >= 2:
+            return
+        self._take(self.flushed, i - 1)  # the newest row stays unmoved: it may be the run's last
+        self.flushed = max(self.flushed, i - 1)
+        start = i - self.history
+        shift = start - self.base
+        for buf in self._buffers():
+            buf[: i - start] = buf[shift : i - self.base]
+        self.base = start
+        self.qbar[i - start :] = np.nan  # rows to be written: q̄ is only logged where it is known
+        if self.reading is not None:
+            self.reading.base = start
+
+    def finish(self, samples: int) -> tuple[NDArray[np.intp], tuple[Any, ...]]:
+        """The kept cycles and the log's (x, u, τ_m, q̄, q_d, deflection_peak, measured rows) for a run of ``samples`` cycles."""
+        self._take(self.flushed, samples, last=True)
+        kept = log_rows(samples, self.stride)
+        m = len(kept)
+        u = self.out["u"][:m]
+        tau_m = self.out["tau_m"][:m] if self.out["tau_m"] is not None else u
+        measured = None if self.measured is None else self.measured[:m]
+        return kept, (self.out["x"][:m], u, tau_m, self.out["qbar"][:m], self.out["q_des"][:m], self.peak[:m], measured)

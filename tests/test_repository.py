@@ -113,6 +113,22 @@ def test_fig6_under_reality_shows_what_its_doc_says():
     assert np.max(np.abs(fallen.q[-1] - ex.fig6.Q_DES)) > 1.0
 
 
+def test_sweep_maps_show_what_their_doc_says():
+    """On a small grid: (66) never fails, (65) below its gain bound misses q_d even without payload, (67) fails above the springs' stiffness."""
+    sys.path.insert(0, str(ROOT / "examples"))
+    try:
+        import sweep_maps as ex
+    finally:
+        sys.path.remove(str(ROOT / "examples"))
+    tables = ex.run(4.0, kp=[15.0, 60.0, 300.0], payload=[0.0, 1.0])
+    failed = {c: df["status"].ne("ok") | df["verdict"].isin(["stopped", "diverged"]) for c, df in tables.items()}
+    assert not failed["link-side"].any()
+    pd67 = tables["link-pd"]
+    assert failed["link-pd"][pd67["kp"] == 300.0].all() and not failed["link-pd"][pd67["kp"] == 60.0].any()
+    bare = tables["motor-pd"].query("`perturbation.payload_mass` == 0").set_index("kp")["steady_state_error"]
+    assert bare[15.0] > 0.02 and bare[15.0] > 100 * bare[60.0]
+
+
 def test_docs_build_without_warnings(tmp_path):
     """The documentation, API reference from the docstrings included, builds with mkdocs --strict."""
     import importlib.util

@@ -187,7 +187,7 @@ def _run(
     try:
         log = simulate(
             plant, controller, duration, args.control_rate, events, viewer=viewer, realtime=getattr(args, "realtime", False),
-            sensors=sensors,
+            sensors=sensors, **({"log_rate": args.log_rate} if getattr(args, "log_rate", None) else {}),
         )
         if viewer is not None:
             viewer.flush()
@@ -378,6 +378,83 @@ def _stopped_code(log: SimLog, status: int) -> int:
     return status
 
 
+def _sweep_value(text: str) -> Any:
+    """A parameter value from the command line: a number where it reads as one, else the text."""
+    try:
+        value = float(text)
+    except ValueError:
+        return text.strip()
+    if not math.isfinite(value):
+        raise VsaPinError(f"sweep values must be finite (got {text!r})")
+    return value
+
+
+def _sweep_param(text: str) -> tuple[str, list[Any]]:
+    """--param NAME=START:STOP:COUNT (an inclusive linear range) or NAME=a,b,c."""
+    name, eq, values = text.partition("=")
+    name, values = name.strip(), values.strip()
+    if not eq or not name or not values:
+        raise VsaPinError(f"--param: expected NAME=START:STOP:COUNT or NAME=a,b,c, e.g. kp=5:200:12 (got {text!r})")
+    if values.count(":") == 2:
+        start, stop, count = values.split(":")
+        try:
+            lo, hi, k = float(start), float(stop), int(count)
+        except ValueError:
+            raise VsaPinError(f"--param {name}: START:STOP:COUNT needs two numbers and a whole count (got {values!r})") from None
+        if k < 1 or not (math.isfinite(lo) and math.isfinite(hi)):
+            raise VsaPinError(f"--param {name}: COUNT must be ≥ 1 and the ends finite (got {values!r})")
+        return name, [float(v) for v in np.linspace(lo, hi, k)]
+    return name, [_sweep_value(v) for v in values.split(",") if v.strip()]
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """`vsa-pin sweep`: one scenario over a grid of parameters, on every core or a Dask scheduler; a table and a map."""
+    from .scenario import Scenario
+    from .sweeps import sweep
+
+    fixed: dict[str, Any] = {}
+    for text in args.set or []:
+        name, eq, value = text.partition("=")
+        if not eq or not name.strip():
+            raise VsaPinError(f"--set: expected NAME=VALUE, e.g. perturbation.payload_frame=panda_link8 (got {text!r})")
+        fixed[name.strip()] = [_sweep_value(v) for v in value.split(",")] if "," in value else _sweep_value(value)
+    params = dict(_sweep_param(text) for text in args.param or [])
+    if not params:
+        raise VsaPinError("vsa-pin sweep needs at least one --param NAME=START:STOP:COUNT")
+    spec = str(_spec_path(args.spec))
+    base = Scenario(spec, args.controller, kd=args.kd, duration=args.duration, control_rate=args.control_rate,
+                    log_rate=args.log_rate)
+    if args.torque_feedback is not None:
+        fixed.setdefault("torque_feedback", args.torque_feedback)
+    scenario = base.replace(**fixed)
+    out = args.out
+    if out is not None and out.suffix.lower() not in (".parquet", ".csv"):
+        raise VsaPinError(f"--out {out}: unsupported file type '{out.suffix}'; --out writes: .parquet, .csv")
+    plot = _output_path("--plot", args.plot, args.force or args.resume)
+    executor = args.scheduler
+    runs = int(np.prod([len(v) for v in params.values()]))
+    where = f"the Dask scheduler {executor}" if executor else f"{args.workers or os.cpu_count()} local process(es)"
+    print(f"sweep: {runs} runs of {args.controller} on {args.spec} ({args.duration:g} s each) on {where}")
+    df = sweep(scenario, params, executor=executor, out=out, resume=args.resume, overwrite=args.force,
+               workers=args.workers, progress=None)
+    counts = df["status"].value_counts().to_dict()
+    verdicts = df["verdict"].fillna("n/a").value_counts().to_dict() if "verdict" in df else {}
+    print("status: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
+    if verdicts:
+        print("verdict: " + ", ".join(f"{k} {v}" for k, v in sorted(verdicts.items())))
+    print(f"wall time per run: median {df['wall_time'].median():.3g} s")
+    if out is not None:
+        print(f"table: {out}")
+    if plot is not None:
+        from .plotting import sweep_map
+
+        names = list(params)
+        x, y = (names + names)[:2] if len(names) == 1 else names[:2]
+        sweep_map(df, x, y, args.value, plot, title=f"{args.controller}: {args.value}")
+        print(f"map:   {plot}")
+    return 0
+
+
 def cmd_check(args: argparse.Namespace) -> int:
     """`vsa-pin check`: the condition report; exit status 0 only when (7) and (8) hold."""
     from .conditions import check_samples
@@ -503,9 +580,33 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, metavar="RUN.npz", help="write the log (.npz: t, q, dq, theta, dtheta, u, tau_m, tau, qbar, ...)")
     p.add_argument("--plot", type=Path, metavar="RUN.png", help="write a plot")
     p.add_argument("--html", type=Path, metavar="RUN.html", help="write an offline HTML replay")
+    p.add_argument("--log-rate", type=_positive("Hz"), metavar="HZ", help="log rate [Hz] (default 500; the control rate logs every cycle)")
     p.add_argument("--force", action="store_true", help="overwrite existing --out, --plot, --html files")
     _common_run_options(p)
     p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("sweep", help="run a scenario over a grid of parameters (every core or a Dask scheduler): a table and a map",
+                       description="Run one controller on a spec over a grid of parameters: a process per core, or a Dask scheduler. "
+                                   "Each run is a row (parameters, seed, metrics, status); with --out every finished row is journaled "
+                                   "at once, so a killed sweep keeps its rows and --resume runs only the missing ones.")
+    p.add_argument("spec", help="spec file (YAML) or shipped arm name")
+    p.add_argument("--controller", choices=sorted(CONTROLLERS), default="link-side", help="(65) motor-pd, (66) link-side, (67) link-pd")
+    p.add_argument("--param", action="append", metavar="NAME=START:STOP:COUNT", help="a swept parameter: an inclusive linear range, or NAME=a,b,c; repeatable (every combination runs)")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE", help="a fixed parameter, e.g. perturbation.payload_frame=panda_link8 or q_des=2.0,-0.5 (a vector); repeatable")
+    p.add_argument("--kd", type=float, default=2.0, metavar="NMS_PER_RAD", help="K_D [N m s/rad] (default 2)")
+    p.add_argument("--torque-feedback", type=_positive("kg m^2"), metavar="B_THETA", help="wrap in the torque loop (56) with motor inertia B_THETA [kg m^2]")
+    p.add_argument("--duration", type=_positive("s"), default=2.0, metavar="S", help="simulated time of each run [s] (default 2)")
+    p.add_argument("--control-rate", type=_positive("Hz"), default=3330.0, metavar="HZ", help="controller rate [Hz] (default 3330)")
+    p.add_argument("--log-rate", type=_positive("Hz"), metavar="HZ", help="log rate of each run [Hz] (default 500)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--workers", type=int, metavar="N", help="local processes (default: every core)")
+    g.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="a Dask scheduler (pip install 'vsa-pin[dask]')")
+    p.add_argument("--out", type=Path, metavar="SWEEP.parquet", help="the table (.parquet or .csv), journaled as it runs")
+    p.add_argument("--plot", type=Path, metavar="MAP.png", help="a heat map of --value over the first two --param")
+    p.add_argument("--value", default="steady_state_error", help="the metric of the map (default steady_state_error)")
+    p.add_argument("--resume", action="store_true", help="finish the sweep of --out: run only the rows missing from its journal")
+    p.add_argument("--force", action="store_true", help="overwrite an existing --out (and its journal) and --plot")
+    p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("check", help="validate a spec and report conditions (7), (8) and the gain bound of footnote 6",
                        description="Validate a spec and print the condition report (stiffness in N m/rad). Exit status 0 only when the conditions hold.")

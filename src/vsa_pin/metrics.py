@@ -109,10 +109,12 @@ def summary(log: Any, tolerance: float = TOLERANCE) -> dict[str, Any]:
         energy_decreasing: whether V (66), or V₁ (65) above its gain bound, never rose between
             inputs while q_d stood still; None for controllers without an energy function.
         verdict: by these rules, in order: ``"stopped"`` if the run ended early
-            (``meta["stopped"]``); ``"diverged"`` if the state is not finite, or the error's
-            swing (its peak-to-peak about its straight-line trend, so a slow drift toward
-            an offset is not a swing) over the second half after the last input is more
-            than twice that of the first half and wider than twice the band; ``"converged"`` if q settled (in the band over
+            (``meta["stopped"]``); ``"diverged"`` if the state is not finite, or, splitting the time
+            after the last input in quarters, the error's swing (its peak-to-peak about its
+            straight-line trend, so a slow drift toward an offset is not a swing) grows from
+            each quarter to the next, ending more than twice the first quarter's and wider
+            than twice the band (a run shorter than the swing's period cannot show growth:
+            it is ``"oscillating"``); ``"converged"`` if q settled (in the band over
             the last 10 % of the run) within ``tolerance`` [rad] of q_d; ``"offset"`` if it
             settled farther from q_d; ``"oscillating"`` if it did not settle.
     """
@@ -172,10 +174,11 @@ def _verdict(log: Any, finite: bool, e: FloatArray, band: FloatArray, settled: b
         return "stopped"
     if not finite:
         return "diverged"
-    half = len(e) // 2
-    if half >= 3:
-        first, second = _swing(e[:half]), _swing(e[half:])
-        if np.any((second > 2.0 * first) & (second > 2.0 * band)):
+    quarter = len(e) // 4
+    if quarter >= 3:
+        swings = np.stack([_swing(e[k * quarter : (k + 1) * quarter if k < 3 else len(e)]) for k in range(4)])
+        growing = np.all(np.diff(swings, axis=0) > 0, axis=0)  # every quarter swings wider than the one before
+        if np.any(growing & (swings[3] > 2.0 * swings[0]) & (swings[3] > 2.0 * band)):
             return "diverged"
     if settled:
         return "converged" if steady <= tolerance else "offset"

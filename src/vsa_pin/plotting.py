@@ -10,7 +10,7 @@ import numpy as np
 
 from .exceptions import VsaPinError
 
-__all__ = ["plot_formats", "plot_log"]
+__all__ = ["FAILED", "plot_formats", "plot_log", "sweep_map"]
 
 
 def _pyplot() -> Any:
@@ -128,3 +128,78 @@ def _floor_span(ax: Any, minimum: float) -> None:
     if hi - lo < minimum:
         mid = 0.5 * (lo + hi)
         ax.set_ylim(mid - 0.5 * minimum, mid + 0.5 * minimum)
+
+
+FAILED = ("diverged", "error", "lost", "stopped")
+"""What :func:`sweep_map` marks as a failed cell: a row's status or verdict."""
+
+
+def sweep_map(
+    df: Any, x: str, y: str, value: str = "steady_state_error", path: str | Path | None = None, *,
+    ax: Any = None, log: bool | None = None, title: str | None = None,
+) -> Any:
+    """A heat map of one metric of a sweep's table over two of its parameters, failed cells marked ✕.
+
+    Each cell is one (x, y) pair; where the table holds several rows for it (other parameters
+    varied too), the cell shows the worst (largest) value and counts as failed if any row
+    failed. A failed cell (status or verdict in :data:`FAILED`) is drawn grey with a cross;
+    a cell whose run did not settle (verdict ``"oscillating"``) gets a circle.
+
+    Args:
+        df: The table of :func:`vsa_pin.sweep` (or :func:`vsa_pin.sweeps.read_table`).
+        x, y: Parameter columns, e.g. ``"kp"`` and ``"perturbation.payload_mass"``.
+        value: The metric column to colour.
+        path: Write the figure here (PNG, SVG, ...) when given.
+        ax: Draw into this matplotlib axes instead of a new figure.
+        log: Logarithmic colours (default: when the finite values span more than a decade).
+        title: The axes' title (default: ``value``).
+
+    Returns:
+        The matplotlib axes.
+    """
+    plt = _pyplot()
+    for name in (x, y, value):
+        if name not in df:
+            raise VsaPinError(f"sweep_map: the table has no column '{name}'; columns are: {', '.join(map(str, df.columns))}")
+    bad = np.zeros(len(df), dtype=bool)
+    for col in ("status", "verdict"):
+        if col in df:
+            bad |= df[col].astype(str).isin(FAILED).to_numpy()
+    restless = df["verdict"].astype(str).eq("oscillating").to_numpy() if "verdict" in df else np.zeros(len(df), dtype=bool)
+    xs, ys = sorted(df[x].unique()), sorted(df[y].unique())
+    grid = np.full((len(ys), len(xs)), np.nan)
+    failed = np.zeros_like(grid, dtype=bool)
+    unsettled = np.zeros_like(grid, dtype=bool)
+    values = np.asarray(df[value], dtype=float)
+    for k, (xv, yv) in enumerate(zip(df[x], df[y])):
+        i, j = ys.index(yv), xs.index(xv)
+        failed[i, j] |= bad[k]
+        unsettled[i, j] |= restless[k]
+        if np.isfinite(values[k]) and not bad[k]:
+            grid[i, j] = values[k] if np.isnan(grid[i, j]) else max(grid[i, j], values[k])
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6.4, 4.8))
+    from matplotlib.colors import LogNorm, Normalize
+
+    finite = grid[np.isfinite(grid) & (grid > 0)]
+    if log is None:
+        log = finite.size > 1 and finite.max() / finite.min() > 10
+    norm = LogNorm(vmin=finite.min(), vmax=finite.max()) if log and finite.size else Normalize()
+    shown = np.ma.masked_invalid(np.where(failed, np.nan, grid))
+    mesh = ax.pcolormesh(np.arange(len(xs) + 1), np.arange(len(ys) + 1), shown, norm=norm, cmap="viridis", shading="flat")
+    ax.figure.colorbar(mesh, ax=ax, label=value)
+    for i, j in zip(*np.nonzero(failed)):
+        ax.add_patch(plt.Rectangle((j, i), 1, 1, color="0.75", zorder=2))
+        ax.plot([j + 0.15, j + 0.85], [i + 0.15, i + 0.85], color="k", lw=1, zorder=3)
+        ax.plot([j + 0.15, j + 0.85], [i + 0.85, i + 0.15], color="k", lw=1, zorder=3)
+    for i, j in zip(*np.nonzero(unsettled & ~failed)):
+        ax.plot(j + 0.5, i + 0.5, "o", mfc="none", mec="w", ms=9, zorder=3)
+    ax.set_xticks(np.arange(len(xs)) + 0.5, [f"{v:.3g}" if isinstance(v, (int, float, np.number)) else str(v) for v in xs], rotation=45)
+    ax.set_yticks(np.arange(len(ys)) + 0.5, [f"{v:.3g}" if isinstance(v, (int, float, np.number)) else str(v) for v in ys])
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    ax.set_title(title or f"{value} (✕: failed, ○: not settled)", fontsize=10)
+    if path is not None:
+        ax.figure.tight_layout()
+        ax.figure.savefig(path, dpi=110)
+    return ax

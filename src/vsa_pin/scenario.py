@@ -32,7 +32,8 @@ PERTURBATION_KEYS = (
     "sigma_offset", "stiffness_scale",
 )
 """Keys of ``Scenario.perturbation``: :meth:`~vsa_pin.VSARobot.perturbed`'s arguments, and the payload's
-fields as plain values (``payload_mass`` [kg], ``payload_frame``, ``payload_com`` [m]) so they can be swept."""
+fields as plain values (``payload_mass`` [kg], ``payload_frame``, ``payload_com`` [m]) so they can be swept;
+a frame without a mass (or 0 kg) is no payload."""
 
 SENSOR_KEYS = ("bias", "delay", "noise", "resolution", "seed", "velocity")
 """Keys of ``Scenario.sensors``: the :class:`~vsa_pin.Sensors` arguments (the seed defaults to the scenario's)."""
@@ -85,12 +86,22 @@ def _perturbed_args(perturbation: Mapping[str, Any] | None) -> dict[str, Any]:
     if mass is not None or frame is not None:
         if "payload" in args:
             raise ScenarioError("perturbation: give either 'payload' or 'payload_mass' and 'payload_frame', not both")
-        if frame is None or mass is None:
-            raise ScenarioError("perturbation: 'payload_mass' [kg] and 'payload_frame' go together (got only one)")
-        args["payload"] = Payload(str(frame), float(mass), tuple(com) if com is not None else (0.0, 0.0, 0.0))
+        if frame is None:
+            if mass:  # a mass needs a place; 0 kg is no payload
+                raise ScenarioError("perturbation: 'payload_mass' needs 'payload_frame', the frame the payload is fixed at")
+        elif mass:  # a frame alone (a sweep of the mass sets it per run): 0 kg until then
+            args["payload"] = Payload(str(frame), float(mass), tuple(com) if com is not None else (0.0, 0.0, 0.0))
     elif com is not None:
         raise ScenarioError("perturbation: 'payload_com' needs 'payload_mass' and 'payload_frame'")
     return args
+
+
+def _numbers(value: Any) -> bool:
+    """Whether ``value`` is finite numbers."""
+    try:
+        return bool(np.all(np.isfinite(np.asarray(value, dtype=float))))
+    except (TypeError, ValueError):
+        return False
 
 
 def _positive(name: str, value: Any, allow_none: bool = False) -> None:
@@ -172,6 +183,10 @@ class Scenario:
                 raise ScenarioError(f"Scenario controller '{self.controller}' is unknown; choices are: {', '.join(sorted(BY_NAME))}, or a factory f(robot) -> controller")
         elif not callable(self.controller):
             raise ScenarioError(f"Scenario controller must be a name ({', '.join(sorted(BY_NAME))}) or a factory f(robot) -> controller")
+        if isinstance(self.q_des, (str, bytes)) or not (
+            self.q_des is None or isinstance(self.q_des, Mapping) or callable(self.q_des) or _numbers(self.q_des)
+        ):
+            raise ScenarioError(f"Scenario q_des must be a vector [rad], a mapping, a Trajectory or a callable (got {self.q_des!r})")
         _gains("kp", self.kp)
         _gains("kd", self.kd)
         _positive("duration", self.duration)

@@ -283,24 +283,27 @@ def _run_all(
     pool: Any, owned: bool, task: Any, rows: list[dict[str, Any]], seeds: list[int], keys: list[str], todo: list[int],
     keep_logs: bool, results: dict[int, dict[str, Any]], handle: Any, bar: Any, executor: Any, workers: int | None,
 ) -> None:
-    """Submit every row of ``todo``, journal each as it finishes, retry a lost worker's run once."""
-    tries = dict.fromkeys(todo, 0)
-    pending: dict[cf.Future[Any], int] = {}
+    """Submit every row of ``todo`` and journal each as it finishes. A run whose worker died (its
+    pool broke, taking the other runs in flight with it) runs once more on its own: in a fresh
+    one-process pool (the default executor) or resubmitted (a given one); if that fails too it is "lost"."""
 
-    def submit(i: int) -> None:
-        nonlocal pool
-        tries[i] += 1
+    def finish(i: int, row: dict[str, Any]) -> None:
+        results[i] = row
+        if handle is not None:
+            entry = {"key": keys[i], "row": {k: _plain(v) for k, v in row.items() if k != "log"}}
+            handle.write(json.dumps(entry, default=repr) + "\n")
+            handle.flush()
+            os.fsync(handle.fileno())
+        if bar is not None:
+            bar.update(1)
+
+    failed: list[int] = []
+    pending: dict[cf.Future[Any], int] = {}
+    for i in todo:
         try:
             pending[pool.submit(run_row, task, rows[i], seeds[i], keep_logs)] = i
-        except cf.process.BrokenProcessPool:
-            if not owned:
-                raise
-            pool.shutdown(wait=False, cancel_futures=True)
-            pool, _ = _executor(executor, workers)  # a new pool replaces the broken one
-            pending[pool.submit(run_row, task, rows[i], seeds[i], keep_logs)] = i
-
-    for i in todo:
-        submit(i)
+        except cf.process.BrokenProcessPool:  # a worker died while the rest were queued
+            failed.append(i)
     while pending:
         finished, _ = cf.wait(list(pending), return_when=cf.FIRST_COMPLETED)
         for fut in finished:
@@ -309,20 +312,23 @@ def _run_all(
                 row = fut.result()
             except KeyboardInterrupt:
                 raise
-            except Exception as e:  # the worker itself failed (killed, out of memory, lost): retry once
-                if tries[i] < 2:
-                    submit(i)
-                    continue
-                row = {**(_METRIC_NAN if isinstance(task, Scenario) else {}), "status": "lost",
-                       "error": f"worker lost twice: {type(e).__name__}: {e}", "wall_time": math.nan}
-            results[i] = row
-            if handle is not None:
-                entry = {"key": keys[i], "row": {k: _plain(v) for k, v in row.items() if k != "log"}}
-                handle.write(json.dumps(entry, default=repr) + "\n")
-                handle.flush()
-                os.fsync(handle.fileno())
-            if bar is not None:
-                bar.update(1)
+            except Exception:  # the worker itself failed (killed, out of memory, lost): run again below
+                failed.append(i)
+                continue
+            finish(i, row)
+    for i in sorted(failed):
+        alone, mine = (_executor(None, 1) if executor is None else (pool, False))
+        try:
+            row = alone.submit(run_row, task, rows[i], seeds[i], keep_logs).result()
+        except KeyboardInterrupt:
+            raise
+        except Exception as e:
+            row = {**(_METRIC_NAN if isinstance(task, Scenario) else {}), "status": "lost",
+                   "error": f"worker lost twice: {type(e).__name__}: {e}", "wall_time": math.nan}
+        finally:
+            if mine:
+                alone.shutdown(wait=True)
+        finish(i, row)
 
 
 def _read_journal(journal: Path, wanted: set[str]) -> dict[str, dict[str, Any]]:

@@ -1,0 +1,96 @@
+"""The paper's three controllers as robustness maps: K_P × an unknown payload on the VSA Panda.
+
+Each cell is one run (``vsa_pin.sweep``, a process per core): the controller is built on the
+spec as written, the plant carries a payload at panda_link8 that the controller does not
+know, and a push at 0.5 s tests the pose. A spring passing its range ends the run, as it
+would switch a real joint off. The maps colour the steady-state error |q − q_d| over the last
+10 % of the run; a crossed cell failed (switched off, diverged), a circled one had not
+settled by the end (still swinging).
+
+What they show:
+* (66) never fails: it settles at the offset of the payload it does not know, falling as K_P
+  rises, and at q_d without payload at every gain (with a payload at the highest gain the
+  lightly damped arm is still swinging slowly at the end);
+* (65) fails below its gain bound (footnote 6, 29.8 N m/rad on the Panda): there it does not
+  settle, and misses q_d by tenths of a radian even without a payload;
+* (67) fails once K_P passes the stiffness of its springs (the wrist's start at 40 N m/rad,
+  the others' at 150): the springs leave their range.
+
+Writes sweep_maps.png (next to this script unless --out is given) and, with --table, the
+table. Run:  python examples/sweep_maps.py [--duration 12] [--workers N] [--table sweep.parquet]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from pathlib import Path
+
+import _cli  # examples/_cli.py: the options every example shares
+import numpy as np
+
+import vsa_pin
+from vsa_pin import controllers
+from vsa_pin.plotting import sweep_map
+
+ROOT = Path(__file__).resolve().parents[1]
+KP = [float(k) for k in np.geomspace(15.0, 1000.0, 7)]  # [N m/rad]
+PAYLOAD = [0.0, 0.5, 1.0, 2.0]  # [kg]
+KD = 30.0  # [N m s/rad]
+CONTROLLERS = {"link-side": "(66) link-side equivalent", "motor-pd": "(65) motor PD", "link-pd": "(67) link PD"}
+
+
+def scenario(controller: str, duration: float) -> vsa_pin.Scenario:
+    """One cell's run, without its K_P and payload mass (the sweep sets them)."""
+    push = vsa_pin.Impulse(0.5, 0.55, [0.0, 5.0, 0.0, 5.0, 0.0, 0.0, 0.0])
+    return vsa_pin.Scenario(str(ROOT / "robots" / "panda.yaml"), controller, kd=KD, duration=duration,
+                            perturbation={"payload_frame": "panda_link8"}, events=(push,))
+
+
+def run(duration: float, workers: int | None = None, kp=KP, payload=PAYLOAD):  # type: ignore[no-untyped-def]
+    """The three sweeps: {controller: table}."""
+    return {c: vsa_pin.sweep(scenario(c, duration), {"kp": kp, "perturbation.payload_mass": payload}, workers=workers, progress=False)
+            for c in CONTROLLERS}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--duration", type=float, default=12.0, help="simulated time of each run [s] (default 12)")
+    ap.add_argument("--workers", type=int, help="processes (default: every core)")
+    ap.add_argument("--table", type=Path, help="also write the three tables into one .parquet or .csv file")
+    ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parent, help="folder for the PNG")
+    args = ap.parse_args(argv)
+    tables = run(args.duration, args.workers)
+    robot = vsa_pin.load_robot(ROOT / "robots" / "panda.yaml")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", controllers.GainBelowBoundWarning)
+        bound = controllers.MotorPDController(robot, 1.0, 1.0, robot.default_pose()).minimum_gain()
+    plt = _cli.pyplot()
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.6))
+    for ax, (name, df) in zip(axes, tables.items()):
+        failed = df["status"].ne("ok") | df["verdict"].isin(["stopped", "diverged"])
+        restless = df["verdict"].eq("oscillating") & ~failed
+        bare = df[df["perturbation.payload_mass"] == 0.0]
+        print(f"{CONTROLLERS[name]}: {int(failed.sum())} of {len(df)} cells failed"
+              + (f", at K_P = {sorted(set(df.loc[failed, 'kp'].round(1)))}" if failed.any() else "")
+              + f"; {int(restless.sum())} not settled"
+              + (f" (K_P = {sorted(set(df.loc[restless, 'kp'].round(1)))})" if restless.any() else "")
+              + f"; without payload the error is {bare['steady_state_error'].min():.1e} to {bare['steady_state_error'].max():.1e} rad")
+        sweep_map(df, "kp", "perturbation.payload_mass", "steady_state_error", ax=ax, title=CONTROLLERS[name], log=True)
+        ax.set_xlabel("K_P [N m/rad]")
+        ax.set_ylabel("unknown payload [kg]")
+    print(f"(65)'s gain bound on the Panda: {bound:.1f} N m/rad")
+    fig.suptitle("Steady-state error |q − q_d| [rad] under an unknown payload at panda_link8 (✕: the run failed, ○: not settled)", fontsize=11)
+    _cli.save(fig, args.out / "sweep_maps.png")
+    if args.table is not None:
+        import pandas as pd
+
+        whole = pd.concat([df.assign(controller=name) for name, df in tables.items()], ignore_index=True)
+        whole.to_csv(args.table, index=False) if args.table.suffix == ".csv" else whole.to_parquet(args.table, index=False)
+        print(f"table in {args.table}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -194,3 +194,29 @@ def test_delay_must_be_whole_cycles():
     """--delay 1.5 is a command-line error (exit 2) saying what it expects."""
     p = run("simulate", "panda", "--delay", "1.5", "--no-view")
     assert p.returncode == 2 and "expected a whole number of control cycles ≥ 0 (got '1.5')" in p.stderr
+
+
+def test_sweep_writes_table_and_map_and_resumes(tmp_path):
+    """`vsa-pin sweep` runs the grid, writes the table and the map, refuses to overwrite, and --resume runs nothing more."""
+    out, png = tmp_path / "s.csv", tmp_path / "map.png"
+    args = ("sweep", str(ROBOTS / "vsa_arm2.yaml"), "--param", "kp=20:200:3", "--param", "perturbation.payload_mass=0,1",
+            "--set", "perturbation.payload_frame=forearm", "--set", "q_des=2.0,-0.5", "--duration", "0.3", "--workers", "2")
+    p = run(*args, "--out", str(out), "--plot", str(png))
+    assert p.returncode == 0, p.stderr
+    assert "sweep: 6 runs of link-side" in p.stdout and "status: ok 6" in p.stdout
+    table = vsa_pin.sweeps.read_table(out)
+    assert sorted(table["kp"].unique()) == [20.0, 110.0, 200.0] and len(table) == 6
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    again = run(*args, "--out", str(out))
+    assert again.returncode == 1 and "exists; not overwritten (use resume=True" in again.stderr
+    resumed = run(*args, "--out", str(out), "--resume")
+    assert resumed.returncode == 0 and len((tmp_path / "s.csv.journal.jsonl").read_text().splitlines()) == 6
+
+
+def test_sweep_bad_param_is_one_line():
+    """A malformed --param or an unknown parameter name: one error line naming it, exit 1, before any run."""
+    p = run("sweep", "vsa_arm2", "--param", "kp=1:2")
+    assert p.returncode == 1 and "--param kp: a range is START:STOP:COUNT, e.g. kp=5:200:12 (got '1:2')" in p.stderr
+    q = run("sweep", "vsa_arm2", "--param", "gain=1:2:3")
+    assert q.returncode == 1 and "Scenario has no parameter 'gain'; parameters are: " in q.stderr
+    assert len(q.stderr.strip().splitlines()) == 1 and "Traceback" not in q.stderr

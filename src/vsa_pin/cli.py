@@ -395,6 +395,8 @@ def _sweep_param(text: str) -> tuple[str, list[Any]]:
     name, values = name.strip(), values.strip()
     if not eq or not name or not values:
         raise VsaPinError(f"--param: expected NAME=START:STOP:COUNT or NAME=a,b,c, e.g. kp=5:200:12 (got {text!r})")
+    if ":" in values and values.count(":") != 2:
+        raise VsaPinError(f"--param {name}: a range is START:STOP:COUNT, e.g. kp=5:200:12 (got {values!r})")
     if values.count(":") == 2:
         start, stop, count = values.split(":")
         try:

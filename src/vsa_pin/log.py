@@ -295,17 +295,20 @@ def sigma_groups(robot: Any, sigma_rows: FloatArray) -> Iterator[NDArray[np.intp
 
 
 def log_energies(
-    robot: Any, t: FloatArray, log: dict[str, FloatArray], kp: FloatArray, b_seen: FloatArray
+    robot: Any, t: FloatArray, log: dict[str, FloatArray], kp: FloatArray, b_seen: FloatArray, shaped: bool = True
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """H (39), V (28), V₁ (11) per sample, with the motor inertia the controller sees.
 
     Samples are grouped by σ (it changes only at events) so each group uses its springs.
+    ``shaped=False`` computes H alone (V and V₁ stay NaN).
     """
     samples = len(t)
     H, V, V1 = np.empty(samples), np.full(samples, np.nan), np.full(samples, np.nan)
     for rows in sigma_groups(robot, log["sigma"]):
         s = State(0.0, log["q"][rows], log["dq"][rows], log["theta"][rows], log["dtheta"][rows])
         H[rows] = h = plant_energy(robot, s, b_seen)
+        if not shaped:
+            continue
         try:
             V1[rows] = h + motor_pd_shaping(robot, s.theta, kp[rows], log["q_des"][rows])
         except ConvergenceError:  # no θ_d holds q_d (a passive joint): V₁ stays NaN

@@ -207,13 +207,16 @@ class Plant:
         """
         r = self.robot
         _, kmax = r.spring_bank().stiffness_bounds(np.asarray(r.max_deflection))
-        configs = [self.state.q if q is None else r.vector(q)]
-        configs += list(r.sample_configurations(32, np.random.default_rng(0)))
-        minv = np.zeros(self.n)
-        for qc in configs:
-            pin.computeMinverse(r.model, r.data, r.configuration(qc))
-            Mi = np.triu(r.data.Minv) + np.triu(r.data.Minv, 1).T
-            minv = np.maximum(minv, np.diagonal(Mi))
+
+        def largest_minv(configs: Any) -> FloatArray:
+            out = np.zeros(self.n)
+            for qc in configs:
+                pin.computeMinverse(r.model, r.data, r.configuration(qc))
+                out = np.maximum(out, np.diagonal(r.data.Minv))  # the diagonal: the upper triangle holds it
+            return out
+
+        sampled = r.cached("plant.sampled_minv", lambda: largest_minv(r.sample_configurations(32, np.random.default_rng(0))))
+        minv = np.maximum(sampled, largest_minv([self.state.q if q is None else r.vector(q)]))
         omega = float(np.sqrt(np.max(kmax * (self._inv_b + minv))))
         rub = np.asarray(r.motor_friction) * self._inv_b / FRICTION_VELOCITY  # the friction's slope at rest
         stop = np.sqrt(np.asarray(r.end_stop_stiffness) * minv)  # an end stop's spring on the link

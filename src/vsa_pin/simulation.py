@@ -238,7 +238,7 @@ def simulate(
     log.update(u=log_u, tau_m=log_tau_m, qbar=qbar_rows, q_des=qdes_rows, deflection_peak=peak)
     log_kp, log_kd = log.pop("kp"), log.pop("kd")
     b_true = feedback.motor_inertia_scaled if feedback is not None else np.asarray(robot.motor_inertia)
-    H, V, V1 = log_energies(robot, log_t, log, log_kp, b_true)
+    H, V, V1 = log_energies(robot, log_t, log, log_kp, b_true, shaped=model is robot)
     if model is not robot:  # H on the true plant; V and V₁ on the controller's model (its σ, its B)
         b_model = feedback.motor_inertia_scaled if feedback is not None else np.asarray(model.motor_inertia)
         shifted = {**log, "sigma": np.asarray(log["sigma"]) - robot.sigma_offset + model.sigma_offset}

@@ -251,6 +251,8 @@ def sweep(
             done = _read_journal(journal, set(keys))
     todo = [i for i, k in enumerate(keys) if k not in done]
 
+    if executor is None and isinstance(scenario, Scenario) and todo and "fork" in multiprocessing.get_all_start_methods():
+        _warm(scenario)  # forked workers inherit the built robot: none of them builds it again
     results: dict[int, dict[str, Any]] = {}
     bar = _bar(len(rows), len(rows) - len(todo), progress)
     handle = journal.open("a", encoding="utf-8") if journal is not None else None
@@ -277,6 +279,18 @@ def sweep(
     if out_path is not None:
         _write_table(df.drop(columns=["log"], errors="ignore"), out_path)
     return df
+
+
+def _warm(scenario: Scenario) -> None:
+    """Build the scenario's robots here, before the workers fork (a spec that fails to load fails each run instead)."""
+    from .scenario import cached_robot
+
+    try:
+        cached_robot(scenario.spec)
+        if scenario.perturbation:
+            cached_robot(scenario.spec, scenario.perturbation)
+    except Exception:  # noqa: BLE001 - the runs report it, each as its row
+        pass
 
 
 def _run_all(

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -208,7 +209,7 @@ class Plant:
         r = self.robot
         _, kmax = r.spring_bank().stiffness_bounds(np.asarray(r.max_deflection))
 
-        def largest_minv(configs: Any) -> FloatArray:
+        def largest_minv(configs: Iterable[FloatArray]) -> FloatArray:
             out = np.zeros(self.n)
             for qc in configs:
                 pin.computeMinverse(r.model, r.data, r.configuration(qc))

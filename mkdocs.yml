@@ -10,6 +10,7 @@ nav:
   - Controllers: controllers.md
   - The paper's experiments: paper.md
   - Controllers meet reality: reality.md
+  - Sweeps and robustness maps: sweeps.md
   - Benchmarks: benchmarks.md
   - Design: design.md
   - API reference: api.md

@@ -147,7 +147,8 @@ def sweep_map(
 
     Args:
         df: The table of :func:`vsa_pin.sweep` (or :func:`vsa_pin.sweeps.read_table`).
-        x, y: Parameter columns, e.g. ``"kp"`` and ``"perturbation.payload_mass"``.
+        x: The parameter column along the horizontal axis, e.g. ``"kp"``.
+        y: The parameter column along the vertical axis, e.g. ``"perturbation.payload_mass"``.
         value: The metric column to colour.
         path: Write the figure here (PNG, SVG, ...) when given.
         ax: Draw into this matplotlib axes instead of a new figure.

@@ -225,12 +225,13 @@ class PythonIntegrator(Integrator):
     ) -> tuple[FloatArray, float, int, int]:
         f = self._rhs()
         cached = self._k1
-        if (
-            cached is not None
-            and np.array_equal(cached[1], tm_b)
-            and (cached[2] is tau_ext or (tau_ext is not None and cached[2] is not None and np.array_equal(cached[2], tau_ext)))
-        ):
+        if cached is not None and (
+            cached[2] is tau_ext or (tau_ext is not None and cached[2] is not None and np.array_equal(cached[2], tau_ext))
+        ):  # the last stage at this x: τ_m/B enters the motor rows alone, and linearly
             k1 = cached[0]
+            if not np.array_equal(cached[1], tm_b):
+                k1 = k1.copy()
+                k1[3 * self.robot.nq :] += tm_b - cached[1]
         else:
             k1 = f(x, tm_b, tau_ext)
         accepted = rejected = 0

@@ -129,6 +129,7 @@ class Robot {
   bool rubs = false;              // some motor has friction
   Vec lower, upper, stop_k, stop_d;  // position limits and the end stops' stiffness and damping (0: none)
   bool stops = false;
+  unsigned long version = 0;      // changes whenever the dynamics change (springs, motors, limits, gravity)
 
   void add_joint(int kind, const Array &axis, int parent, const Array &placement, double mass,
                  const Array &lever, const Array &inertia, double armature, const std::string &name) {
@@ -160,23 +161,27 @@ class Robot {
   }
 
   void set_gravity(const Array &g) {
+    ++version;
     const double *v = in(g, 3, "gravity");
     vsa::set_gravity(*model, Eigen::Vector3d(v[0], v[1], v[2]));
   }
 
   void set_motors(const Array &inv_b_, const Array &d_q_, const Array &d_th_) {
+    ++version;
     inv_b = Eigen::Map<const Vec>(in(inv_b_, n, "inv_b"), n);
     d_q = Eigen::Map<const Vec>(in(d_q_, n, "link_damping"), n);
     d_th = Eigen::Map<const Vec>(in(d_th_, n, "motor_damping"), n);
   }
 
   void set_limits(const Array &tau_max_, const Array &friction_) {
+    ++version;
     tau_max = Eigen::Map<const Vec>(in(tau_max_, n, "max_motor_torque"), n);
     friction = Eigen::Map<const Vec>(in(friction_, n, "motor_friction"), n);
     rubs = (friction.array() != 0.0).any();
   }
 
   void set_end_stops(const Array &lower_, const Array &upper_, const Array &k_, const Array &d_) {
+    ++version;
     lower = Eigen::Map<const Vec>(in(lower_, n, "lower"), n);
     upper = Eigen::Map<const Vec>(in(upper_, n, "upper"), n);
     stop_k = Eigen::Map<const Vec>(in(k_, n, "end_stop_stiffness"), n);
@@ -195,6 +200,7 @@ class Robot {
   // params: linear [k]; progressive [k_min, k_max, phi_s]; antagonistic [2k cosh(a sigma), a];
   // passive []; table [w, breaks (w), coefficients (4 w, piece by piece, ascending powers)]
   void set_spring(int j, int kind, const Array &params) {
+    ++version;
     if (j < 0 || j >= n) throw std::out_of_range("no joint " + std::to_string(j));
     const double *p = params.data();
     const auto m = params.size();
@@ -441,6 +447,7 @@ class Integrator {
   Vec k1, k2, k3, k4, k5, x, xs, xn;
   Vec cached_tm, cached_ext;
   bool cached = false, cached_has_ext = false;
+  unsigned long cached_version = 0;  // the robot's version the cached stage was computed with
   const double *tm = nullptr, *ext = nullptr;
 
   // xdot at s: the plant's right-hand side (53)-(55)
@@ -521,9 +528,13 @@ class Integrator {
   // the sub-steps of `adaptive` on x, with the inputs bound; returns the next sub-step size
   double adaptive_core(double dt, double h_ctl, double atol, double rtol, int &accepted, int &rejected) {
     Eigen::Map<const Vec> tmv(tm, n);
-    bool reuse = cached && tmv == cached_tm && (ext != nullptr) == cached_has_ext &&
-                 (ext == nullptr || Eigen::Map<const Vec>(ext, n) == cached_ext);
-    if (!reuse) rhs(x, k1);
+    const bool reuse = cached && cached_version == r->version && (ext != nullptr) == cached_has_ext &&
+                       (ext == nullptr || Eigen::Map<const Vec>(ext, n) == cached_ext);
+    if (!reuse) {
+      rhs(x, k1);
+    } else if (!(tmv == cached_tm)) {  // the last stage at this x: tau_m / B enters the motor rows alone, and linearly
+      for (int j = 0; j < n; ++j) k1[3 * n + j] += tm[j] - cached_tm[j];
+    }
     double left = dt;
     bool finite = true;
     while (left > 0.0) {
@@ -564,6 +575,7 @@ class Integrator {
       }
     }
     cached = finite;
+    cached_version = r->version;
     if (finite) {
       cached_tm = tmv;
       cached_has_ext = ext != nullptr;

@@ -23,7 +23,7 @@ def hand_log(t, q, q_des=0.0, theta=None, events=(), tau_ext=None, max_deflectio
     return vsa_pin.SimLog(
         t=t, q=q, dq=z, theta=q if theta is None else np.asarray(theta, dtype=float).reshape(-1, 1), dtheta=z, u=z, tau_m=z,
         tau=z, tau_ext=z if tau_ext is None else np.asarray(tau_ext, dtype=float).reshape(-1, 1), qbar=q,
-        q_des=np.full((n, 1), q_des), sigma=z, kp=np.ones((n, 1, 1)), kd=np.ones((n, 1, 1)),
+        q_des=np.broadcast_to(np.asarray(q_des, dtype=float).reshape(-1, 1), (n, 1)).copy(), sigma=z, kp=np.ones((n, 1, 1)), kd=np.ones((n, 1, 1)),
         H=np.zeros(n), V=np.zeros(n) if V is None else np.asarray(V, dtype=float), V1=np.full(n, np.nan),
         meta={"joint_names": ["j"], "events": list(events), "max_deflection": [max_deflection], "energy": energy, "stopped": stopped},
     )
@@ -111,8 +111,7 @@ def test_settling_counts_from_the_end_of_a_moving_reference():
     qd = np.clip(T / 2.0, 0.0, 1.0)
     q = np.where(T >= 2.0, 1.0 - 0.2 * np.exp(-(T - 2.0) / tau), 0.8 * qd)
     V = np.where(T < 2.0, T, 2.0 - (1.0 - np.exp(-(T - 2.0) / tau)))  # rises during the ramp, falls after
-    log = hand_log(T, q, energy="V", V=V)
-    log.q_des[:] = qd[:, None]
+    log = hand_log(T, q, q_des=qd, energy="V", V=V)
     s = metrics.summary(log)
     assert s["settling_time"] == pytest.approx(tau * math.log(50.0), abs=0.011)  # 0.2 e^(−x/τ) = 2 % of the 0.2 step
     assert s["energy_decreasing"] is True and s["verdict"] == "converged"

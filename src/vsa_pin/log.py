@@ -15,7 +15,7 @@ from .energy import link_side_shaping, motor_pd_shaping, plant_energy, unique_ro
 from .exceptions import ConvergenceError, VsaPinError
 from .plant import State
 
-__all__ = ["ENERGY_ARRAYS", "LOG_ARRAYS", "LOG_FORMAT", "MEASURED_ARRAYS", "PEAK_ARRAYS", "PIECEWISE_ARRAYS", "Piecewise", "SimLog", "expand_log", "log_energies", "sigma_groups"]
+__all__ = ["ENERGY_ARRAYS", "LOG_ARRAYS", "LOG_FORMAT", "MEASURED_ARRAYS", "PEAK_ARRAYS", "PIECEWISE_ARRAYS", "Piecewise", "SimLog", "TARGET_ARRAYS", "expand_log", "log_energies", "sigma_groups"]
 
 FloatArray = NDArray[np.float64]
 
@@ -34,11 +34,12 @@ LOG_FORMAT = 4
 1: the arrays and ``meta`` (no format key); 2: ``meta`` adds ``format``, ``vsa_pin_version``,
 ``backend``, ``spec_text``, ``spec_sha256``, ``seeds`` and ``joint_kinds``; 3: the measured
 signals (older logs read them as the true ones); 4: ``deflection_peak``, thinned logs
-(``meta["log_stride"]``, ``meta["cycles"]``), and σ, K_P, K_D stored once per change.
+(``meta["log_stride"]``, ``meta["cycles"]``), and σ, K_P, K_D (and a fixed q_d) stored once
+per change.
 """
 
 
-class Piecewise:
+class Piecewise(np.lib.mixins.NDArrayOperatorsMixin):
     """A per-sample array stored once per change: the rows where a value starts, and the values.
 
     It reads like the full (samples, …) array (``log.kp[i]``, slices, ``np.asarray(log.kp)``,
@@ -103,9 +104,17 @@ class Piecewise:
     def __repr__(self) -> str:
         return f"Piecewise({len(self.starts)} values over {self.length} samples, shape {self.shape})"
 
+    def __array_ufunc__(self, ufunc: Any, method: str, *inputs: Any, **kwargs: Any) -> Any:
+        """Arithmetic and NumPy functions see the full array (``log.q - log.q_des``)."""
+        inputs = tuple(np.asarray(x) if isinstance(x, Piecewise) else x for x in inputs)
+        return getattr(ufunc, method)(*inputs, **kwargs)
+
 
 PIECEWISE_ARRAYS = ("sigma", "kp", "kd")
 """The log arrays stored once per change (:class:`Piecewise`)."""
+
+TARGET_ARRAYS = ("q_des",)
+"""Stored once per change where that is smaller (a fixed target), per sample where not (a reference q_d(t))."""
 
 
 @dataclass(repr=False)
@@ -143,7 +152,7 @@ class SimLog:
     tau: FloatArray
     tau_ext: FloatArray
     qbar: FloatArray
-    q_des: FloatArray
+    q_des: Any
     sigma: Any
     kp: Any
     kd: Any
@@ -162,6 +171,12 @@ class SimLog:
         for name in PIECEWISE_ARRAYS:  # full per-sample arrays (older logs, hand-built ones) are kept by change
             if not isinstance(getattr(self, name), Piecewise):
                 setattr(self, name, Piecewise.of(getattr(self, name)))
+        for name in TARGET_ARRAYS:
+            value = getattr(self, name)
+            if not isinstance(value, Piecewise) and len(value) > 8:
+                pw = Piecewise.of(value)
+                if len(pw.starts) * 4 <= len(value):
+                    setattr(self, name, pw)
         if self.deflection_peak is None:  # a log of every cycle: each sample is its own peak
             self.deflection_peak = np.abs(np.asarray(self.theta) - np.asarray(self.q))
         for name in MEASURED_ARRAYS:  # ideal sensors: what was read is the truth
@@ -189,10 +204,13 @@ class SimLog:
         path = Path(path)
         if path.suffix != ".npz":
             path = path.with_name(path.name + ".npz")
-        arrays = {name: getattr(self, name) for name in LOG_ARRAYS + ENERGY_ARRAYS + MEASURED_ARRAYS + PEAK_ARRAYS if name not in PIECEWISE_ARRAYS}
-        for name in PIECEWISE_ARRAYS:
-            pw = getattr(self, name)
-            arrays[f"{name}_starts"], arrays[f"{name}_values"] = pw.starts, pw.values
+        arrays: dict[str, Any] = {}
+        for name in LOG_ARRAYS + ENERGY_ARRAYS + MEASURED_ARRAYS + PEAK_ARRAYS:
+            value = getattr(self, name)
+            if isinstance(value, Piecewise):  # by change: its starts and values
+                arrays[f"{name}_starts"], arrays[f"{name}_values"] = value.starts, value.values
+            else:
+                arrays[name] = value
         meta = {**self.meta, "format": self.meta.get("format", LOG_FORMAT)}
         np.savez_compressed(path, meta=np.array(json.dumps(meta)), **arrays)
         return path
@@ -205,8 +223,8 @@ class SimLog:
             path = path.with_name(path.name + ".npz")
         try:
             with np.load(path, allow_pickle=False) as data:
-                arrays: dict[str, Any] = {name: data[name] for name in LOG_ARRAYS + ENERGY_ARRAYS if name not in PIECEWISE_ARRAYS}
-                for name in PIECEWISE_ARRAYS:  # format 4: by change; before: per sample
+                arrays: dict[str, Any] = {}
+                for name in LOG_ARRAYS + ENERGY_ARRAYS:  # format 4: some by change; before: per sample
                     if f"{name}_starts" in data.files:
                         arrays[name] = Piecewise(data[f"{name}_starts"], data[f"{name}_values"], len(data["t"]))
                     else:

@@ -182,6 +182,7 @@ def test_ctrl_c_on_the_command_line_writes_what_was_asked(tmp_path):
         [*vsa_pin_cmd(), "simulate", "vsa_arm2", "--duration", "600", "--no-view", "--realtime",
          "--out", str(tmp_path / "run.npz"), "--plot", str(tmp_path / "run.png")],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),  # a shell's background job ignores SIGINT
     )
     time.sleep(6.0)
     proc.send_signal(signal.SIGINT)

@@ -243,6 +243,8 @@ def simulate(
         b_model = feedback.motor_inertia_scaled if feedback is not None else np.asarray(model.motor_inertia)
         shifted = {**log, "sigma": np.asarray(log["sigma"]) - robot.sigma_offset + model.sigma_offset}
         _, V, V1 = log_energies(model, log_t, shifted, log_kp, b_model)
+    if hasattr(inner, "shaping"):  # a controller with its own energy function: V = H + its V_C (on its model)
+        V = _own_energy(inner, model, robot, log_t, log, b_true if model is robot else None, feedback)
     meta: dict[str, Any] = {
         "joint_names": list(robot.joint_names),
         "joint_kinds": list(robot.joint_kinds),
@@ -317,10 +319,26 @@ def _reference_rows(controller: Controller, times: FloatArray) -> FloatArray:
     return np.ascontiguousarray(rows, dtype=float)
 
 
+def _own_energy(inner: Any, model: Any, robot: Any, t: FloatArray, log: dict[str, Any], b_true: Any, feedback: Any) -> FloatArray:
+    """V = H + V_C per sample for a controller that states its V_C (``inner.shaping(θ, q̄)``), on its own model."""
+    from .log import sigma_groups
+
+    b_model = feedback.motor_inertia_scaled if feedback is not None else np.asarray(model.motor_inertia)
+    sigma = np.asarray(log["sigma"]) - robot.sigma_offset + model.sigma_offset
+    H_model, _, _ = log_energies(model, t, {**log, "sigma": sigma}, log["kp"] if "kp" in log else None, b_model, shaped=False)
+    V = np.full(len(t), np.nan)
+    qbar = np.asarray(log["qbar"])
+    for rows in sigma_groups(model, sigma):
+        ok = rows[~np.isnan(qbar[rows]).any(axis=1)]
+        if ok.size:
+            V[ok] = H_model[ok] + inner.shaping(np.asarray(log["theta"])[ok], qbar[ok])
+    return V
+
+
 def _energy_function(controller: Any, gains: list[FloatArray]) -> str | None:
     """The log's energy that is the controller's Lyapunov function: V for (66), V₁ for (65) when every
     K_P of the run was above its gain bound (at the final target); None for the others."""
-    if isinstance(controller, LinkSideController):
+    if isinstance(controller, LinkSideController) or hasattr(controller, "shaping"):
         return "V"
     if isinstance(controller, MotorPDController):
         smallest = min(float(np.linalg.eigvalsh(0.5 * (k + k.T))[0]) for k in gains)

@@ -1,6 +1,7 @@
-"""The controllers of the paper: (65) motor PD, (66) link-side equivalent, (67) link PD, (56) torque loop."""
+"""The controllers of the paper: (65) motor PD, (66) link-side equivalent, (67) link PD, (56) torque loop; Cartesian impedance on q̄."""
 
 from .base import Controller, Gain, Measurements
+from .cartesian import CartesianImpedanceController
 from .link_pd import LinkPDController
 from .link_side import LinkSideController
 from .motor_pd import GainBelowBoundWarning, MotorPDController
@@ -15,6 +16,7 @@ BY_NAME: dict[str, type[Controller]] = {
 
 __all__ = [
     "BY_NAME",
+    "CartesianImpedanceController",
     "Controller",
     "Gain",
     "GainBelowBoundWarning",

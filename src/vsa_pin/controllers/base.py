@@ -184,7 +184,9 @@ class Controller(ABC):
         """q̄ [rad] computed in the last cycle, if the controller computes it."""
         return None
 
-    def rest_pose(self, plant_robot: VSARobot | None = None, q0: VectorLike | None = None) -> tuple[FloatArray, FloatArray]:
+    def rest_pose(
+        self, plant_robot: VSARobot | None = None, q0: VectorLike | None = None, tau_ext: Any = None
+    ) -> tuple[FloatArray, FloatArray]:
         """The pose (q, θ) [rad] where this controller holds ``plant_robot`` at rest, q_d fixed: the statics.
 
         At rest (q̇ = θ̇ = 0) the true links balance, ψ(θ − q) + τ_stop(q) = g(q) (53), and the
@@ -196,6 +198,9 @@ class Controller(ABC):
         Args:
             plant_robot: The true robot (same joints as the controller's).
             q0: Start of the search [rad] (default q_d).
+            tau_ext: A constant external joint torque [N m] on the links, or a function of q
+                returning one (a wrench F at a frame: q ↦ J(q)ᵀ F); the links then balance
+                ψ(θ − q) + τ_ext = g(q).
 
         Raises:
             ConvergenceError: No rest pose was found from ``q0``.
@@ -214,6 +219,8 @@ class Controller(ABC):
             q, theta = x[:n], x[n:]
             tau = true.spring_torque(theta - q)
             link = tau + true.end_stop_torque(q, zero) - true.gravity(q)
+            if tau_ext is not None:
+                link = link + (np.asarray(tau_ext(q), dtype=float) if callable(tau_ext) else np.asarray(tau_ext, dtype=float))
             u = self.compute(_Rest(q, zero, theta, zero))
             return np.concatenate([link, u - tau]) / scale
 

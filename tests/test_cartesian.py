@@ -1,0 +1,107 @@
+"""Cartesian impedance on q̄: exact gradient, rest at x_d in free space, series stiffness under a wrench, energy, bad input."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import vsa_pin
+from vsa_pin import controllers as C
+
+from .helpers import ROBOTS
+
+pytestmark = pytest.mark.usefixtures("backend")
+
+TOOL = "panda_hand_tcp"
+
+
+def _panda_controller(panda, **kw):  # type: ignore[no-untyped-def]
+    q0 = panda.default_pose()
+    probe = C.CartesianImpedanceController(panda, TOOL, (800.0, 50.0), 10.0, np.eye(4))
+    ctrl = C.CartesianImpedanceController(panda, TOOL, kw.pop("stiffness", (800.0, 50.0)), 10.0, probe.pose(q0),
+                                          nullspace_stiffness=5.0, q_nullspace=q0, **kw)
+    return ctrl, q0
+
+
+def _jacobian(robot, q, frame, ref):  # type: ignore[no-untyped-def]
+    data = robot.model.createData()
+    config = robot.configuration(q)
+    pin.computeJointJacobians(robot.model, data, config)
+    pin.framesForwardKinematics(robot.model, data, config)
+    return pin.getFrameJacobian(robot.model, data, robot.model.getFrameId(frame), ref)
+
+
+@pytest.mark.parametrize("local", [False, True])
+def test_gradient_is_the_potentials_derivative(panda, rng, local):
+    """∇V_x (J_eᵀ K_e e with Jlog6, plus the null-space spring) equals central differences of V_x, world and tool stiffness alike."""
+    ctrl, q0 = _panda_controller(panda, stiffness=np.diag([900.0, 500.0, 700.0, 40.0, 60.0, 30.0]), local=local)
+    for _ in range(3):
+        q = q0 + rng.normal(scale=0.2, size=7)
+        h = 1e-6
+        fd = np.array([(ctrl.potential(q + h * e) - ctrl.potential(q - h * e)) / (2 * h) for e in np.eye(7)])
+        assert np.allclose(ctrl.gradient(q), fd, rtol=1e-6, atol=1e-6)
+
+
+def test_rests_at_the_desired_pose_in_free_space(panda):
+    """From another posture the rest pose has x̄ = x_d to 1e-9 (and q = q̄); started there the arm stays to 1e-9."""
+    ctrl, q0 = _panda_controller(panda)
+    q, theta = ctrl.rest_pose(q0=q0 + 0.05)
+    err = ctrl.error(q)
+    assert np.max(np.abs(err)) < 1e-9 and np.max(np.abs(vsa_pin.solve_qbar(panda, theta).q - q)) < 1e-9
+    plant = vsa_pin.Plant(panda, 1 / 3330)
+    plant.reset(q, theta=theta)
+    log = vsa_pin.simulate(plant, ctrl, 0.3, progress=False)
+    assert np.max(np.abs(log.q - q)) < 1e-9 and np.max(np.abs(ctrl.error(log.qbar[-1]))) < 1e-9
+
+
+def test_static_deflection_is_the_series_stiffness(panda):
+    """A 1 N downward force at the tool deflects it by J (K_q⁻¹ + (∂g/∂q + K_s)⁻¹) Jᵀ F, to 1 %: the controller in series with the springs."""
+    ctrl, q0 = _panda_controller(panda)
+    qs, ths = ctrl.rest_pose(q0=q0)
+    force = np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0])
+    wrench = lambda q: _jacobian(panda, q, TOOL, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).T @ force  # noqa: E731
+    qf, thf = ctrl.rest_pose(q0=qs, tau_ext=wrench)
+    moved = ctrl.pose(qf).translation - ctrl.pose(qs).translation
+    rel = ctrl.x_des.inverse() * ctrl.pose(qs)
+    j_e = pin.Jlog6(rel) @ _jacobian(panda, qs, TOOL, pin.ReferenceFrame.LOCAL)
+    k_q = j_e.T @ ctrl.k_e @ j_e + ctrl.kp.matrix  # the controller's joint stiffness at x_d
+    k_s = np.diag(panda.spring_bank().stiffness(ths - qs))
+    tau = wrench(qs)
+    dq = np.linalg.solve(k_q, tau) + np.linalg.solve(panda.gravity_jacobian(qs) + k_s, tau)
+    predicted = (_jacobian(panda, qs, TOOL, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED) @ dq)[:3]
+    assert moved[2] < 0 and np.linalg.norm(moved - predicted) <= 0.01 * np.linalg.norm(predicted)
+    plant = vsa_pin.Plant(panda, 1 / 3330)
+    plant.reset(qf, theta=thf)
+    held = vsa_pin.simulate(plant, ctrl, 0.2, events=[vsa_pin.Impulse(0.0, 1.0, wrench(qf))], progress=False)
+    assert np.max(np.abs(held.q - qf)) < 1e-8  # the rest under the wrench is the simulated rest
+
+
+def test_energy_never_rises_on_the_vsa_arm():
+    """On the 2-DoF VSA arm from an offset start, V = H − U(θ, q̄) + V_x(q̄) never rises and the tool heads to x_d."""
+    robot = vsa_pin.load_robot(ROBOTS / "vsa_arm2.yaml")
+    qd = np.array([2.0, -0.5])
+    probe = C.CartesianImpedanceController(robot, "forearm", (500.0, 20.0), 3.0, np.eye(4))
+    ctrl = C.CartesianImpedanceController(robot, "forearm", (500.0, 20.0), 3.0, probe.pose(qd))
+    plant = vsa_pin.Plant(robot, 1 / 3330)
+    plant.reset(qd + [0.1, -0.1])
+    log = vsa_pin.simulate(plant, ctrl, 3.0, progress=False)
+    assert np.all(np.diff(log.V) <= 1e-9 * log.V[0]) and log.V[-1] < 0.05 * log.V[0]
+    assert vsa_pin.metrics.summary(log)["energy_decreasing"] is True
+    assert np.linalg.norm(ctrl.error(log.qbar[-1])[:3]) < 0.1 * np.linalg.norm(ctrl.error(log.qbar[0])[:3])
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"frame": "panda_hand_tip"}, "unknown frame 'panda_hand_tip'; frames are: universe, "),
+    ({"stiffness": np.diag([1.0, 1, 1, 1, 1, -1])}, "stiffness must be positive definite (its smallest eigenvalue is -1)"),
+    ({"stiffness": np.ones((3, 3))}, "stiffness must be a 6x6 matrix or a (translational, rotational) pair (got shape (3, 3))"),
+    ({"x_des": np.diag([2.0, 1, 1, 1])}, "x_des is not a rigid transform: its rotation must be orthonormal with det +1"),
+    ({"x_des": np.eye(3)}, "x_des must be a pin.SE3 or a finite 4x4 homogeneous matrix (got shape (3, 3))"),
+])
+def test_bad_cartesian_input_is_refused(panda, kwargs, message):
+    """An unknown frame lists the valid ones; a stiffness that is not SPD and an x_des that is not rigid say so."""
+    args = {"frame": TOOL, "stiffness": (800.0, 50.0), "damping": 10.0, "x_des": np.eye(4), **kwargs}
+    with pytest.raises(vsa_pin.VsaPinError, match=re.escape(message)):
+        C.CartesianImpedanceController(panda, **args)

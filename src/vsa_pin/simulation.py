@@ -325,7 +325,7 @@ def _own_energy(inner: Any, model: Any, robot: Any, t: FloatArray, log: dict[str
 
     b_model = feedback.motor_inertia_scaled if feedback is not None else np.asarray(model.motor_inertia)
     sigma = np.asarray(log["sigma"]) - robot.sigma_offset + model.sigma_offset
-    H_model, _, _ = log_energies(model, t, {**log, "sigma": sigma}, log["kp"] if "kp" in log else None, b_model, shaped=False)
+    H_model, _, _ = log_energies(model, t, {**log, "sigma": sigma}, np.zeros((len(t), 0, 0)), b_model, shaped=False)  # H alone: no gain
     V = np.full(len(t), np.nan)
     qbar = np.asarray(log["qbar"])
     for rows in sigma_groups(model, sigma):

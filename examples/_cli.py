@@ -34,3 +34,13 @@ def save(fig, path: Path) -> None:  # type: ignore[no-untyped-def]
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     print(f"plot in {path}")
+
+
+def finish(ax, xlabel: str, ylabel: str, title: str, path: Path) -> None:  # type: ignore[no-untyped-def]
+    """Label one axes, grid and legend it, and save its figure."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    save(ax.figure, path)

@@ -83,14 +83,17 @@ def test_paper_examples_run(tmp_path):
 
 
 def test_reality_examples_run(tmp_path):
-    """The Fig. 6 reality rerun (shortened) and the Panda reach run and write their PNGs; the reach's error falls as K_P rises."""
-    for script, args in (("paper_fig6_reality.py", ["--duration", "1.0"]), ("panda_reach.py", ["--duration", "2.5"])):
+    """The Fig. 6 reality rerun, the damping comparison (shortened) and the Panda reach write their PNGs; the reach's error falls as K_P rises."""
+    for script, args in (("paper_fig6_reality.py", ["--duration", "1.0"]), ("link_damping.py", ["--duration", "1.0"]),
+                         ("cartesian_push.py", ["--duration", "1.5"]),
+                         ("panda_reach.py", ["--duration", "2.5"])):
         out = subprocess.run(
             [sys.executable, str(ROOT / "examples" / script), "--out", str(tmp_path), *args],
             capture_output=True, text=True, timeout=600, check=True,
         ).stdout
         assert "plot in" in out
     assert (tmp_path / "fig6_reality.png").read_bytes()[:4] == b"\x89PNG" and (tmp_path / "panda_reach.png").stat().st_size > 1000
+    assert (tmp_path / "link_damping.png").read_bytes()[:4] == b"\x89PNG" and (tmp_path / "cartesian_push.png").is_file()
     worst = [float(line.split("max ")[1].split(" rad")[0]) for line in out.splitlines() if line.startswith("K_P")]
     assert len(worst) == 2 and worst[1] < 0.5 * worst[0]
 

@@ -1,7 +1,8 @@
-"""The controllers of the paper: (65) motor PD, (66) link-side equivalent, (67) link PD, (56) torque loop; Cartesian impedance on q̄."""
+"""The controllers of the paper: (65) motor PD, (66) link-side equivalent, (67) link PD, (56) torque loop; Cartesian impedance on q̄; link-side damping."""
 
 from .base import Controller, Gain, Measurements
 from .cartesian import CartesianImpedanceController
+from .link_damping import LinkSideDamping
 from .link_pd import LinkPDController
 from .link_side import LinkSideController
 from .motor_pd import GainBelowBoundWarning, MotorPDController
@@ -22,6 +23,7 @@ __all__ = [
     "GainBelowBoundWarning",
     "LinkPDController",
     "LinkSideController",
+    "LinkSideDamping",
     "Measurements",
     "MotorPDController",
     "TorqueFeedback",

@@ -1,0 +1,175 @@
+"""Damping of the link motion for (66) or the Cartesian controller, keeping every static equilibrium.
+
+The paper's outlook asks for damping on the link side, where the joint spring leaves the
+links lightly damped at low gains. ``LinkSideDamping(inner, D_L)`` follows the
+elastic-structure-preserving idea (Keppler, Ott, Albu-Schäffer and coworkers): it changes
+the motor coordinate so that the closed loop *is* a flexible-joint robot with a damper
+D_L on each link, and runs the inner controller on that robot.
+
+**The new motor coordinate.** Define η by ψ(η − q) = ψ(θ − q) + D_L q̇. Then the link
+equation (53) reads
+
+    M q̈ + C q̇ + g = ψ(θ − q) − D_q q̇ + τ_ext = ψ(η − q) − (D_q + D_L) q̇ + τ_ext,
+
+a link with the extra damper D_L hanging on a spring to a "motor" at η. At rest (q̇ = 0),
+η = θ.
+
+**The motor law.** The inner controller commands that virtual motor: u = u_inner(η, η̇).
+The virtual motor is given a motor's dynamics, B_η η̈ + ψ(η − q) + D_θ η̇ = u (B_η = B by
+default). The
+real motor must keep θ where the definition of η puts it, θ = q + ψ⁻¹(ψ(η − q) − D_L q̇),
+so it is commanded τ_m = B θ̈ + ψ(θ − q) + D_θ θ̇. Here θ̈ is that relation differentiated
+twice, with η̈ from the virtual motor and q̈ and q⃛ from the link model (Pinocchio's ABA and
+its derivatives). These derivatives are why the law reads q, q̇, θ and θ̇.
+
+**Why the closed loop stays passive.** In the coordinates (q, q̇, η, η̇) the closed loop is
+exactly the plant (53)–(54) with link damping D_q + D_L, under the inner controller. The
+inner controller's energy function V(q, q̇, η, η̇) (V of (28) for (66), with η for θ) is
+therefore still one. Its rate is V̇ = −q̇ᵀ(D_q + D_L)q̇ − η̇ᵀ(D_θ + K_D)η̇ + q̇ᵀτ_ext. That is
+passive from τ_ext to q̇, and with no input it never rises, for any D_L ⪰ 0. The rests are
+those of the inner controller, because η = θ there and the extra terms vanish at rest.
+The argument holds for the model the controller is built on. Under model error, torque
+limits or sensor noise, the realisation θ = Θ(η, q, q̇) holds only approximately.
+
+The command is the motor torque τ_m itself, so do not wrap this controller in the torque
+loop (56). It is a Python-only controller (about 150 µs a cycle on a 2-joint arm:
+Pinocchio's ABA derivatives from Python).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike
+
+from ..exceptions import ConvergenceError, VsaPinError
+from .base import Controller, FloatArray, Gain, Measurements
+
+__all__ = ["LinkSideDamping"]
+
+
+class _Virtual:
+    """The measurements the inner controller reads: the links as they are, the motor at η."""
+
+    def __init__(self, t: float, q: FloatArray, dq: FloatArray, eta: FloatArray, deta: FloatArray) -> None:
+        self.t, self.q, self.dq, self.theta, self.dtheta = t, q, dq, eta, deta
+
+
+class LinkSideDamping(Controller):
+    """Link damping D_L [N m s/rad] around (66) or the Cartesian controller, statics unchanged (module doc).
+
+    Args:
+        inner: The controller to damp (:class:`~vsa_pin.controllers.LinkSideController`,
+            :class:`~vsa_pin.controllers.CartesianImpedanceController`, or any controller that
+            reads θ and θ̇ only).
+        damping: D_L, a scalar, one value per joint, a mapping or a symmetric matrix, ⪰ 0.
+        motor_inertia: B_η [kg m²] of the virtual motor (default the real B; B/3 gives the
+            inner controller the motor that the torque loop (56) with B_θ = B/3 would).
+
+    Gains, targets and references are the inner controller's (``GainChange`` and
+    ``TargetChange`` reach it).
+    """
+
+    equation = "link-side damping"
+
+    def __init__(self, inner: Controller, damping: ArrayLike, motor_inertia: ArrayLike | None = None) -> None:
+        if not isinstance(inner, Controller) or isinstance(inner, LinkSideDamping):
+            raise VsaPinError("LinkSideDamping wraps one controller (LinkSideController, CartesianImpedanceController, ...)")
+        self.inner = inner
+        self.robot = inner.robot
+        self.damping = Gain(self.robot, damping, "damping")  # symmetric, ⪰ 0 (Gain checks)
+        b = np.asarray(self.robot.motor_inertia, dtype=float)
+        b_eta = b if motor_inertia is None else self.robot.vector(motor_inertia, "motor_inertia")
+        if np.any((b > 0) & ~(b_eta > 0)) or not np.all(np.isfinite(b_eta)):
+            raise VsaPinError("LinkSideDamping motor_inertia must be finite and > 0 on every actuated joint")
+        self.inv_b_eta = np.where(b > 0, 1.0 / np.where(b_eta > 0, b_eta, 1.0), 0.0)
+        self.data = self.robot.model.createData()
+        self._sigma_at = self.robot.sigma
+
+    # the inner controller's settings are this one's
+    @property
+    def kp(self) -> Any:  # type: ignore[override]
+        return self.inner.kp
+
+    @property
+    def kd(self) -> Any:  # type: ignore[override]
+        return self.inner.kd
+
+    @property
+    def q_des(self) -> FloatArray:  # type: ignore[override]
+        return self.inner.q_des
+
+    @property
+    def reference(self) -> Any:  # type: ignore[override]
+        return self.inner.reference
+
+    def set_gains(self, kp: ArrayLike | None = None, kd: ArrayLike | None = None) -> None:
+        self.inner.set_gains(kp, kd)
+
+    def set_target(self, q_des: Any) -> None:
+        self.inner.set_target(q_des)
+
+    def track(self, t: float) -> None:
+        self.inner.track(t)
+
+    def reset(self) -> None:
+        self.inner.reset()
+
+    def follow_model(self) -> None:
+        self.inner.follow_model()
+
+    @property
+    def qbar(self) -> FloatArray | None:
+        return self.inner.qbar
+
+    # ------------------------------------------------------------------ the law
+    def _inverse(self, bank: Any, target: FloatArray, start: FloatArray) -> FloatArray:
+        """φ with ψ(φ) = target [N m], Newton from ``start`` (ψ is strictly increasing)."""
+        phi = start.copy()
+        for _ in range(30):
+            f = bank.torque(phi) - target
+            if np.max(np.abs(f)) <= 1e-12 * (1.0 + np.max(np.abs(target))):
+                return phi
+            phi = phi - f / bank.stiffness(phi)
+        raise ConvergenceError("LinkSideDamping: the deflection of the virtual motor did not converge")
+
+    @staticmethod
+    def _curvature(bank: Any, phi: FloatArray) -> FloatArray:
+        """ψ''(φ) [N m/rad²], a central difference of the stiffness (0 for linear springs)."""
+        h = 1e-6 * np.maximum(1.0, np.abs(phi))
+        return np.asarray((bank.stiffness(phi + h) - bank.stiffness(phi - h)) / (2 * h))
+
+    def compute(self, state: Measurements) -> FloatArray:
+        r = self.robot
+        q, dq, th, dth = (np.asarray(x, dtype=float) for x in (state.q, state.dq, state.theta, state.dtheta))
+        bank = r.spring_bank()
+        d_l = self.damping.matrix
+        d_q, d_th = np.asarray(r.link_damping), np.asarray(r.motor_damping)
+        b, inv_b = np.asarray(r.motor_inertia), r.inverse_motor_inertia
+        phi = th - q
+        tau, k = bank.torque(phi), bank.stiffness(phi)
+        # the link model: q̈ and its derivatives at this state (no external torque is known)
+        pin.computeABADerivatives(r.model, self.data, r.configuration(q), dq, tau - d_q * dq)
+        ddq = np.asarray(self.data.ddq).copy()
+        minv = np.triu(self.data.Minv) + np.triu(self.data.Minv, 1).T
+        tau_dot = k * (dth - dq)
+        dddq = self.data.ddq_dq @ dq + self.data.ddq_dv @ ddq + minv @ (tau_dot - d_q * ddq)
+        # the virtual motor η: ψ(η − q) = ψ(θ − q) + D_L q̇, and its rate
+        phi_e = self._inverse(bank, tau + d_l @ dq, phi)
+        k_e = bank.stiffness(phi_e)
+        phi_e_dot = (tau_dot + d_l @ ddq) / k_e
+        eta, deta = q + phi_e, dq + phi_e_dot
+        u = self.inner.compute(_Virtual(getattr(state, "t", 0.0), q, dq, eta, deta))
+        eta_dd = self.inv_b_eta * (u - bank.torque(phi_e) - d_th * deta)  # the virtual motor's dynamics
+        # θ = q + φ_d with ψ(φ_d) = ψ(η − q) − D_L q̇ = s: differentiate twice
+        s_dd = self._curvature(bank, phi_e) * phi_e_dot**2 + k_e * (eta_dd - ddq) - d_l @ dddq
+        phi_dot = dth - dq
+        phi_dd = (s_dd - self._curvature(bank, phi) * phi_dot**2) / k
+        theta_dd = ddq + phi_dd
+        tau_m = b * theta_dd + tau + d_th * dth
+        return np.asarray(np.where(inv_b > 0, tau_m, 0.0))
+
+    def __repr__(self) -> str:
+        return f"LinkSideDamping({self.inner!r}, D_L diag {np.round(np.diag(self.damping.matrix), 4).tolist()})"

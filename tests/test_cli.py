@@ -208,7 +208,9 @@ def test_sweep_writes_table_and_map_and_resumes(tmp_path):
     assert sorted(table["kp"].unique()) == [20.0, 110.0, 200.0] and len(table) == 6
     assert png.read_bytes()[:4] == b"\x89PNG"
     again = run(*args, "--out", str(out))
-    assert again.returncode == 1 and "exists; not overwritten (use resume=True" in again.stderr
+    assert again.returncode == 1 and "exists; not overwritten (use --resume to finish it, or --force)" in again.stderr
+    other = run(*args[:-4], "--duration", "0.4", "--workers", "2", "--out", str(out), "--resume")
+    assert other.returncode == 1 and "was written by another scenario or task" in other.stderr
     resumed = run(*args, "--out", str(out), "--resume")
     assert resumed.returncode == 0 and len((tmp_path / "s.csv.journal.jsonl").read_text().splitlines()) == 6
 

@@ -115,3 +115,16 @@ def test_settling_counts_from_the_end_of_a_moving_reference():
     s = metrics.summary(log)
     assert s["settling_time"] == pytest.approx(tau * math.log(50.0), abs=0.011)  # 0.2 e^(−x/τ) = 2 % of the 0.2 step
     assert s["energy_decreasing"] is True and s["verdict"] == "converged"
+
+
+def test_a_run_that_never_settles_has_no_settling_time():
+    """A sustained oscillation has settling_time NaN (it leaves the band in the run's last 10 %)."""
+    s = metrics.summary(hand_log(T, 0.1 * np.sin(3.0 * T)))
+    assert math.isnan(s["settling_time"]) and s["verdict"] == "oscillating"
+
+
+def test_piecewise_reads_like_an_array():
+    """A log's gains and fixed target answer the ndarray methods a user reaches for."""
+    log = hand_log(T, 1.0 - np.exp(-T), q_des=1.0)
+    assert isinstance(log.q_des, vsa_pin.log.Piecewise)
+    assert log.q_des.max(0).tolist() == [1.0] and log.q_des.T.shape == (1, len(T)) and log.kp.copy().shape == (len(T), 1, 1)

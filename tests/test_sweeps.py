@@ -152,3 +152,24 @@ def test_monte_carlo_samples_and_parquet(tmp_path):
     back = vsa_pin.sweeps.read_table(out)
     _same_rows(back, df)
     assert df["seed"].nunique() == 2 and (df["seed"] == vsa_pin.sweep(SCENARIO, samples, workers=1, progress=False)["seed"]).all()
+
+
+def test_resume_refuses_another_scenario(tmp_path):
+    """A journal written by one scenario is not resumed by another (a different duration): its rows would not be the same runs."""
+    out = tmp_path / "s.csv"
+    vsa_pin.sweep(SCENARIO, {"kp": [20.0]}, workers=1, out=out, progress=False)
+    with pytest.raises(vsa_pin.ScenarioError, match="was written by another scenario or task"):
+        vsa_pin.sweep(SCENARIO.replace(duration=0.5), {"kp": [20.0, 40.0]}, workers=1, out=out, resume=True, progress=False)
+    again = vsa_pin.sweep(SCENARIO, {"kp": [20, 40.0]}, workers=1, out=out, resume=True, progress=False)  # 20 is 20.0
+    assert len(journal_path(out).read_text().splitlines()) == 2 and list(again["kp"]) == [20, 40.0]
+
+
+def test_stopped_runs_and_unsendable_tasks():
+    """A run a spring switches off has status 'stopped'; a lambda, which cannot reach a worker process, is refused up front."""
+    unstable = SCENARIO.replace(controller="link-pd", duration=2.0, sensors={})
+    rows = vsa_pin.sweep(unstable, {"kp": [3000.0]}, workers=1, progress=False)
+    assert rows["status"].tolist() == ["stopped"] and rows["verdict"].tolist() == ["stopped"]
+    with pytest.raises(vsa_pin.ScenarioError, match="the task cannot be sent to another process"):
+        vsa_pin.sweep(lambda x: {"y": x}, {"x": [1]}, progress=False)
+    with pytest.raises(vsa_pin.ScenarioError, match="unknown payload frame 'nowhere'; frames are: "):
+        vsa_pin.sweep(SCENARIO, {"perturbation.payload_frame": ["forearm", "nowhere"]}, progress=False)

@@ -135,3 +135,11 @@ def test_bad_trajectory_files_name_file_and_line(tmp_path, panda, name, text, me
     with pytest.raises(vsa_pin.TrajectoryError) as e:
         vsa_pin.Trajectory.load(f, panda.joint_names)
     assert str(e.value).startswith(f"{f}: ") and message in str(e.value)
+
+
+def test_uneven_waypoints_never_overshoot():
+    """Waypoints 0 → 1 in 0.1 s then → 1.1 in 9.9 s: the path stays within [0, 1.1] and rises monotonically."""
+    tr = vsa_pin.Trajectory([0.0, 0.1, 10.0], [[0.0], [1.0], [1.1]])
+    t = np.linspace(0.0, 10.0, 20001)
+    p = tr.position(t)[:, 0]
+    assert p.min() >= -1e-12 and p.max() <= 1.1 + 1e-12 and np.all(np.diff(p) >= -1e-12)

@@ -125,6 +125,8 @@ def _sensor_value(robot: VSARobot, text: str, signal: str, option: str) -> Any:
     """A sensor's value: a number, 'a,b,c', 'joint=x,...', or 'NNbit' (a full turn over 2^NN counts, 2π/2^NN)."""
     bits = text.lower().removesuffix("s").removesuffix("bit")
     if bits != text.lower() and bits.strip().isdigit():
+        if signal not in ("q", "theta") or not 1 <= int(bits) <= 64:
+            raise VsaPinError(f"{option} {signal}:{text}: NNbit is an encoder's count per turn, 1 to 64 bits, for q or theta")
         return 2.0 * math.pi / 2 ** int(bits)
     return _vector(robot, text, signal, 0.0, option=option)
 
@@ -432,11 +434,27 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     out = args.out
     if out is not None and out.suffix.lower() not in (".parquet", ".csv"):
         raise VsaPinError(f"--out {out}: unsupported file type '{out.suffix}'; --out writes: .parquet, .csv")
+    if out is not None and not out.parent.is_dir():
+        raise VsaPinError(f"--out {out}: the folder {out.parent} does not exist")
+    if args.resume and out is None:
+        raise VsaPinError("--resume finishes the sweep of --out: give --out")
+    if out is not None and not (args.resume or args.force):
+        from .sweeps import journal_path
+
+        if out.exists() or journal_path(out).exists():
+            raise VsaPinError(f"--out {out}: exists; not overwritten (use --resume to finish it, or --force)")
     plot = _output_path("--plot", args.plot, args.force or args.resume)
+    if plot is not None:
+        numeric = ("steady_state_error", "rms_error", "overshoot", "settling_time", "peak_deflection_ratio", "saturation_fraction", "wall_time")
+        if args.value not in numeric:
+            raise VsaPinError(f"--value {args.value}: not a number to map; choices are: {', '.join(numeric)}")
+        if len(params) < 2:
+            raise VsaPinError("--plot maps a metric over two parameters: give two --param")
     executor = args.scheduler
     runs = int(np.prod([len(v) for v in params.values()]))
     where = f"the Dask scheduler {executor}" if executor else f"{args.workers or os.cpu_count()} local process(es)"
-    print(f"sweep: {runs} runs of {args.controller} on {args.spec} ({args.duration:g} s each) on {where}")
+    name = scenario.controller if isinstance(scenario.controller, str) else getattr(scenario.controller, "__name__", "a controller")
+    print(f"sweep: {runs} runs of {name} on {args.spec} ({scenario.duration:g} s each) on {where}")
     df = sweep(scenario, params, executor=executor, out=out, resume=args.resume, overwrite=args.force,
                workers=args.workers, progress=None)
     counts = df["status"].value_counts().to_dict()
@@ -445,14 +463,16 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if verdicts:
         print("verdict: " + ", ".join(f"{k} {v}" for k, v in sorted(verdicts.items())))
     print(f"wall time per run: median {df['wall_time'].median():.3g} s")
+    failed = df[df["status"].isin(["error", "lost"])]
+    for message, count in failed["error"].value_counts().head(3).items():
+        print(f"error ({count} run{'s' if count > 1 else ''}): {message}", file=sys.stderr)
     if out is not None:
         print(f"table: {out}")
     if plot is not None:
         from .plotting import sweep_map
 
-        names = list(params)
-        x, y = (names + names)[:2] if len(names) == 1 else names[:2]
-        sweep_map(df, x, y, args.value, plot, title=f"{args.controller}: {args.value}")
+        x, y = list(params)[:2]
+        sweep_map(df, x, y, args.value, plot, title=f"{name}: {args.value} (✕: failed, ○: not settled)")
         print(f"map:   {plot}")
     return 0
 

@@ -104,6 +104,12 @@ class Piecewise(np.lib.mixins.NDArrayOperatorsMixin):
     def __repr__(self) -> str:
         return f"Piecewise({len(self.starts)} values over {self.length} samples, shape {self.shape})"
 
+    def __getattr__(self, name: str) -> Any:
+        """The full array's methods and attributes (``log.q_des.max(0)``, ``.T``, ``.tolist()``)."""
+        if name.startswith("_") or not hasattr(np.ndarray, name):
+            raise AttributeError(f"'Piecewise' object has no attribute '{name}'")
+        return getattr(np.asarray(self), name)
+
     def __array_ufunc__(self, ufunc: Any, method: str, *inputs: Any, **kwargs: Any) -> Any:
         """Arithmetic and NumPy functions see the full array (``log.q - log.q_des``)."""
         inputs = tuple(np.asarray(x) if isinstance(x, Piecewise) else x for x in inputs)
@@ -202,7 +208,7 @@ class SimLog:
         A path without the ``.npz`` suffix gets it (``run`` writes ``run.npz``).
         """
         path = Path(path)
-        if path.suffix != ".npz":
+        if path.suffix.lower() != ".npz":
             path = path.with_name(path.name + ".npz")
         arrays: dict[str, Any] = {}
         for name in LOG_ARRAYS + ENERGY_ARRAYS + MEASURED_ARRAYS + PEAK_ARRAYS:

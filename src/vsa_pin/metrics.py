@@ -139,7 +139,8 @@ def summary(log: Any, tolerance: float = TOLERANCE) -> dict[str, Any]:
         settling = 0.0
     else:
         last_out = start + int(np.flatnonzero(outside)[-1])
-        settling = float(t[last_out + 1] - t[start]) if last_out + 1 < n else math.nan
+        # leaving the band in the last 10 % of the run is not settling (the band is drawn round the last sample)
+        settling = float(t[last_out + 1] - t[start]) if last_out + 1 < tail.start else math.nan
     limit = log.meta.get("max_deflection")
     peak = math.nan
     if limit is not None:
@@ -178,7 +179,8 @@ def _verdict(log: Any, finite: bool, e: FloatArray, band: FloatArray, settled: b
     if quarter >= 3:
         swings = np.stack([_swing(e[k * quarter : (k + 1) * quarter if k < 3 else len(e)]) for k in range(4)])
         growing = np.all(np.diff(swings, axis=0) > 0, axis=0)  # every quarter swings wider than the one before
-        if np.any(growing & (swings[3] > 2.0 * swings[0]) & (swings[3] > 2.0 * band)):
+        large = swings[3] >= 0.1 * np.max(swings[3])  # a joint that hardly moves does not decide
+        if np.any(growing & large & (swings[3] > 2.0 * swings[0]) & (swings[3] > 2.0 * band)):
             return "diverged"
     if settled:
         return "converged" if steady <= tolerance else "offset"

@@ -162,6 +162,10 @@ def sweep_map(
     for name in (x, y, value):
         if name not in df:
             raise VsaPinError(f"sweep_map: the table has no column '{name}'; columns are: {', '.join(map(str, df.columns))}")
+    try:
+        np.asarray(df[value], dtype=float)
+    except (TypeError, ValueError):
+        raise VsaPinError(f"sweep_map: the column '{value}' is not numeric; map a metric such as steady_state_error") from None
     bad = np.zeros(len(df), dtype=bool)
     for col in ("status", "verdict"):
         if col in df:

@@ -152,8 +152,9 @@ class Scenario:
         perturbation: The plant's model error (:data:`PERTURBATION_KEYS`); the controller
             keeps the spec as written.
         sensors: :class:`~vsa_pin.Sensors` arguments (:data:`SENSOR_KEYS`); empty: ideal.
-        log_rate: Rate [Hz] of the log (None: ``simulate``'s default).
-        seed: Seed of everything random in the run (the sensors' noise).
+        log_rate: Rate [Hz] of the log (None: ``simulate``'s default, 500 Hz).
+        seed: Seed of everything random in the run (the sensors' noise); None draws afresh
+            each run (``sweep`` gives every row its own seed, from 0 by default).
         q0: The initial link position [rad] (None: the target's start), the motors holding it.
     """
 
@@ -309,4 +310,7 @@ class Scenario:
 
         sc = self.replace(**overrides)
         plant, ctrl, sensors = sc.build()
-        return simulate(plant, ctrl, sc.duration, sc.control_rate, sc.events, progress=False, sensors=sensors, log_rate=sc.log_rate)
+        from .simulation import DEFAULT_LOG_RATE
+
+        rate = DEFAULT_LOG_RATE if sc.log_rate is None else sc.log_rate
+        return simulate(plant, ctrl, sc.duration, sc.control_rate, sc.events, progress=False, sensors=sensors, log_rate=rate)

@@ -87,6 +87,8 @@ class Sensors:
             _check_signals(getattr(self, what), what)
         if isinstance(self.delay, bool) or not isinstance(self.delay, (int, np.integer)) or self.delay < 0:
             raise VsaPinError(f"Sensors delay must be a whole number of control cycles ≥ 0 (got {self.delay!r})")
+        if self.seed is not None and (isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0):
+            raise VsaPinError(f"Sensors seed must be a whole number ≥ 0 or None (got {self.seed!r})")
         if self.velocity not in VELOCITIES:
             raise VsaPinError(f"Sensors velocity '{self.velocity}' is unknown; choices are: {', '.join(VELOCITIES)}")
 
@@ -108,7 +110,9 @@ class SensorModel:
     def __init__(self, sensors: Sensors, robot: Any, period: float, rows: int) -> None:
         self.sensors = sensors
         self.period = float(period)
-        self.rng = np.random.default_rng(sensors.seed)
+        # without a seed, one is drawn and kept (meta["seeds"]), so the run can be made again
+        self.seed = int(np.random.SeedSequence().generate_state(1, np.uint64)[0] % 2**63) if sensors.seed is None else int(sensors.seed)
+        self.rng = np.random.default_rng(self.seed)
         n = self.n = robot.nq
 
         def per_joint(table: Mapping[str, Any] | None, signal: str, default: float) -> FloatArray:

@@ -277,7 +277,7 @@ def simulate(
     }
     if measured_rows is not None:
         meta["sensors"] = repr(sensors)
-        meta["seeds"] = {"sensors": None if sensors is None else sensors.seed}
+        meta["seeds"] = {"sensors": reading.seed if reading is not None else None}
         rows = measured_rows
         reads = {f"{name}_meas": rows[:, k] for k, name in enumerate(("q", "dq", "theta", "dtheta", "tau"))}
         return SimLog(t=log_t, **log, kp=log_kp, kd=log_kd, H=H, V=V, V1=V1, meta=meta, **reads)

@@ -38,8 +38,9 @@ from .scenario import Scenario
 
 __all__ = ["JOURNAL_SUFFIX", "STATUSES", "grid", "journal_path", "read_table", "sweep"]
 
-STATUSES = ("ok", "diverged", "error", "lost")
-"""A row's ``status``: ran to its end (see ``verdict``), the state blew up, the run raised, its worker died twice."""
+STATUSES = ("ok", "stopped", "diverged", "error", "lost")
+"""A row's ``status``: ran to its end (see ``verdict``), ended early (a spring past its range),
+the state blew up, the run raised, its worker died twice."""
 
 JOURNAL_SUFFIX = ".journal.jsonl"
 """The journal of ``out``: ``sweep.parquet`` → ``sweep.parquet.journal.jsonl``."""
@@ -95,9 +96,27 @@ def _plain(value: Any) -> Any:
     return repr(value)
 
 
+def _number(value: Any) -> Any:
+    """Whole numbers as floats, so kp=20 and kp=20.0 are one run."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return [_number(v) for v in value] if isinstance(value, list) else value
+    return float(value)
+
+
 def _key(params: Mapping[str, Any]) -> str:
     """The run's identity: its parameters as canonical JSON."""
-    return json.dumps({k: _plain(v) for k, v in sorted(params.items())}, sort_keys=True, default=repr)
+    return json.dumps({k: _number(_plain(v)) for k, v in sorted(params.items())}, sort_keys=True, default=repr)
+
+
+def _fingerprint(task: Any) -> str:
+    """What the sweep runs, apart from its parameters: a journal from another scenario is not resumed."""
+    if isinstance(task, Scenario):
+        import dataclasses
+
+        text = json.dumps({f.name: _number(_plain(getattr(task, f.name))) for f in dataclasses.fields(task)}, sort_keys=True, default=repr)
+    else:
+        text = f"{getattr(task, '__module__', '?')}.{getattr(task, '__qualname__', repr(task))}"
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def _seed(base: int, key: str) -> int:
@@ -123,7 +142,7 @@ def run_row(task: Any, params: dict[str, Any], seed: int, keep_log: bool = False
             stopped = log.meta.get("stopped")
             if stopped == "interrupted":
                 raise KeyboardInterrupt
-            row["status"] = "diverged" if row["verdict"] == "diverged" else "ok"
+            row["status"] = {"diverged": "diverged", "stopped": "stopped"}.get(row["verdict"], "ok")
             row["error"] = str(stopped) if stopped else ""
         else:
             got = task(**params)
@@ -159,7 +178,10 @@ def _executor(executor: Any, workers: int | None) -> tuple[Any, bool]:
             from distributed import Client
         except ImportError:
             raise ScenarioError("a Dask scheduler needs the dask extra: pip install 'vsa-pin[dask]'") from None
-        client = Client(executor)
+        try:
+            client = Client(executor, timeout=10)
+        except (OSError, TimeoutError) as e:
+            raise ScenarioError(f"cannot reach the Dask scheduler at {executor} ({type(e).__name__}: {e})") from None
         return _DaskExecutor(client), True
     if not isinstance(executor, cf.Executor):
         raise ScenarioError(f"executor must be a concurrent.futures.Executor, a Dask scheduler address or None (got {type(executor).__name__})")
@@ -227,8 +249,22 @@ def sweep(
                 scenario.replace(**row)
             except ScenarioError as e:
                 raise ScenarioError(f"sweep run {i} ({_key(row)}): {e}") from None
+        if rows:
+            _check_with_robot(scenario, rows)
     elif not callable(scenario):
         raise ScenarioError(f"sweep needs a Scenario or a function f(**params) -> dict (got {type(scenario).__name__})")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise ScenarioError(f"sweep workers must be a whole number ≥ 1 (got {workers!r})")
+    if not isinstance(executor, str) and not isinstance(executor, cf.ThreadPoolExecutor):
+        import pickle
+
+        try:  # a process or cluster executor ships the task: it must pickle
+            pickle.dumps(scenario)
+        except Exception as e:  # noqa: BLE001 - any pickling failure means the same
+            raise ScenarioError(
+                f"sweep: the task cannot be sent to another process ({type(e).__name__}: {e}); give a Scenario or a "
+                "function defined at the top of a module (not a lambda or a local function)"
+            ) from None
     keys = [_key(r) for r in rows]
     seeds = [int(r["seed"]) if "seed" in r and r["seed"] is not None else _seed(base_seed, k) for r, k in zip(rows, keys)]
     if len(set(keys)) != len(keys):
@@ -248,7 +284,7 @@ def sweep(
         if overwrite and not resume:
             journal.unlink(missing_ok=True)
         if resume and journal.exists():
-            done = _read_journal(journal, set(keys))
+            done = _read_journal(journal, set(keys), _fingerprint(scenario))
     todo = [i for i, k in enumerate(keys) if k not in done]
 
     if executor is None and isinstance(scenario, Scenario) and todo and "fork" in multiprocessing.get_all_start_methods():
@@ -301,10 +337,12 @@ def _run_all(
     pool broke, taking the other runs in flight with it) runs once more on its own: in a fresh
     one-process pool (the default executor) or resubmitted (a given one); if that fails too it is "lost"."""
 
+    fingerprint = _fingerprint(task)
+
     def finish(i: int, row: dict[str, Any]) -> None:
         results[i] = row
         if handle is not None:
-            entry = {"key": keys[i], "row": {k: _plain(v) for k, v in row.items() if k != "log"}}
+            entry = {"key": keys[i], "task": fingerprint, "row": {k: _plain(v) for k, v in row.items() if k != "log"}}
             handle.write(json.dumps(entry, default=repr) + "\n")
             handle.flush()
             os.fsync(handle.fileno())
@@ -345,18 +383,52 @@ def _run_all(
         finish(i, row)
 
 
-def _read_journal(journal: Path, wanted: set[str]) -> dict[str, dict[str, Any]]:
-    """The finished rows of a journal, by run key (a torn last line from a kill is skipped)."""
+def _read_journal(journal: Path, wanted: set[str], fingerprint: str) -> dict[str, dict[str, Any]]:
+    """The finished rows of a journal, by run key (a torn last line from a kill is skipped); a journal
+    of another scenario (its duration, controller, fixed parameters …) is refused."""
     done = {}
     with journal.open(encoding="utf-8") as f:
-        for line in f:
+        for number, line in enumerate(f, start=1):
             try:
                 entry = json.loads(line)
             except json.JSONDecodeError:
                 continue  # the line a kill cut short: that run is not finished
-            if isinstance(entry, dict) and entry.get("key") in wanted:
+            if not isinstance(entry, dict):
+                continue
+            if entry.get("task") != fingerprint:
+                raise ScenarioError(
+                    f"sweep out: {journal} (line {number}) was written by another scenario or task; resume only "
+                    "the sweep that wrote it, or start anew with overwrite=True"
+                )
+            if entry.get("key") in wanted:
                 done[entry["key"]] = entry["row"]
     return done
+
+
+def _check_with_robot(scenario: Scenario, rows: list[dict[str, Any]]) -> None:
+    """The checks that need the robot, before any run: the first run is built whole; every run's
+    payload frame and target length are checked."""
+    from .scenario import cached_robot
+
+    first = scenario.replace(**rows[0])
+    try:
+        robot = cached_robot(first.spec)
+    except ScenarioError:
+        raise
+    except Exception as e:  # a spec that does not load: say so before any run
+        raise ScenarioError(f"sweep: the spec {first.spec} does not load: {e}") from None
+    frames = {f.name for f in robot.model.frames}
+    for i, row in enumerate(rows):
+        sc = scenario.replace(**row)
+        frame = sc.perturbation.get("payload_frame")
+        if frame is not None and frame not in frames:
+            raise ScenarioError(f"sweep run {i} ({_key(row)}): unknown payload frame '{frame}'; frames are: {', '.join(sorted(frames))}")
+        if sc.q_des is not None and not callable(sc.q_des) and not isinstance(sc.q_des, Mapping) and np.size(sc.q_des) != robot.nq:
+            raise ScenarioError(f"sweep run {i} ({_key(row)}): q_des needs {robot.nq} values, one per joint ({', '.join(robot.joint_names)})")
+    try:
+        first.build()
+    except Exception as e:
+        raise ScenarioError(f"sweep run 0 ({_key(rows[0])}): {type(e).__name__}: {e}") from None
 
 
 def read_table(path: str | Path) -> Any:

@@ -26,8 +26,10 @@ class Trajectory:
     Between waypoints it is a quintic, the minimum-jerk one for its end conditions: the
     position, velocity and acceleration (zero) given at each waypoint. It starts and ends at
     rest (zero velocity and acceleration), and passes through interior waypoints without
-    stopping: the velocity there is the mean slope of the two pieces around it, or zero where
-    the path turns back on that joint (so it never overshoots a waypoint). With two waypoints
+    stopping: the velocity there is the smaller of the two pieces' slopes, or zero where the
+    path turns back on that joint. With end velocities between 0 and its slope a quintic
+    piece of zero end accelerations is monotone, so the path never overshoots a waypoint and
+    stays within the waypoints' range. With two waypoints
     it is the classical minimum-jerk move p₀ + (p₁ − p₀)(10s³ − 15s⁴ + 6s⁵). Before the first
     time it holds the first waypoint, after the last the last.
 
@@ -61,7 +63,7 @@ class Trajectory:
         slopes = np.diff(p, axis=0) / np.diff(t)[:, None]
         v = np.zeros_like(p)
         if len(t) > 2:
-            inner = 0.5 * (slopes[:-1] + slopes[1:])
+            inner = np.sign(slopes[1:]) * np.minimum(np.abs(slopes[:-1]), np.abs(slopes[1:]))
             v[1:-1] = np.where(slopes[:-1] * slopes[1:] > 0, inner, 0.0)
         derivatives = np.stack([p, v, np.zeros_like(p)], axis=1)  # (waypoints, 3, joints)
         self._poly = BPoly.from_derivatives(t, derivatives)
@@ -81,7 +83,7 @@ class Trajectory:
         path = Path(path)
         if not path.is_file():
             raise TrajectoryError(f"{path}: no such trajectory file")
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")  # a spreadsheet's byte-order mark is not data
         suffix = path.suffix.lower()
         if suffix == ".csv":
             times, rows = _read_csv(path, text, list(joint_names))
@@ -159,6 +161,7 @@ def _numbers(path: Path, where: str, values: Sequence[Any]) -> list[float]:
 
 def _read_csv(path: Path, text: str, joints: list[str]) -> tuple[list[float], list[list[float]]]:
     """Times and rows (in joint order) of a CSV trajectory."""
+    text = "\n".join(line.split("#", 1)[0] for line in text.splitlines())  # '#' starts a comment anywhere
     lines = [(k + 1, row) for k, row in enumerate(csv.reader(io.StringIO(text)))]
     lines = [(k, [c.strip() for c in row]) for k, row in lines if row and row[0].strip() and not row[0].strip().startswith("#")]
     if not lines:
@@ -195,7 +198,7 @@ def _read_yaml(path: Path, text: str, joints: list[str]) -> tuple[list[float], l
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as e:
-        raise TrajectoryError(f"{path}: not valid YAML: {e}") from None
+        raise TrajectoryError(f"{path}: not valid YAML: {' '.join(str(e).split())}") from None
     if not isinstance(data, Mapping) or "times" not in data or "positions" not in data:
         raise TrajectoryError(f"{path}: a YAML trajectory needs the keys 'times' and 'positions'")
     extra = sorted(set(data) - {"times", "positions"})

@@ -98,8 +98,13 @@ class CartesianImpedanceController(Controller):
         local: Whether ``stiffness`` is in the tool frame.
 
     World-frame stiffness is expressed in the desired frame, K_e = Adᵀ K_x Ad with Ad the
-    rotation of x_d, so that V_x depends on x̄ alone and its gradient stays exact. The log's
-    ``q_des`` is the null-space posture and ``kp`` the null-space stiffness.
+    rotation of x_d, so that V_x depends on x̄ alone and its gradient stays exact.
+
+    ``q_des`` (what the log keeps as the target, and what the metrics score) is the joint
+    pose at which this controller holds its own model at rest (:meth:`rest_pose`, found from
+    the posture): q there puts the tool at x_d. Where none is found (an x_d out of reach) it
+    is the posture. ``set_target`` sets the posture ``q_nullspace``; ``kp`` is the null-space
+    stiffness.
     """
 
     equation = "Cartesian impedance on q̄"
@@ -120,6 +125,9 @@ class CartesianImpedanceController(Controller):
         self.tol, self.rtol = tol, rtol
         self.solver = robot.engine.qbar_solver()
         self.data = robot.model.createData()
+        self.x_des = as_pose(x_des)
+        self.q_nullspace = np.asarray(robot.default_pose(), dtype=float)
+        self._posed = False
         self.set_pose(x_des)
         super().__init__(robot, nullspace_stiffness, damping, robot.default_pose() if q_nullspace is None else q_nullspace)
 
@@ -135,6 +143,22 @@ class CartesianImpedanceController(Controller):
             ad[:3, :3] = ad[3:, 3:] = rot
             self.k_e = ad.T @ self.stiffness @ ad
         self._x_inv = self.x_des.inverse()
+        if self._posed:  # built: find the joint pose that holds the new x_d
+            self.q_des = self._holding_pose()
+
+    def _target_changed(self) -> None:
+        """A new posture (``set_target``): keep it, and find the joint pose that holds x_d from it."""
+        self.q_nullspace = np.asarray(self.q_des, dtype=float).copy()
+        self._posed = True
+        self.q_des = self._holding_pose()
+
+    def _holding_pose(self) -> FloatArray:
+        """q at which this controller holds its model at rest (the tool at x_d), from the posture; the posture if none."""
+        try:
+            q, _ = self.rest_pose(q0=self.q_nullspace)
+        except (ConvergenceError, VsaPinError):
+            return self.q_nullspace.copy()
+        return q
 
     def reset(self) -> None:
         super().reset()
@@ -154,7 +178,7 @@ class CartesianImpedanceController(Controller):
     def potential(self, q: ArrayLike) -> float:
         """V_x(q) [J]: the tool spring and the null-space spring."""
         e = self.error(q)
-        dn = np.asarray(q, dtype=float) - self.q_des
+        dn = np.asarray(q, dtype=float) - self.q_nullspace
         return float(0.5 * e @ self.k_e @ e + 0.5 * dn @ self.kp.matrix @ dn)
 
     def gradient(self, q: ArrayLike) -> FloatArray:
@@ -169,7 +193,7 @@ class CartesianImpedanceController(Controller):
         e = np.asarray(pin.log6(rel).vector)
         jac = pin.getFrameJacobian(r.model, self.data, self.frame_id, pin.ReferenceFrame.LOCAL)
         j_e = pin.Jlog6(rel) @ jac  # the model's velocity is the elastic joints' q̇: one column each
-        return np.asarray(j_e.T @ (self.k_e @ e) + self.kp @ (q - self.q_des))
+        return np.asarray(j_e.T @ (self.k_e @ e) + self.kp @ (q - self.q_nullspace))
 
     # ------------------------------------------------------------------ the cycle
     def compute(self, state: Measurements) -> FloatArray:

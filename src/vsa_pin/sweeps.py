@@ -287,8 +287,6 @@ def sweep(
             done = _read_journal(journal, set(keys), _fingerprint(scenario))
     todo = [i for i, k in enumerate(keys) if k not in done]
 
-    if executor is None and isinstance(scenario, Scenario) and todo and "fork" in multiprocessing.get_all_start_methods():
-        _warm(scenario)  # forked workers inherit the built robot: none of them builds it again
     results: dict[int, dict[str, Any]] = {}
     bar = _bar(len(rows), len(rows) - len(todo), progress)
     handle = journal.open("a", encoding="utf-8") if journal is not None else None
@@ -315,18 +313,6 @@ def sweep(
     if out_path is not None:
         _write_table(df.drop(columns=["log"], errors="ignore"), out_path)
     return df
-
-
-def _warm(scenario: Scenario) -> None:
-    """Build the scenario's robots here, before the workers fork (a spec that fails to load fails each run instead)."""
-    from .scenario import cached_robot
-
-    try:
-        cached_robot(scenario.spec)
-        if scenario.perturbation:
-            cached_robot(scenario.spec, scenario.perturbation)
-    except Exception:  # noqa: BLE001 - the runs report it, each as its row
-        pass
 
 
 def _run_all(
@@ -407,7 +393,8 @@ def _read_journal(journal: Path, wanted: set[str], fingerprint: str) -> dict[str
 
 def _check_with_robot(scenario: Scenario, rows: list[dict[str, Any]]) -> None:
     """The checks that need the robot, before any run: the first run is built whole; every run's
-    payload frame and target length are checked."""
+    payload frame and target length are checked. The robots built here are the ones forked
+    workers inherit, so none of them builds its own."""
     from .scenario import cached_robot
 
     first = scenario.replace(**rows[0])

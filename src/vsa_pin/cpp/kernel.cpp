@@ -704,6 +704,10 @@ class Integrator {
     Vec u(n), tmv(n), tm_b(n), x_prev(4 * n);
     tm = tm_b.data();
     int accepted = 0, rejected = 0, status = DONE, done = 0;
+    {
+    // the loop touches no Python object (the arrays' data only): other threads run meanwhile,
+    // such as a Dask worker's event loop, or a user's own threads
+    py::gil_scoped_release unlocked;
     for (; done < cycles; ++done) {
       const py::ssize_t row = row0 + done;
       std::copy(x.data(), x.data() + 4 * n, X.mutable_data(row, 0));
@@ -757,6 +761,7 @@ class Integrator {
       }
       accepted += adaptive_ ? acc : substeps;
       rejected += rej;
+    }
     }
     return py::make_tuple(done, x_out(), h, accepted, rejected, status);
   }

@@ -244,13 +244,14 @@ def sweep(
     base_seed = 0
     if isinstance(scenario, Scenario):
         base_seed = scenario.seed or 0
+        runs = []
         for i, row in enumerate(rows):  # names and values, before any run
             try:
-                scenario.replace(**row)
+                runs.append(scenario.replace(**row))
             except ScenarioError as e:
                 raise ScenarioError(f"sweep run {i} ({_key(row)}): {e}") from None
         if rows:
-            _check_with_robot(scenario, rows)
+            _check_with_robot(runs, rows)
     elif not callable(scenario):
         raise ScenarioError(f"sweep needs a Scenario or a function f(**params) -> dict (got {type(scenario).__name__})")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
@@ -391,13 +392,13 @@ def _read_journal(journal: Path, wanted: set[str], fingerprint: str) -> dict[str
     return done
 
 
-def _check_with_robot(scenario: Scenario, rows: list[dict[str, Any]]) -> None:
+def _check_with_robot(runs: list[Scenario], rows: list[dict[str, Any]]) -> None:
     """The checks that need the robot, before any run: the first run is built whole; every run's
     payload frame and target length are checked. The robots built here are the ones forked
     workers inherit, so none of them builds its own."""
     from .scenario import cached_robot
 
-    first = scenario.replace(**rows[0])
+    first = runs[0]
     try:
         robot = cached_robot(first.spec)
     except ScenarioError:
@@ -405,8 +406,7 @@ def _check_with_robot(scenario: Scenario, rows: list[dict[str, Any]]) -> None:
     except Exception as e:  # a spec that does not load: say so before any run
         raise ScenarioError(f"sweep: the spec {first.spec} does not load: {e}") from None
     frames = {f.name for f in robot.model.frames}
-    for i, row in enumerate(rows):
-        sc = scenario.replace(**row)
+    for i, (sc, row) in enumerate(zip(runs, rows)):
         frame = sc.perturbation.get("payload_frame")
         if frame is not None and frame not in frames:
             raise ScenarioError(f"sweep run {i} ({_key(row)}): unknown payload frame '{frame}'; frames are: {', '.join(sorted(frames))}")

@@ -105,3 +105,18 @@ def test_bad_cartesian_input_is_refused(panda, kwargs, message):
     args = {"frame": TOOL, "stiffness": (800.0, 50.0), "damping": 10.0, "x_des": np.eye(4), **kwargs}
     with pytest.raises(vsa_pin.VsaPinError, match=re.escape(message)):
         C.CartesianImpedanceController(panda, **args)
+
+
+def test_unreachable_pose_keeps_the_posture_as_target():
+    """An x_des out of reach (the world origin) still builds: the logged target is the posture and u is finite."""
+    robot = vsa_pin.VSARobot.from_dict({
+        "urdf": "example-robot-data:panda",
+        "locked_joints": {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0},
+        "defaults": {"motor_inertia": 0.3, "link_damping": 0.3, "motor_damping": 0.0, "max_deflection": 0.3,
+                     "spring": {"type": "progressive", "stiffness_min": 150.0, "stiffness_max": 800.0, "deflection_scale": 0.05}},
+    })
+    q0 = np.array([0.0, 0.3, 0.0, -1.5, 0.0, 1.8, 0.8])
+    ctrl = C.CartesianImpedanceController(robot, "panda_link8", (500.0, 30.0), 2.0, pin.SE3.Identity(), q_nullspace=q0)
+    assert np.array_equal(ctrl.q_des, q0)
+    u = ctrl.compute(vsa_pin.State(0.0, q0, np.zeros(7), robot.motor_position_for(q0), np.zeros(7)))
+    assert u.shape == (7,) and np.all(np.isfinite(u))

@@ -221,7 +221,10 @@ class Controller(ABC):
             link = tau + true.end_stop_torque(q, zero) - true.gravity(q)
             if tau_ext is not None:
                 link = link + (np.asarray(tau_ext(q), dtype=float) if callable(tau_ext) else np.asarray(tau_ext, dtype=float))
-            u = self.compute(_Rest(q, zero, theta, zero))
+            try:
+                u = self.compute(_Rest(q, zero, theta, zero))
+            except (ConvergenceError, ValueError, FloatingPointError) as e:  # the search left where the law is defined
+                raise ConvergenceError(f"no rest pose of {type(self).__name__} found from q0 = {np.round(start, 4).tolist()}: {e}") from None
             return np.concatenate([link, u - tau]) / scale
 
         x0 = np.concatenate([start, true.motor_position_for(start)])

@@ -156,7 +156,7 @@ class CartesianImpedanceController(Controller):
         """q at which this controller holds its model at rest (the tool at x_d), from the posture; the posture if none."""
         try:
             q, _ = self.rest_pose(q0=self.q_nullspace)
-        except (ConvergenceError, VsaPinError):
+        except (ConvergenceError, VsaPinError, ValueError, FloatingPointError):  # x_d out of reach
             return self.q_nullspace.copy()
         return q
 
@@ -205,9 +205,11 @@ class CartesianImpedanceController(Controller):
         if not self.solver.converged:
             raise not_converged(solver_result(self.solver), self.tol, self.rtol)
         factor = self.solver.factor
-        if factor is None:
+        if factor is None or not np.all(np.isfinite(factor)):
             raise ConvergenceError("J_q̄ needs a converged Newton solve")
         w = self.gradient(self.solver.q)
+        if not np.all(np.isfinite(w)):
+            raise ConvergenceError(f"the tool spring's gradient is not finite at q̄ = {np.round(self.solver.q, 4).tolist()}")
         return np.asarray(u0 - np.asarray(self.solver.stiffness) * cho_solve((factor, False), w))
 
     @property

@@ -37,7 +37,7 @@ from .events import (
     sort_events,
 )
 from .exceptions import DeflectionLimitError, VsaPinError
-from .log import LOG_FORMAT, SimLog, expand_log, log_energies
+from .log import LOG_FORMAT, SimLog, expand_log, log_energies, sigma_groups
 from .plant import Plant
 from .recorder import Recorder
 from .sensors import SensorModel, Sensors
@@ -244,7 +244,7 @@ def simulate(
         shifted = {**log, "sigma": np.asarray(log["sigma"]) - robot.sigma_offset + model.sigma_offset}
         _, V, V1 = log_energies(model, log_t, shifted, log_kp, b_model)
     if hasattr(inner, "shaping"):  # a controller with its own energy function: V = H + its V_C (on its model)
-        V = _own_energy(inner, model, robot, log_t, log, b_true if model is robot else None, feedback)
+        V = _own_energy(inner, model, robot, log_t, log, H if model is robot else None, feedback)
     meta: dict[str, Any] = {
         "joint_names": list(robot.joint_names),
         "joint_kinds": list(robot.joint_kinds),
@@ -319,13 +319,17 @@ def _reference_rows(controller: Controller, times: FloatArray) -> FloatArray:
     return np.ascontiguousarray(rows, dtype=float)
 
 
-def _own_energy(inner: Any, model: Any, robot: Any, t: FloatArray, log: dict[str, Any], b_true: Any, feedback: Any) -> FloatArray:
-    """V = H + V_C per sample for a controller that states its V_C (``inner.shaping(θ, q̄)``), on its own model."""
-    from .log import sigma_groups
+def _own_energy(
+    inner: Any, model: Any, robot: Any, t: FloatArray, log: dict[str, Any], H_model: FloatArray | None, feedback: Any
+) -> FloatArray:
+    """V = H + V_C per sample for a controller that states its V_C (``inner.shaping(θ, q̄)``), on its own model.
 
-    b_model = feedback.motor_inertia_scaled if feedback is not None else np.asarray(model.motor_inertia)
+    ``H_model`` is H on the controller's model when the log already has it (no model error), else None.
+    """
     sigma = np.asarray(log["sigma"]) - robot.sigma_offset + model.sigma_offset
-    H_model, _, _ = log_energies(model, t, {**log, "sigma": sigma}, np.zeros((len(t), 0, 0)), b_model, shaped=False)  # H alone: no gain
+    if H_model is None:  # model error: H on the controller's model (its σ, its B)
+        b_model = feedback.motor_inertia_scaled if feedback is not None else np.asarray(model.motor_inertia)
+        H_model, _, _ = log_energies(model, t, {**log, "sigma": sigma}, np.zeros((len(t), 0, 0)), b_model, shaped=False)
     V = np.full(len(t), np.nan)
     qbar = np.asarray(log["qbar"])
     for rows in sigma_groups(model, sigma):

@@ -15,7 +15,7 @@ from typing import Any, ClassVar, Protocol, cast
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..exceptions import VsaPinError
+from ..exceptions import ConvergenceError, VsaPinError
 from ..robot import VectorLike, VSARobot
 from ..trajectory import Trajectory
 
@@ -206,8 +206,6 @@ class Controller(ABC):
             ConvergenceError: No rest pose was found from ``q0``.
         """
         from scipy.optimize import root
-
-        from ..exceptions import ConvergenceError
 
         true = plant_robot if plant_robot is not None else self.robot
         n = true.nq

@@ -44,7 +44,7 @@ from ..equilibrium import (
 )
 from ..exceptions import ConvergenceError, VsaPinError
 from ..robot import VSARobot
-from .base import Controller, FloatArray, Measurements
+from .base import Controller, FloatArray, Gain, Measurements
 
 __all__ = ["CartesianImpedanceController", "as_pose", "as_stiffness"]
 
@@ -124,6 +124,7 @@ class CartesianImpedanceController(Controller):
         self.stiffness = as_stiffness(stiffness)
         self.tol, self.rtol = tol, rtol
         self.solver = robot.engine.qbar_solver()
+        self._zero_gain = Gain(robot, 0.0, "kp")  # (66) with K_P = 0 gives g(q̄) − K_D θ̇
         self.data = robot.model.createData()
         self.x_des = as_pose(x_des)
         self.q_nullspace = np.asarray(robot.default_pose(), dtype=float)
@@ -211,14 +212,6 @@ class CartesianImpedanceController(Controller):
         if not np.all(np.isfinite(w)):
             raise ConvergenceError(f"the tool spring's gradient is not finite at q̄ = {np.round(self.solver.q, 4).tolist()}")
         return np.asarray(u0 - np.asarray(self.solver.stiffness) * cho_solve((factor, False), w))
-
-    @property
-    def _zero_gain(self) -> Any:
-        if not hasattr(self, "_zero"):
-            from .base import Gain
-
-            self._zero = Gain(self.robot, 0.0, "kp")
-        return self._zero
 
     @property
     def qbar(self) -> FloatArray | None:

@@ -34,7 +34,10 @@ ARCH = [] if os.environ.get("VSA_PIN_PORTABLE") else ["-march=native", "-ffp-con
 """The kernel is built for this machine's CPU (about 12 % faster on the closed loop); set
 VSA_PIN_PORTABLE=1 to build one that runs on any x86-64 (an image or wheel for other machines).
 No fused multiply-adds, so the kernel rounds its scalar arithmetic as NumPy does."""
-KERNEL_SOURCES = ("aba", "gravity", "kernel", "energy", "model")  # the longest compiles first
+KERNEL_SOURCES = ("aba", "gravity", "kernel", "energy", "model", "contact")  # the longest compiles first
+OWN_ABI = ("contact.cpp",)
+"""Sources that call into a shared library (coal, from the ``coal`` wheel) by its C++ types: built for
+the baseline CPU, as the library is, so that Eigen lays out the types it shares the same way."""
 
 
 def pinocchio_include() -> Path:
@@ -63,8 +66,21 @@ class BuildKernel(build_ext):
         from pybind11.setup_helpers import ParallelCompile
 
         ParallelCompile("VSA_PIN_BUILD_JOBS").install()  # the sources at once, one per core (0: all)
+        lib = inc.parent / "lib"
         for ext in self.extensions:
             ext.include_dirs += [pybind11.get_include(), str(inc), str(inc / "eigen3"), CPP]
+            ext.library_dirs += [str(lib)]
+            ext.libraries += ["coal"]  # contact detection (contact.cpp)
+            # found next to the installed package, or where it was built against (an editable install)
+            ext.runtime_library_dirs += ["$ORIGIN/../cmeel.prefix/lib", str(lib)]
+        compile_one = self.compiler._compile
+
+        def _compile(obj, src, ext, cc_args, extra_postargs, pp_opts):  # type: ignore[no-untyped-def]
+            if src.endswith(OWN_ABI):
+                extra_postargs = [a for a in extra_postargs if a not in ARCH]
+            return compile_one(obj, src, ext, cc_args, extra_postargs, pp_opts)
+
+        self.compiler._compile = _compile
         super().build_extensions()
 
 

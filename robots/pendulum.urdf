@@ -25,6 +25,10 @@
       <geometry><sphere radius="0.05"/></geometry>
       <material name="orange"><color rgba="0.9 0.5 0.1 1"/></material>
     </visual>
+    <collision>
+      <origin xyz="0 0 -0.5" rpy="0 0 0"/>
+      <geometry><sphere radius="0.05"/></geometry>
+    </collision>
   </link>
   <joint name="hinge" type="continuous">
     <parent link="base"/>

@@ -11,6 +11,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 __all__ = [
+    "ContactObjectError",
     "ConvergenceError",
     "DeflectionLimitError",
     "DeflectionLimitWarning",
@@ -127,6 +128,30 @@ class UnknownJointError(UnknownNameError):
         key: str | None = None,
     ) -> None:
         super().__init__(name, valid, what="joint", file=file, key=key)
+
+
+class ContactObjectError(SpecError):
+    """An object of the environment (or the robot's ``base`` pose) breaks a rule.
+
+    The message reads ``FILE: environment object 'NAME': KEY: RULE``, leaving out what is not known.
+
+    Attributes:
+        name: The object's name (None for the ``base`` pose or an object without a name yet).
+    """
+
+    def __init__(
+        self, rule: str, *, name: str | None = None, file: str | Path | None = None, key: str | None = None
+    ) -> None:
+        self.name = name
+        super().__init__(rule, file=file, key=key)
+
+    def _message(self) -> str:
+        where = [] if self.file is None else [self.file]
+        if getattr(self, "name", None) is not None:
+            where.append(f"environment object '{self.name}'")
+        if self.key is not None:
+            where.append(self.key)
+        return f"{': '.join(where)}: {self.rule}" if where else self.rule
 
 
 class UrdfError(VsaPinError):

@@ -15,7 +15,7 @@ from .energy import link_side_shaping, motor_pd_shaping, plant_energy, unique_ro
 from .exceptions import ConvergenceError, VsaPinError
 from .plant import State
 
-__all__ = ["ENERGY_ARRAYS", "LOG_ARRAYS", "LOG_FORMAT", "MEASURED_ARRAYS", "PEAK_ARRAYS", "PIECEWISE_ARRAYS", "Piecewise", "SimLog", "TARGET_ARRAYS", "expand_log", "log_energies", "sigma_groups"]
+__all__ = ["CONTACT_ARRAYS", "ENERGY_ARRAYS", "LOG_ARRAYS", "LOG_FORMAT", "MEASURED_ARRAYS", "PEAK_ARRAYS", "PIECEWISE_ARRAYS", "Piecewise", "SimLog", "TARGET_ARRAYS", "expand_log", "log_energies", "sigma_groups"]
 
 FloatArray = NDArray[np.float64]
 
@@ -28,14 +28,20 @@ MEASURED_ARRAYS = ("q_meas", "dq_meas", "theta_meas", "dtheta_meas", "tau_meas")
 PEAK_ARRAYS = ("deflection_peak",)
 """Per sample, the largest |θ − q| [rad] of the cycles it stands for (a thinned log keeps the peaks)."""
 
-LOG_FORMAT = 4
+CONTACT_ARRAYS = ("contact_force", "contact_point", "contact_depth", "contact_peak")
+"""Per sample and environment object (``meta["contact_objects"]``): the force on the arm [N] and the
+force-weighted contact point [m] (samples, objects, 3), world frame; the deepest penetration [m] and
+the largest force magnitude of the cycles the sample stands for [N] (samples, objects)."""
+
+LOG_FORMAT = 5
 """Version of the saved-log format this vsa_pin writes; it reads every version up to it.
 
 1: the arrays and ``meta`` (no format key); 2: ``meta`` adds ``format``, ``vsa_pin_version``,
 ``backend``, ``spec_text``, ``spec_sha256``, ``seeds`` and ``joint_kinds``; 3: the measured
 signals (older logs read them as the true ones); 4: ``deflection_peak``, thinned logs
 (``meta["log_stride"]``, ``meta["cycles"]``), and σ, K_P, K_D (and a fixed q_d) stored once
-per change.
+per change; 5: the contact arrays (:data:`CONTACT_ARRAYS`; older logs read as without objects)
+and ``meta["contact_objects"]``, ``meta["base"]``.
 """
 
 
@@ -143,6 +149,12 @@ class SimLog:
     controller read at tᵢ through its :class:`~vsa_pin.Sensors` (the true signals where they
     are ideal).
 
+    ``contact_force`` [N] is the total force each environment object exerts on the arm, shape
+    (samples, objects, 3) in the world frame (objects in ``meta["contact_objects"]``; no
+    object: (samples, 0, 3)); ``contact_point`` [m] where it acts (force-weighted; NaN without
+    contact), ``contact_depth`` [m] the deepest penetration, and ``contact_peak`` [N] the
+    largest |force| over the cycles a sample stands for (a thinned log keeps the peaks).
+
     ``meta`` keeps the events as given (``events``), what the plant noticed, why the run
     stopped early (``stopped``) and the provenance: ``vsa_pin_version``, ``backend``,
     ``spec_text`` and ``spec_sha256``, ``seeds`` and the log ``format`` (:data:`LOG_FORMAT`).
@@ -172,6 +184,10 @@ class SimLog:
     theta_meas: FloatArray | None = None
     dtheta_meas: FloatArray | None = None
     tau_meas: FloatArray | None = None
+    contact_force: FloatArray | None = None
+    contact_point: FloatArray | None = None
+    contact_depth: FloatArray | None = None
+    contact_peak: FloatArray | None = None
 
     def __post_init__(self) -> None:
         for name in PIECEWISE_ARRAYS:  # full per-sample arrays (older logs, hand-built ones) are kept by change
@@ -188,6 +204,15 @@ class SimLog:
         for name in MEASURED_ARRAYS:  # ideal sensors: what was read is the truth
             if getattr(self, name) is None:
                 setattr(self, name, getattr(self, name.removesuffix("_meas")))
+        m, k = len(self.t), len(self.meta.get("contact_objects", ()))
+        if self.contact_force is None:  # no environment (or an older log)
+            self.contact_force = np.zeros((m, k, 3))
+        if self.contact_point is None:
+            self.contact_point = np.full((m, k, 3), np.nan)
+        if self.contact_depth is None:
+            self.contact_depth = np.zeros((m, k))
+        if self.contact_peak is None:
+            self.contact_peak = np.linalg.norm(self.contact_force, axis=2)
 
     def __repr__(self) -> str:
         span = f"{float(self.t[0]):g}–{float(self.t[-1]):g} s" if len(self.t) else "empty"
@@ -211,7 +236,7 @@ class SimLog:
         if path.suffix.lower() != ".npz":
             path = path.with_name(path.name + ".npz")
         arrays: dict[str, Any] = {}
-        for name in LOG_ARRAYS + ENERGY_ARRAYS + MEASURED_ARRAYS + PEAK_ARRAYS:
+        for name in LOG_ARRAYS + ENERGY_ARRAYS + MEASURED_ARRAYS + PEAK_ARRAYS + CONTACT_ARRAYS:
             value = getattr(self, name)
             if isinstance(value, Piecewise):  # by change: its starts and values
                 arrays[f"{name}_starts"], arrays[f"{name}_values"] = value.starts, value.values
@@ -235,7 +260,7 @@ class SimLog:
                         arrays[name] = Piecewise(data[f"{name}_starts"], data[f"{name}_values"], len(data["t"]))
                     else:
                         arrays[name] = data[name]
-                arrays.update({name: data[name] for name in MEASURED_ARRAYS + PEAK_ARRAYS if name in data.files})
+                arrays.update({name: data[name] for name in MEASURED_ARRAYS + PEAK_ARRAYS + CONTACT_ARRAYS if name in data.files})
                 meta = json.loads(str(data["meta"]))
         except (OSError, KeyError, ValueError) as e:
             raise VsaPinError(f"{path}: not a vsa_pin log ({e})") from None

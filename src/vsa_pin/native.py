@@ -23,7 +23,7 @@ import pinocchio as pin
 from .exceptions import NativeUnavailable
 from .springs import PreparedBank
 
-__all__ = ["CHECK_TOLERANCE", "KERNEL_SPRINGS", "NativeUnavailable", "build_kernel", "check_kernel", "load_kernel", "set_springs"]
+__all__ = ["CHECK_TOLERANCE", "KERNEL_SPRINGS", "NativeUnavailable", "build_kernel", "check_kernel", "load_kernel", "set_contacts", "set_springs"]
 
 KERNEL_SPRINGS = {"linear": 0, "progressive": 1, "antagonistic": 2, "passive": 3, "table": 4}
 """Spring types the kernel evaluates, with their codes in ``cpp/kernel.cpp``."""
@@ -82,6 +82,15 @@ def set_springs(kernel: Any, bank: PreparedBank) -> None:
         raise NativeUnavailable(f"a spring type it does not evaluate; it knows: {', '.join(sorted(KERNEL_SPRINGS))}")
     for j, (kind, p) in enumerate(params):
         kernel.set_spring(j, KERNEL_SPRINGS[kind], np.asarray(p, dtype=float))
+
+
+def set_contacts(kernel: Any, model: Any) -> None:
+    """Load a :class:`~vsa_pin.contact.ContactModel` (link shapes and objects, base frame) into ``kernel``; None clears it."""
+    if model is None or model.empty:
+        kernel.set_contacts([], [])
+        return
+    links, objects = model.kernel_setting()
+    kernel.set_contacts(links, objects)
 
 
 def build_kernel(robot: Any) -> Any:

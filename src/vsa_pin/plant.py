@@ -188,6 +188,7 @@ class Plant:
         self._over[:] = False
         self._any_over = False
         self._bank = r.spring_bank()
+        self._contact = r.contact_model()
         self._integrator = r.engine.integrator()
         omega = self.highest_frequency(q)
         h = 0.3 / omega if omega > 0 else self.dt  # no spring, no stiff mode (all joints passive): steps of dt
@@ -247,11 +248,13 @@ class Plant:
 
     def energy(self) -> float:
         """Total energy [J]: link and motor kinetic energy + gravity + elastic potential (58), (59),
-        and the end stops' springs."""
+        the end stops' springs and the contact springs ½ k δ² (:mod:`vsa_pin.contact`)."""
         r, n, x = self.robot, self.n, self._x
         q, dq, th, dth = x[:n], x[n : 2 * n], x[2 * n : 3 * n], x[3 * n :]
         kin = r.kinetic_energy(q, dq) + 0.5 * float(dth @ (np.asarray(r.motor_inertia) * dth))
-        return kin + r.gravity_potential(q) + float(np.sum(self._bank.potential(th - q))) + r.end_stop_potential(q)
+        contact = r.contact_model()
+        touch = 0.0 if contact is None else contact.potential(r.configuration(q))
+        return kin + r.gravity_potential(q) + float(np.sum(self._bank.potential(th - q))) + r.end_stop_potential(q) + touch
 
     # ------------------------------------------------------------------ dynamics
     def dynamics(self, x: FloatArray, tau_m: FloatArray, tau_ext: FloatArray | None = None) -> FloatArray:
@@ -268,6 +271,9 @@ class Plant:
         r = self.robot
         if r.spring_bank() is not self._bank:  # σ was changed since the last step
             self._bank = r.spring_bank()
+            self._integrator.forget()
+        if r.contact_model() is not self._contact:  # the environment was changed since the last step
+            self._contact = r.contact_model()
             self._integrator.forget()
         tau_m = r.vector(tau_m, "tau_m")
         if self._limited:  # the drives saturate at max_motor_torque

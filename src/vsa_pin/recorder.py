@@ -3,7 +3,8 @@
 ``simulate`` writes each control cycle's row (state, command, applied torque, q̄, target, and
 what the sensors read) into buffers of :data:`CHUNK` cycles. When they fill, the
 :class:`Recorder` moves every ``stride``-th row into the log, keeps for each log sample the
-largest spring deflection |θ − q| of the cycles it stands for (``deflection_peak``), counts
+largest spring deflection |θ − q| of the cycles it stands for (``deflection_peak``) and, with
+an environment, the largest contact force per object (``contact_peak``), counts
 the cycles with a saturated drive, and keeps the last few rows (what a delayed sensor reads
 back). Memory is the log's plus a fixed buffer, whatever the run's length.
 """
@@ -41,9 +42,15 @@ class Recorder:
         own_tau_m: Whether the applied torque differs from u (a torque loop, drive limits).
         history: Rows to keep behind the newest when the buffers move (≥ 1; delay + 1 for sensors).
         limit: The drives' torque limits [N m] (counted as saturated at them), or None.
+        contact: ``(objects, rows)``: the environment's object count and a function of state rows giving
+            per object the contact force, point and depth, and the contact energy
+            (:meth:`~vsa_pin.backends.Backend.contact_rows`); None without an environment.
     """
 
-    def __init__(self, samples: int, n: int, stride: int, own_tau_m: bool, history: int, limit: FloatArray | None) -> None:
+    def __init__(
+        self, samples: int, n: int, stride: int, own_tau_m: bool, history: int, limit: FloatArray | None,
+        contact: tuple[int, Any] | None = None,
+    ) -> None:
         self.n, self.stride, self.history, self.limit = n, stride, max(1, history), limit
         self.capacity = min(samples, CHUNK) + self.history + 1
         cap = self.capacity
@@ -61,6 +68,12 @@ class Recorder:
             "qbar": np.empty((out, n)), "q_des": np.empty((out, n)),
         }
         self.peak = np.zeros((out, n))
+        self.objects, self._contact_rows = (0, None) if contact is None else contact
+        k = self.objects
+        self.contact: dict[str, FloatArray] = {
+            "contact_force": np.zeros((out, k, 3)), "contact_point": np.full((out, k, 3), np.nan),
+            "contact_depth": np.zeros((out, k)), "contact_peak": np.zeros((out, k)), "contact_energy": np.zeros(out),
+        }
         self.measured: FloatArray | None = None
         self.saturated = 0  # cycles with a drive at its limit (the last cycle's torque is never applied: not counted)
 
@@ -86,10 +99,16 @@ class Recorder:
             index[-1] += 1  # the final sample off the stride: a sample of its own
         x = self.x[r0:r1]
         np.maximum.at(self.peak, index, np.abs(x[:, 2 * n : 3 * n] - x[:, :n]))
+        keep = (cycles % stride == 0) | (last & (cycles == hi - 1))
+        if self._contact_rows is not None:  # every cycle's contact, for the peaks between kept samples
+            force, point, depth, energy = self._contact_rows(x)
+            np.maximum.at(self.contact["contact_peak"], index, np.linalg.norm(force, axis=2))
+            at = index[keep]
+            for name, value in (("contact_force", force), ("contact_point", point), ("contact_depth", depth), ("contact_energy", energy)):
+                self.contact[name][at] = value[keep]
         if self.limit is not None:
             applied = self.tau_m[r0 : r1 - 1] if last else self.tau_m[r0:r1]
             self.saturated += int(np.sum(np.any(np.abs(applied) >= self.limit * (1 - 1e-12), axis=1)))
-        keep = (cycles % stride == 0) | (last & (cycles == hi - 1))
         rows, at = np.flatnonzero(keep) + r0, index[keep]
         for name, buf in (("x", self.x), ("u", self.u), ("tau_m", self.tau_m), ("qbar", self.qbar), ("q_des", self.q_des)):
             target = self.out[name]
@@ -112,6 +131,11 @@ class Recorder:
         self.qbar[i - start :] = np.nan  # rows to be written: q̄ is only logged where it is known
         if self.reading is not None:
             self.reading.base = start
+
+    def contact_log(self, samples: int) -> dict[str, FloatArray]:
+        """The kept samples' contact arrays (after :meth:`finish`): force, point, depth, peak, energy."""
+        m = len(log_rows(samples, self.stride))
+        return {name: value[:m] for name, value in self.contact.items()}
 
     def finish(self, samples: int) -> tuple[NDArray[np.intp], tuple[Any, ...]]:
         """The kept cycles and the log's (x, u, τ_m, q̄, q_d, deflection_peak, measured rows) for a run of ``samples`` cycles."""

@@ -18,7 +18,15 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from .backends import Backend, select_backend
-from .exceptions import ConvergenceError, SpecError, UnknownJointError, VsaPinError
+from .contact import ContactModel, link_shapes
+from .environment import Environment
+from .exceptions import (
+    ConvergenceError,
+    SpecError,
+    UnknownJointError,
+    UrdfError,
+    VsaPinError,
+)
 from .perturbation import Payload, Perturbation, as_payload, perturbation_offset
 from .spec import JointSpec, VSASpec, load_spec
 from .springs import PassiveJoint, PreparedBank, SpringBank
@@ -66,6 +74,9 @@ class VSARobot:
         end_stop_stiffness, end_stop_damping: Compliant stops at the position limits [N m/rad,
             N m s/rad] (0: none): see :meth:`end_stop_torque`.
         lower_limit, upper_limit: Joint position limits [rad or m] (±inf for continuous joints).
+        base: The robot's base pose in the world (``pin.SE3``, the spec's ``base:``); gravity is the world's.
+        environment: The :class:`~vsa_pin.Environment` the arm can touch (the spec's
+            ``environment:``); add or remove objects between runs, or assign a new one.
         engine: The robot's :class:`~vsa_pin.backends.Backend`, chosen once here: where the
             q̄ solve, (66), the plant's steps and batch energies run. :attr:`backend` names it.
         native_reason: Why the backend is not the compiled kernel ("" when it is).
@@ -97,6 +108,12 @@ class VSARobot:
         )
         if spec.gravity is not None:
             self.model.gravity.linear = np.array(spec.gravity)
+        self.base: pin.SE3 = spec.base.se3
+        if not np.allclose(self.base.rotation, np.eye(3), rtol=0.0, atol=0.0):  # gravity is the world's: in the base frame
+            self.model.gravity.linear = self.base.rotation.T @ np.array(self.model.gravity.linear)
+        self._environment = Environment(spec.environment)
+        self._contact: ContactModel | None = None
+        self._contact_key: tuple[int, int] | None = None
         self.data = self.model.createData()
         model = self.model
         self.joint_names: tuple[str, ...] = tuple(model.names[i] for i in range(1, model.njoints))
@@ -149,6 +166,55 @@ class VSARobot:
     def backend(self) -> str:
         """``"native"`` (the compiled kernel runs the hot loops) or ``"python"``: the name of :attr:`engine`."""
         return self.engine.name
+
+    @property
+    def environment(self) -> Environment:
+        """The objects the arm can touch (see :mod:`vsa_pin.environment`)."""
+        return self._environment
+
+    @environment.setter
+    def environment(self, value: Environment) -> None:
+        if not isinstance(value, Environment):
+            value = Environment(value)
+        self._environment = value
+
+    def collision_geometry(self) -> pin.GeometryModel:
+        """The URDF's collision geometry on this model (Pinocchio's ``GeometryModel``), loaded once."""
+
+        def load() -> pin.GeometryModel:
+            d = self.description
+            if d.missing_packages:
+                raise UrdfError(
+                    d.source,
+                    f"package {', '.join(repr(n) for n in d.missing_packages)} of its collision meshes not found "
+                    "(add package_dirs: [FOLDER] to the spec or set ROS_PACKAGE_PATH)",
+                    file=self.spec.file,
+                )
+            try:
+                return pin.buildGeomFromUrdf(
+                    self.model, str(d.urdf_path), pin.GeometryType.COLLISION, package_dirs=[str(p) for p in d.package_dirs]
+                )
+            except Exception as e:  # Pinocchio/coal report missing meshes as ValueError or RuntimeError
+                raise UrdfError(d.source, f"cannot load its collision geometry: {e}", file=self.spec.file) from None
+
+        return self.cached("collision_geometry", load)
+
+    def contact_model(self) -> ContactModel | None:
+        """The contact model of the arm against :attr:`environment` (None while it is empty), rebuilt when it changes.
+
+        The robot's backend is told of each new one (the compiled kernel keeps its own copy).
+        """
+        env = self._environment
+        key = (id(env), env.version)
+        if key != self._contact_key:
+            if len(env):
+                links = self.cached("contact.links", lambda: link_shapes(self.model, self.collision_geometry()))
+                model: ContactModel | None = ContactModel(self.model, links, tuple(env), self.base)
+            else:
+                model = None
+            self.engine.contacts_changed(model)
+            self._contact, self._contact_key = model, key
+        return self._contact
 
     @property
     def sigma_offset(self) -> FloatArray:
@@ -208,7 +274,9 @@ class VSARobot:
         Links that the spec locks are changed before they are merged into the joint that carries them.
         """
         change = Perturbation(mass_scale, as_payload(payload), stiffness_scale, motor_inertia_scale, damping_scale, sigma_offset)
-        return VSARobot(self.spec, native=self._native, perturbations=(*self.perturbations, change))
+        out = VSARobot(self.spec, native=self._native, perturbations=(*self.perturbations, change))
+        out.environment = Environment(self.environment)  # the same world, as it is now
+        return out
 
     # ------------------------------------------------------------------ vectors
     @property

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 
 from .backends import LoopStatus
@@ -133,7 +134,9 @@ def simulate(
     limit = np.asarray(robot.max_motor_torque)
     limited = bool(np.isfinite(limit).any())  # the drives saturate: the applied torque is logged apart from u
     history = 1 if sensors is None or sensors.ideal else sensors.delay + 1  # rows the sensors read back
-    rec = Recorder(samples, n, stride, feedback is not None or limited, history, limit if limited else None)
+    contact = robot.contact_model()  # the world as it is now (the compiled backend gets its copy here)
+    touching = None if contact is None else (len(contact.objects), lambda x: robot.engine.contact_rows(contact, x))
+    rec = Recorder(samples, n, stride, feedback is not None or limited, history, limit if limited else None, touching)
     log_x, log_u, log_tau_m, qbar_rows, qdes_rows = rec.x, rec.u, rec.tau_m, rec.qbar, rec.q_des  # this chunk's rows
     settings: list[tuple[int, FloatArray, FloatArray, FloatArray]] = []  # (row, σ, K_P, K_D): change only at events
     ext_of = [(t0 + ev.t0, t0 + ev.t1, ev.vector(robot)) for ev in impulses]
@@ -245,6 +248,10 @@ def simulate(
         _, V, V1 = log_energies(model, log_t, shifted, log_kp, b_model)
     if hasattr(inner, "shaping"):  # a controller with its own energy function: V = H + its V_C (on its model)
         V = _own_energy(inner, model, robot, log_t, log, H if model is robot else None, feedback)
+    touched = rec.contact_log(samples)
+    stored = touched.pop("contact_energy")
+    if contact is not None:  # the contact springs' energy is the plant's: in H, and in V and V₁ through it
+        H, V, V1 = H + stored, V + stored, V1 + stored
     meta: dict[str, Any] = {
         "joint_names": list(robot.joint_names),
         "joint_kinds": list(robot.joint_kinds),
@@ -261,6 +268,8 @@ def simulate(
         "inputs": {"changes": [float(e.t) for e in timed], "pushes": [[float(e.t0), float(e.t1)] for e in impulses]},
         "plant_events": [str(e) for e in plant.events],
         "stopped": stopped,
+        "contact_objects": [] if contact is None else list(contact.names),
+        "base": [list(map(float, robot.base.translation)), list(map(float, pin.rpy.matrixToRpy(robot.base.rotation)))],
         "max_deflection": list(map(float, robot.max_deflection)),
         "saturated_cycles": saturated,
         "cycles": samples - 1,
@@ -280,8 +289,8 @@ def simulate(
         meta["seeds"] = {"sensors": reading.seed if reading is not None else None}
         rows = measured_rows
         reads = {f"{name}_meas": rows[:, k] for k, name in enumerate(("q", "dq", "theta", "dtheta", "tau"))}
-        return SimLog(t=log_t, **log, kp=log_kp, kd=log_kd, H=H, V=V, V1=V1, meta=meta, **reads)
-    return SimLog(t=log_t, **log, kp=log_kp, kd=log_kd, H=H, V=V, V1=V1, meta=meta)
+        return SimLog(t=log_t, **log, kp=log_kp, kd=log_kd, H=H, V=V, V1=V1, meta=meta, **reads, **touched)
+    return SimLog(t=log_t, **log, kp=log_kp, kd=log_kd, H=H, V=V, V1=V1, meta=meta, **touched)
 
 
 def _thin_settings(settings: list[tuple[Any, ...]], keep: NDArray[np.intp]) -> list[tuple[Any, ...]]:

@@ -18,6 +18,7 @@ from typing import Any
 
 import yaml
 
+from .environment import ContactObject, Pose, parse_environment
 from .exceptions import SpecError, UnknownJointError, UnknownNameError
 from .springs import SPRING_TYPES, Spring
 
@@ -32,7 +33,9 @@ __all__ = [
     "parse_spring",
 ]
 
-TOP_KEYS = ("defaults", "description", "gravity", "joints", "locked_joints", "name", "package_dirs", "urdf")
+TOP_KEYS = (
+    "base", "defaults", "description", "environment", "gravity", "joints", "locked_joints", "name", "package_dirs", "urdf",
+)
 """Keys accepted at the top level of a spec."""
 
 JOINT_KEYS = (
@@ -246,9 +249,12 @@ class VSASpec:
         file: The spec file, or None for a spec given as a dict.
         name: Optional name of the robot.
         description: Optional free text.
-        gravity: Gravity vector [m/s^2] in the base frame; None keeps (0, 0, −9.81).
+        gravity: Gravity vector [m/s^2] in the world frame (the base frame when ``base`` is the
+            identity); None keeps (0, 0, −9.81).
         package_dirs: Folders searched first for the URDF's ``package://NAME/...`` paths
             (relative to ``base_dir``): a package folder itself, or a folder holding it.
+        base: The robot's base pose in the world (:class:`~vsa_pin.environment.Pose`).
+        environment: The objects the arm can touch (:class:`~vsa_pin.environment.ContactObject`).
         text: The spec as written (the file's text; YAML of the mapping for a dict spec).
     """
 
@@ -262,6 +268,8 @@ class VSASpec:
     description: str | None = None
     gravity: tuple[float, float, float] | None = None
     package_dirs: tuple[str, ...] = ()
+    base: Pose = field(default_factory=Pose)
+    environment: tuple[ContactObject, ...] = ()
     text: str = ""
 
     @property
@@ -325,12 +333,17 @@ class VSASpec:
             dirs = [dirs]
         if not isinstance(dirs, list) or not all(isinstance(d, str) and d.strip() for d in dirs):
             raise SpecError(f"must be a folder or a list of folders (got {dirs!r})", key="package_dirs")
+        folder = Path(base_dir) if base_dir is not None else Path.cwd()
+        base = Pose.from_dict(data.get("base"))
+        environment = parse_environment(data.get("environment"), folder)
         return cls(
             urdf=urdf.strip(),
+            base=base,
+            environment=environment,
             locked_joints=MappingProxyType(locked),
             defaults=defaults,
             joints=MappingProxyType(joints),
-            base_dir=Path(base_dir) if base_dir is not None else Path.cwd(),
+            base_dir=folder,
             file=None if file is None else Path(file),
             name=data.get("name"),
             description=data.get("description"),

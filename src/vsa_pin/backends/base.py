@@ -123,6 +123,16 @@ class Backend(ABC):
         """The robot's springs are now ``bank`` (σ was set)."""
 
     @abstractmethod
+    def contacts_changed(self, model: Any) -> None:
+        """The robot's contact model is now ``model`` (a :class:`~vsa_pin.contact.ContactModel`, or None: nothing to touch)."""
+
+    @abstractmethod
+    def contact_rows(self, model: Any, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Per row of states x = (q, q̇, θ, θ̇) and per object of ``model``, in the world frame: the total force on the
+        arm [N] (rows, objects, 3), the force-weighted contact point [m] (NaN where none), the deepest
+        penetration [m] (rows, objects); and the contact energy Σ ½ k δ² [J] (rows,)."""
+
+    @abstractmethod
     def qbar_solver(self, bank: Any = None) -> QbarSolver:
         """A new solver of (61) at the robot's springs, or at those of ``bank`` (another σ)."""
 

@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..exceptions import NativeUnavailable
-from ..native import INSTALL_HINT, build_kernel, load_kernel, set_springs
+from ..native import INSTALL_HINT, build_kernel, load_kernel, set_contacts, set_springs
 from .base import Backend, Integrator, LoopStatus, QbarSolver
 from .python import PythonQbarSolver
 
@@ -87,6 +87,14 @@ class CompiledBackend(Backend):
 
     def springs_changed(self, bank: Any) -> None:
         set_springs(self.kernel, bank)
+
+    def contacts_changed(self, model: Any) -> None:
+        set_contacts(self.kernel, model)
+
+    def contact_rows(self, model: Any, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        force, point, depth, energy = self.kernel.contact_rows(np.ascontiguousarray(x, dtype=float))
+        rot, trans = np.asarray(model.base.rotation), np.asarray(model.base.translation)
+        return force @ rot.T, point @ rot.T + trans, depth, energy  # base frame → world
 
     def qbar_solver(self, bank: Any = None) -> QbarSolver:
         if bank is not None and bank is not self.robot.spring_bank():  # springs at another σ: the reference solver

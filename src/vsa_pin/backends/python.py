@@ -163,19 +163,24 @@ class PythonIntegrator(Integrator):
     def __init__(self, robot: Any) -> None:
         self.robot = robot
         self._bank = None
+        self._contact: Any = None
         self._f: Any = None
         self._k1: tuple[FloatArray, FloatArray, FloatArray | None] | None = None
 
     def _rhs(self) -> Any:
-        bank = self.robot.spring_bank()
-        if bank is not self._bank:  # σ changed: a new closure over the new springs
-            self._bank = bank
-            self._f = self._make_rhs(bank)
+        bank, contact = self.robot.spring_bank(), self.robot.contact_model()
+        if bank is not self._bank or contact is not self._contact or self._f is None:  # σ or the world changed
+            self._bank, self._contact = bank, contact
+            self._f = self._make_rhs(bank, contact)
             self._k1 = None
         return self._f
 
-    def _make_rhs(self, bank: Any) -> Any:
-        """ẋ(x, τ_m B⁻¹, τ_ext) as a closure over locals: the hot loop of the simulator."""
+    def _make_rhs(self, bank: Any, contact: Any) -> Any:
+        """ẋ(x, τ_m B⁻¹, τ_ext) as a closure over locals: the hot loop of the simulator.
+
+        ``contact`` (a :class:`~vsa_pin.contact.ContactModel`, or None) adds the environment's
+        forces on the links as external forces in ABA.
+        """
         r = self.robot
         n = r.nq
         model, data, aba, cat = r.model, r.data, pin.aba, np.concatenate
@@ -187,6 +192,7 @@ class PythonIntegrator(Integrator):
         stops = bool(np.any(np.asarray(r.end_stop_stiffness)))
         stop = r.end_stop_torque
         n2, n3 = 2 * n, 3 * n
+        touches = contact.joint_forces if contact is not None and not contact.empty else None
 
         def rhs(x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None) -> FloatArray:
             q, dq, th, dth = x[:n], x[n:n2], x[n2:n3], x[n3:]
@@ -194,7 +200,9 @@ class PythonIntegrator(Integrator):
             link = tau - d_q * dq if tau_ext is None else tau + tau_ext - d_q * dq
             if stops:  # compliant end stops at the position limits
                 link = link + stop(q, dq)
-            ddq = aba(model, data, q if config is None else config(q), dq, link)
+            qc = q if config is None else config(q)
+            fext = None if touches is None else touches(qc, dq)
+            ddq = aba(model, data, qc, dq, link) if fext is None else aba(model, data, qc, dq, link, fext)
             motor = tau + d_th * dth
             if rubs:  # Coulomb friction on the motor, regularised
                 motor = motor + friction * np.tanh(dth / FRICTION_VELOCITY)
@@ -272,6 +280,17 @@ class PythonBackend(Backend):
 
     def springs_changed(self, bank: Any) -> None:
         """Nothing to reload: the solvers and integrators read ``robot.spring_bank()``."""
+
+    def contacts_changed(self, model: Any) -> None:
+        """Nothing to reload: the integrators read ``robot.contact_model()``."""
+
+    def contact_rows(self, model: Any, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        r = self.robot
+        n, m, k = r.nq, len(x), len(model.objects)
+        force, point, depth, energy = np.zeros((m, k, 3)), np.full((m, k, 3), np.nan), np.zeros((m, k)), np.zeros(m)
+        for i, row in enumerate(x):
+            force[i], point[i], depth[i], energy[i] = model.per_object(r.configuration(row[:n]), row[n : 2 * n])
+        return force, point, depth, energy
 
     def qbar_solver(self, bank: Any = None) -> PythonQbarSolver:
         return PythonQbarSolver(self.robot, bank)

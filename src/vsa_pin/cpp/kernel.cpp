@@ -29,6 +29,7 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 
+#include "contact.hpp"
 #include "pinocchio_bridge.hpp"
 
 namespace py = pybind11;
@@ -41,6 +42,7 @@ namespace {
 
 constexpr double MAX_STEP = 0.5;  // [rad] largest Newton step on any joint (backends/python.py)
 constexpr double FRICTION_VELOCITY = 0.01;  // [rad/s] motor friction f tanh(dtheta / this) (backends/python.py)
+constexpr double SLIP_VELOCITY = 1e-3;      // [m/s] contact friction's v_s (contact.py)
 
 // why run_link_side stopped; exported as LOOP_STATUS, the names and values of backends.LoopStatus
 enum LoopStatus { DONE = 0, NON_FINITE = 1, DEFLECTION_LIMIT = 2, QBAR_FAILED = 3 };
@@ -129,7 +131,84 @@ class Robot {
   bool rubs = false;              // some motor has friction
   Vec lower, upper, stop_k, stop_d;  // position limits and the end stops' stiffness and damping (0: none)
   bool stops = false;
-  unsigned long version = 0;      // changes whenever the dynamics change (springs, motors, limits, gravity)
+  vsa::ContactSetPtr contacts;    // the arm's collision shapes against the environment (contact.py), or none
+  bool touches = false;           // some object and some link shape: contact forces enter the dynamics
+  unsigned long version = 0;      // changes whenever the dynamics change (springs, motors, limits, gravity, contacts)
+
+  static vsa::Points points_of(const py::handle &obj) {
+    Array a = obj.cast<Array>();
+    if (a.size() == 0) return vsa::Points(0, 3);
+    if (a.ndim() != 2 || a.shape(1) != 3) throw std::invalid_argument("points need 3 columns");
+    return Eigen::Map<const vsa::Points>(a.data(), a.shape(0), 3);
+  }
+
+  static std::vector<double> values_of(const py::handle &obj) {
+    Array a = obj.cast<Array>();
+    return std::vector<double>(a.data(), a.data() + a.size());
+  }
+
+  static Eigen::Matrix4d pose_of(const py::handle &obj) {
+    Array a = obj.cast<Array>();
+    if (a.ndim() != 2 || a.shape(0) != 4 || a.shape(1) != 4) throw std::invalid_argument("a pose must be a 4x4 matrix");
+    return Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>>(a.data());
+  }
+
+  static Eigen::Vector3d vec3_of(const py::handle &obj) {
+    Array a = obj.cast<Array>();
+    return Eigen::Map<const Eigen::Vector3d>(in(a, 3, "a 3-vector"));
+  }
+
+  // links: (joint, placement 4x4, kind, params, points, center, radius) per shape; objects: (kind, params,
+  // points, pose 4x4, center, radius, k, d, mu) per object, all in the base frame (contact.ContactModel.kernel_setting)
+  void set_contacts(const py::list &links, const py::list &objects) {
+    ++version;
+    auto set = vsa::new_contact_set(SLIP_VELOCITY);
+    for (const auto &item : links) {
+      const py::tuple t = item.cast<py::tuple>();
+      const int joint = t[0].cast<int>();
+      if (joint < 0 || joint > n) throw std::out_of_range("no joint " + std::to_string(joint));
+      vsa::add_link_shape(*set, joint, pose_of(t[1]), t[2].cast<int>(), values_of(t[3]), points_of(t[4]),
+                          vec3_of(t[5]), t[6].cast<double>());
+    }
+    for (const auto &item : objects) {
+      const py::tuple t = item.cast<py::tuple>();
+      vsa::add_object(*set, t[0].cast<int>(), values_of(t[1]), points_of(t[2]), pose_of(t[3]), vec3_of(t[4]),
+                      t[5].cast<double>(), t[6].cast<double>(), t[7].cast<double>(), t[8].cast<double>());
+    }
+    touches = vsa::object_count(*set) > 0 && vsa::link_shape_count(*set) > 0;
+    contacts = touches ? std::move(set) : nullptr;
+  }
+
+  // per row of X = (q, dq, theta, dtheta) and per object, base frame: total force on the arm, force-weighted
+  // point (NaN: none), deepest penetration; and the contact energy (Backend.contact_rows)
+  py::tuple contact_rows(const Array &X) const {
+    if (X.ndim() != 2 || X.shape(1) != 4 * n) throw std::invalid_argument("x needs rows of " + std::to_string(4 * n) + " values");
+    const auto m = X.shape(0);
+    const py::ssize_t k = contacts ? vsa::object_count(*contacts) : 0;
+    py::array_t<double> F({m, k, py::ssize_t(3)}), P({m, k, py::ssize_t(3)}), D({m, k});
+    Array E(m);
+    std::fill(F.mutable_data(), F.mutable_data() + F.size(), 0.0);
+    std::fill(P.mutable_data(), P.mutable_data() + P.size(), NAN);
+    std::fill(D.mutable_data(), D.mutable_data() + D.size(), 0.0);
+    std::fill(E.mutable_data(), E.mutable_data() + E.size(), 0.0);
+    if (!contacts) return py::make_tuple(F, P, D, E);
+    auto data = vsa::new_data(*model);
+    Vec qc(nq), v(n);
+    std::vector<vsa::JointMotion> motion;
+    for (py::ssize_t i = 0; i < m; ++i) {
+      const double *row = X.data() + i * 4 * n;
+      configuration(row, qc);
+      v = Eigen::Map<const Vec>(row + n, n);
+      vsa::kinematics(*model, *data, qc, v, motion);
+      vsa::ObjectTotals totals;
+      totals.force = F.mutable_data() + i * k * 3;
+      totals.point = P.mutable_data() + i * k * 3;
+      totals.depth = D.mutable_data() + i * k;
+      vsa::contact_wrenches(*contacts, motion, true, nullptr, &totals);
+      E.mutable_data()[i] = totals.energy;
+    }
+    return py::make_tuple(F, P, D, E);
+  }
 
   void add_joint(int kind, const Array &axis, int parent, const Array &placement, double mass,
                  const Array &lever, const Array &inertia, double armature, const std::string &name) {
@@ -446,6 +525,8 @@ class Integrator {
   Vec qc, tau, k, phi, link, v;
   Vec k1, k2, k3, k4, k5, x, xs, xn;
   Vec cached_tm, cached_ext;
+  std::vector<vsa::JointMotion> motion;  // contact: the joints' placements and velocities
+  std::vector<vsa::Wrench> wrench;       // contact: the wrench on each joint
   bool cached = false, cached_has_ext = false;
   unsigned long cached_version = 0;  // the robot's version the cached stage was computed with
   const double *tm = nullptr, *ext = nullptr;
@@ -460,7 +541,21 @@ class Integrator {
       for (int j = 0; j < n; ++j) link[j] += r->end_stop(j, q[j], dq[j]);
     r->configuration(q, qc);
     v = s.segment(n, n);
+    if (r->touches) {  // the environment pushes on the links: wrenches on their joints
+      vsa::kinematics(*r->model, *data, qc, v, motion);
+      wrench.assign(motion.size(), vsa::Wrench::Zero());
+      if (vsa::contact_wrenches(*r->contacts, motion, true, &wrench, nullptr) > 0) {
+        const Vec &ddq = vsa::aba_with_wrenches(*r->model, *data, qc, v, link, wrench);
+        finish(s, d, ddq, dth);
+        return;
+      }
+    }
     const Vec &ddq = vsa::aba(*r->model, *data, qc, v, link);
+    finish(s, d, ddq, dth);
+  }
+
+  // the rest of xdot once q'' is known
+  void finish(const Vec &s, Vec &d, const Vec &ddq, const double *dth) {
     d.segment(0, n) = s.segment(n, n);
     d.segment(n, n) = ddq;
     d.segment(2 * n, n) = s.segment(3 * n, n);
@@ -790,6 +885,8 @@ PYBIND11_MODULE(_kernel, m) {
       .def("gravity", &Robot::gravity_py)
       .def("aba", &Robot::aba_py)
       .def("link_energies", &Robot::link_energies)
+      .def("set_contacts", &Robot::set_contacts)
+      .def("contact_rows", &Robot::contact_rows)
       .def_property_readonly("nq", [](const Robot &r) { return r.n; });
   py::class_<QbarSolver>(m, "QbarSolver")
       .def(py::init<std::shared_ptr<Robot>>())

@@ -8,6 +8,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -44,6 +45,20 @@ const char *pinocchio_version();          // the Pinocchio the kernel was compil
 
 // aba.cpp: q'' of M q'' + C q' + g = tau (Pinocchio's aba, local convention as its default)
 const Vec &aba(const PinModel &model, PinData &data, const Vec &qc, const Vec &v, const Vec &tau);
+
+// A joint frame in the base frame: rotation R, origin p, and its velocity as the linear velocity v of
+// the body point at the base origin and the angular velocity w (so a point x moves at v + w x x).
+struct JointMotion {
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d p = Eigen::Vector3d::Zero(), v = Eigen::Vector3d::Zero(), w = Eigen::Vector3d::Zero();
+};
+
+// aba.cpp: every joint's JointMotion at (qc, v) (Pinocchio's forwardKinematics); out has njoints entries
+void kinematics(const PinModel &model, PinData &data, const Vec &qc, const Vec &v, std::vector<JointMotion> &out);
+// aba.cpp: aba with external wrenches on the joints, each (force, moment about the base origin) in the base frame
+const Vec &aba_with_wrenches(const PinModel &model, PinData &data, const Vec &qc, const Vec &v, const Vec &tau,
+                             const std::vector<Eigen::Matrix<double, 6, 1>> &wrench);
+int joint_count(const PinModel &model);  // Pinocchio's njoints (the root included)
 
 // gravity.cpp: g(q) [N m], and g with dg/dq into G (G is overwritten; returns g)
 const Vec &gravity(const PinModel &model, PinData &data, const Vec &qc);

@@ -1,0 +1,407 @@
+"""Compliant contact between the arm's collision geometry and the environment: depth → force → joint torques.
+
+For each pair of a link's collision shape and an environment object that touch, coal gives
+the penetration depth δ > 0 [m], the normal n (from the link into the object) and the
+deepest point p of the link. The object pushes the link with
+
+    F_n = max(0, k δ + d δ̇),   δ̇ = n · v_p                     (normal, never pulling)
+    F_t = −μ F_n tanh(|v_t| / v_s) v_t / |v_t|                 (regularised Coulomb)
+    F = −F_n n + F_t, applied at p
+
+where v_p is the velocity of the link's material point at p and v_t its part tangent to
+the surface. The force is continuous at first touch (δ = 0) when d δ̇ is small. Below the
+friction limit, |F_t| < μ F_n, the contact creeps at v = v_s atanh(|F_t| / μ F_n): with
+:data:`SLIP_VELOCITY` v_s = 1 mm/s, ≤ 0.55 mm/s at half the limit and ≤ 1 mm/s up to 76 % of
+it. The stored energy is ½ k δ² per contact (:meth:`ContactModel.potential`, part of
+``Plant.energy()``); d and friction only dissipate, and the cut at F_n = 0 only drops
+stored energy, so H plus the dissipated energy never rises.
+
+Link shapes are the URDF's collision geometry (Pinocchio's ``GeometryModel``): primitives as
+they are, meshes through their convex hull (coal's depth is meaningful on convex shapes).
+A bounding sphere per link shape, against a bounding sphere per object (a half-space:
+the signed distance of the sphere's centre), culls the pairs that cannot touch before coal
+is called. Forces enter the link dynamics as external spatial forces on the joints, in
+Pinocchio's ABA, the same as Jᵀ F through the point Jacobians. Self-collision is not modelled.
+
+The robot's base pose places it in the world: objects are kept in the base frame here,
+and forces, points and the log are given in the world frame.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import coal
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from .environment import ContactObject
+
+__all__ = ["SLIP_VELOCITY", "Contact", "ContactModel", "LinkShape", "link_shapes"]
+
+FloatArray = NDArray[np.float64]
+
+SLIP_VELOCITY = 1e-3
+"""v_s [m/s] of the regularised Coulomb friction (the kernel's too)."""
+
+SHAPE_CODES = {"convex": 0, "box": 1, "sphere": 2, "capsule": 3, "cylinder": 4, "halfspace": 5}
+"""How the compiled kernel names each coal shape (kernel.cpp, ``ShapeKind``)."""
+
+
+@dataclass(frozen=True)
+class LinkShape:
+    """One collision shape of the arm: coal geometry fixed to a joint's frame.
+
+    Attributes:
+        name: The geometry object's name (from the URDF).
+        joint: Pinocchio joint index (1-based; 0 is the fixed root).
+        placement: The shape's pose in the joint frame.
+        kind: ``"convex"``, ``"box"``, ``"sphere"``, ``"capsule"`` or ``"cylinder"``.
+        params: Its dimensions for the kernel (box: edges; sphere: r; capsule, cylinder: r, length) [m].
+        points: A convex shape's input points (its hull is built from them), else None.
+        shape: The coal geometry.
+        center: Bounding sphere centre in the joint frame [m].
+        radius: Bounding sphere radius [m].
+    """
+
+    name: str
+    joint: int
+    placement: pin.SE3
+    kind: str
+    params: tuple[float, ...]
+    points: FloatArray | None
+    shape: Any
+    center: FloatArray
+    radius: float
+
+
+def _hull(points: FloatArray) -> Any:
+    """coal's convex hull of the points (qhull "Qt", as the kernel builds it)."""
+    vec = coal.StdVec_Vec3s()
+    for v in np.asarray(points, dtype=float):
+        vec.append(v)
+    return coal.ConvexBase.convexHull(vec, False, "Qt")
+
+
+def _primitive(geo: Any) -> tuple[str, tuple[float, ...], FloatArray | None]:
+    """(kind, kernel params, corner points for the bounding sphere) of a coal primitive."""
+    if isinstance(geo, coal.Box):
+        h = np.asarray(geo.halfSide, dtype=float)
+        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h
+        return "box", tuple(2.0 * h), corners
+    if isinstance(geo, coal.Sphere):
+        return "sphere", (float(geo.radius),), None
+    if isinstance(geo, coal.Capsule):
+        return "capsule", (float(geo.radius), 2.0 * float(geo.halfLength)), None
+    if isinstance(geo, coal.Cylinder):
+        return "cylinder", (float(geo.radius), 2.0 * float(geo.halfLength)), None
+    raise TypeError(type(geo).__name__)
+
+
+def _bounds(kind: str, params: Sequence[float], points: FloatArray | None) -> tuple[FloatArray, float]:
+    """A bounding sphere (centre, radius) in the shape's own frame."""
+    if points is not None:
+        lo, hi = points.min(axis=0), points.max(axis=0)
+        c = 0.5 * (lo + hi)
+        return c, float(np.max(np.linalg.norm(points - c, axis=1)))
+    if kind == "sphere":
+        return np.zeros(3), float(params[0])
+    if kind == "capsule":
+        return np.zeros(3), float(params[0] + 0.5 * params[1])
+    if kind == "cylinder":
+        return np.zeros(3), float(math.hypot(params[0], 0.5 * params[1]))
+    raise ValueError(kind)
+
+
+def link_shapes(model: pin.Model, geometry: pin.GeometryModel) -> tuple[LinkShape, ...]:
+    """The arm's collision shapes: meshes as convex hulls, primitives as they are; others are skipped."""
+    out = []
+    for obj in geometry.geometryObjects:
+        geo = obj.geometry
+        if isinstance(geo, coal.BVHModelBase):
+            points = np.array(geo.vertices(), dtype=float)
+            if len(points) < 4:
+                continue
+            shape, kind, params = _hull(points), "convex", ()
+        elif isinstance(geo, coal.ConvexBase):
+            points = np.array(geo.points(), dtype=float)
+            shape, kind, params = _hull(points), "convex", ()
+        else:
+            try:
+                kind, params, points = _primitive(geo)
+            except TypeError:
+                continue
+            shape = geo
+        c, r = _bounds(kind, params, points)
+        placement = pin.SE3(obj.placement)
+        out.append(LinkShape(
+            obj.name, int(obj.parentJoint), placement, kind, params, points if kind == "convex" else None, shape,
+            placement.act(c), r,
+        ))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class _Object:
+    """An environment object in the robot's base frame, ready for coal."""
+
+    source: ContactObject
+    kind: str
+    params: tuple[float, ...]
+    points: FloatArray | None
+    shape: Any
+    pose: pin.SE3  # in the base frame (identity for a half-space: its normal and offset are in the base frame)
+    center: FloatArray | None  # bounding sphere in the base frame (None: a half-space)
+    radius: float
+    normal: FloatArray | None
+    offset: float
+
+
+def _mesh_points(obj: ContactObject) -> FloatArray:
+    """The mesh file's vertices [m], scaled."""
+    import trimesh
+
+    from .exceptions import ContactObjectError
+
+    try:
+        mesh = trimesh.load(str(obj.file), force="mesh", process=False)
+    except Exception as e:  # trimesh raises many kinds for unreadable files
+        raise ContactObjectError(f"cannot read mesh file '{obj.file}' ({e})", name=obj.name, key="file") from None
+    points = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))), dtype=float) * np.asarray(obj.scale)
+    if len(points) < 4 or np.linalg.matrix_rank(points - points.mean(axis=0), tol=1e-9) < 3:
+        raise ContactObjectError(f"mesh file '{obj.file}' has no volume (needs 4 points not in a plane)", name=obj.name, key="file")
+    return points
+
+
+def _prepare(obj: ContactObject, base_inv: pin.SE3) -> _Object:
+    """The object in the base frame: coal shape, pose and bounding sphere."""
+    if obj.shape == "plane":
+        n_w = np.asarray(obj.normal, dtype=float)
+        n = base_inv.rotation @ n_w
+        offset = float(obj.offset) + float(n @ base_inv.translation)  # n_b · x_b = n_w · x_w − n_w · t_base
+        return _Object(obj, "halfspace", (*n, offset), None, coal.Halfspace(n, offset), pin.SE3.Identity(), None, 0.0, n, offset)
+    pose = base_inv * obj.pose
+    points = None
+    if obj.shape == "box":
+        params: tuple[float, ...] = tuple(obj.size or ())
+        shape: Any = coal.Box(*params)
+        c, r = np.zeros(3), 0.5 * float(np.linalg.norm(params))
+    elif obj.shape == "sphere":
+        params = (float(obj.radius or 0.0),)
+        shape = coal.Sphere(params[0])
+        c, r = np.zeros(3), params[0]
+    elif obj.shape in ("capsule", "cylinder"):
+        params = (float(obj.radius or 0.0), float(obj.length or 0.0))
+        shape = (coal.Capsule if obj.shape == "capsule" else coal.Cylinder)(*params)
+        c, r = _bounds(obj.shape, params, None)
+    else:  # a mesh: its convex hull
+        points = _mesh_points(obj)
+        shape = _hull(points)
+        params = ()
+        c, r = _bounds("convex", (), points)
+    kind = "convex" if obj.shape == "mesh" else obj.shape
+    return _Object(obj, kind, params, points, shape, pose, pose.act(c), r, None, 0.0)
+
+
+@dataclass(frozen=True)
+class Contact:
+    """One touching pair at one instant, in the world frame.
+
+    Attributes:
+        obj: Index of the environment object.
+        link: Index of the link shape (:attr:`ContactModel.links`).
+        depth: Penetration δ [m] (> 0).
+        normal: Unit normal from the link into the object.
+        point: The link's deepest point, where the force acts [m].
+        force: The force the object exerts on the link [N].
+    """
+
+    obj: int
+    link: int
+    depth: float
+    normal: FloatArray
+    point: FloatArray
+    force: FloatArray
+
+
+class ContactModel:
+    """The arm's collision shapes against one environment's objects (module doc).
+
+    Args:
+        model: The arm's Pinocchio model.
+        links: Its collision shapes (:func:`link_shapes`).
+        objects: The environment's objects, in order.
+        base: The robot's base pose in the world.
+
+    Attributes:
+        links: The link shapes.
+        objects: The :class:`~vsa_pin.environment.ContactObject` s.
+        names: The objects' names (the order of ``SimLog.contact_force``).
+    """
+
+    def __init__(self, model: pin.Model, links: Sequence[LinkShape], objects: Sequence[ContactObject], base: pin.SE3) -> None:
+        self.model = model
+        self.data = model.createData()
+        self.links = tuple(links)
+        self.objects = tuple(objects)
+        self.names = tuple(o.name for o in objects)
+        self.base = pin.SE3(base)
+        self._base_r = np.asarray(self.base.rotation)
+        self._prepared = tuple(_prepare(o, self.base.inverse()) for o in self.objects)
+        self._request = coal.CollisionRequest()
+        self._request.enable_contact = True
+        self._request.num_max_contacts = 1
+        self._request.security_margin = 0.0
+        self._k = np.array([o.stiffness for o in self.objects])
+        self._d = np.array([o.damping for o in self.objects])
+        self._mu = np.array([o.friction for o in self.objects])
+        self._joint = np.array([s.joint for s in self.links], dtype=np.intp)
+        self._center = np.array([s.center for s in self.links]).reshape(-1, 3)
+        self._radius = np.array([s.radius for s in self.links])
+        self._tf_local = [s.placement for s in self.links]
+        self._zero = [pin.Force.Zero() for _ in range(model.njoints)]
+
+    @property
+    def empty(self) -> bool:
+        """Whether nothing can touch (no object, or no collision shape on the arm)."""
+        return not self.objects or not self.links
+
+    # ------------------------------------------------------------------ detection
+    def _candidates(self, data: pin.Data) -> list[tuple[int, int]]:
+        """(link, object) pairs whose bounding spheres meet: the only ones coal is asked about."""
+        omi = data.oMi
+        rot = np.array([omi[j].rotation for j in range(self.model.njoints)])
+        trans = np.array([omi[j].translation for j in range(self.model.njoints)])
+        centers = np.einsum("kij,kj->ki", rot[self._joint], self._center) + trans[self._joint]
+        pairs = []
+        for o, prep in enumerate(self._prepared):
+            if prep.center is None:
+                gap = centers @ prep.normal - prep.offset - self._radius
+            else:
+                gap = np.linalg.norm(centers - prep.center, axis=1) - self._radius - prep.radius
+            pairs += [(int(g), o) for g in np.flatnonzero(gap <= 0.0)]
+        return pairs
+
+    def _touch(self, data: pin.Data, g: int, o: int) -> tuple[float, FloatArray, FloatArray] | None:
+        """(δ, n, p) of link shape g in object o, base frame, or None if they do not touch."""
+        link, prep = self.links[g], self._prepared[o]
+        placement = data.oMi[link.joint] * link.placement
+        result = coal.CollisionResult()
+        coal.collide(
+            link.shape, coal.Transform3s(placement.rotation, placement.translation),
+            prep.shape, coal.Transform3s(prep.pose.rotation, prep.pose.translation), self._request, result,
+        )
+        if not result.isCollision():
+            return None
+        c = result.getContact(0)
+        depth = -float(c.penetration_depth)
+        if not depth > 0.0:
+            return None
+        return depth, np.array(c.normal, dtype=float), np.array(c.getNearestPoint1(), dtype=float)
+
+    def _forces(self, data: pin.Data, with_velocity: bool) -> list[tuple[int, int, float, FloatArray, FloatArray, FloatArray]]:
+        """(link, object, δ, n, p, F) in the base frame for every touching pair, after forward kinematics."""
+        out = []
+        for g, o in self._candidates(data):
+            touch = self._touch(data, g, o)
+            if touch is None:
+                continue
+            depth, n, p = touch
+            force = self._law(data, g, o, depth, n, p, with_velocity)
+            out.append((g, o, depth, n, p, force))
+        return out
+
+    def _law(self, data: pin.Data, g: int, o: int, depth: float, n: FloatArray, p: FloatArray, with_velocity: bool) -> FloatArray:
+        """F on the link [N], base frame: F_n = max(0, k δ + d δ̇) against n, and the regularised Coulomb friction."""
+        k, d, mu = self._k[o], self._d[o], self._mu[o]
+        if not with_velocity:
+            return -(k * depth) * n
+        joint = self.links[g].joint
+        vw = data.oMi[joint].act(data.v[joint])
+        vp = np.asarray(vw.linear) + np.cross(np.asarray(vw.angular), p)
+        rate = float(n @ vp)
+        fn = max(0.0, k * depth + d * rate)
+        force = -fn * n
+        if mu > 0.0 and fn > 0.0:
+            vt = vp - rate * n
+            s = math.sqrt(float(vt @ vt)) / SLIP_VELOCITY
+            gain = math.tanh(s) / s if s > 1e-12 else 1.0  # tanh(s)/s → 1 at rest: F_t → −μ F_n v_t / v_s
+            force = force - (mu * fn * gain / SLIP_VELOCITY) * vt
+        return force
+
+    # ------------------------------------------------------------------ for the dynamics
+    def joint_forces(self, qc: FloatArray, dq: FloatArray) -> list[pin.Force] | None:
+        """The contact forces as spatial forces on the joints (local frames, Pinocchio's ``fext``), or None if nothing touches.
+
+        ``qc`` is Pinocchio's configuration, ``dq`` the joint velocities [rad/s].
+        """
+        data = self.data
+        pin.forwardKinematics(self.model, data, qc, dq)
+        touching = self._forces(data, True)
+        if not touching:
+            return None
+        fext = [f.copy() for f in self._zero]
+        for g, _o, _depth, _n, p, force in touching:
+            joint = self.links[g].joint
+            fext[joint] += data.oMi[joint].actInv(pin.Force(force, np.cross(p, force)))
+        return fext
+
+    def potential(self, qc: FloatArray) -> float:
+        """The contact springs' energy Σ ½ k δ² [J] at Pinocchio configuration ``qc``."""
+        if self.empty:
+            return 0.0
+        data = self.data
+        pin.forwardKinematics(self.model, data, qc)
+        return float(sum(0.5 * self._k[o] * depth**2 for _g, o, depth, *_ in self._forces(data, False)))
+
+    def contacts(self, qc: FloatArray, dq: FloatArray) -> list[Contact]:
+        """Every touching pair at (``qc``, ``dq``), in the world frame."""
+        if self.empty:
+            return []
+        data = self.data
+        pin.forwardKinematics(self.model, data, qc, dq)
+        b = self.base
+        return [
+            Contact(o, g, depth, self._base_r @ n, b.act(p), self._base_r @ force)
+            for g, o, depth, n, p, force in self._forces(data, True)
+        ]
+
+    def per_object(self, qc: FloatArray, dq: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, float]:
+        """Per object, world frame: total force on the arm [N] (objects, 3), force-weighted point [m] (NaN: no
+        contact), deepest penetration [m] (objects,); and the contact energy [J]."""
+        m = len(self.objects)
+        force, point, depth = np.zeros((m, 3)), np.full((m, 3), np.nan), np.zeros(m)
+        if self.empty:
+            return force, point, depth, 0.0
+        weighted, weight = np.zeros((m, 3)), np.zeros(m)
+        energy = 0.0
+        for c in self.contacts(qc, dq):
+            force[c.obj] += c.force
+            w = float(np.linalg.norm(c.force)) + 1e-300
+            weighted[c.obj] += w * c.point
+            weight[c.obj] += w
+            depth[c.obj] = max(depth[c.obj], c.depth)
+            energy += 0.5 * self._k[c.obj] * c.depth**2
+        hit = weight > 0
+        point[hit] = weighted[hit] / weight[hit, None]
+        return force, point, depth, energy
+
+    def kernel_setting(self) -> tuple[list[tuple[Any, ...]], list[tuple[Any, ...]]]:
+        """The link shapes and objects as the compiled kernel takes them (``Robot.set_contacts``)."""
+        links = [
+            (s.joint, np.asarray(s.placement.homogeneous), SHAPE_CODES[s.kind], [float(v) for v in s.params],
+             np.zeros((0, 3)) if s.points is None else np.ascontiguousarray(s.points), np.asarray(s.center), s.radius)
+            for s in self.links
+        ]
+        objects = [
+            (SHAPE_CODES[p.kind], [float(v) for v in p.params],
+             np.zeros((0, 3)) if p.points is None else np.ascontiguousarray(p.points), np.asarray(p.pose.homogeneous),
+             np.zeros(3) if p.center is None else np.asarray(p.center), p.radius, p.source.stiffness, p.source.damping,
+             p.source.friction)
+            for p in self._prepared
+        ]
+        return links, objects

@@ -1,0 +1,165 @@
+// Contact detection (coal) and the contact law; the same steps as src/vsa_pin/contact.py.
+#include "contact.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+#include <coal/collision.h>
+#include <coal/shape/convex.h>
+#include <coal/shape/geometric_shapes.h>
+
+namespace vsa {
+
+namespace {
+
+std::shared_ptr<coal::CollisionGeometry> make_shape(int kind, const std::vector<double> &p, const Points &points) {
+  auto need = [&](std::size_t k) {
+    if (p.size() != k) throw std::invalid_argument("shape kind " + std::to_string(kind) + " takes " + std::to_string(k) + " parameters");
+  };
+  switch (kind) {
+    case CONVEX: {
+      if (points.rows() < 4) throw std::invalid_argument("a convex shape needs at least 4 points");
+      auto pts = std::make_shared<std::vector<coal::Vec3s>>();
+      for (Eigen::Index i = 0; i < points.rows(); ++i) pts->emplace_back(points(i, 0), points(i, 1), points(i, 2));
+      const auto count = static_cast<unsigned int>(pts->size());
+      return std::shared_ptr<coal::CollisionGeometry>(coal::ConvexBase::convexHull(pts, count, false, "Qt"));
+    }
+    case BOX: need(3); return std::make_shared<coal::Box>(p[0], p[1], p[2]);
+    case SPHERE: need(1); return std::make_shared<coal::Sphere>(p[0]);
+    case CAPSULE: need(2); return std::make_shared<coal::Capsule>(p[0], p[1]);
+    case CYLINDER: need(2); return std::make_shared<coal::Cylinder>(p[0], p[1]);
+    case HALFSPACE: need(4); return std::make_shared<coal::Halfspace>(coal::Vec3s(p[0], p[1], p[2]), p[3]);
+    default: throw std::invalid_argument("unknown shape kind " + std::to_string(kind));
+  }
+}
+
+}  // namespace
+
+struct LinkShape {
+  int joint;
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t, center;
+  double radius;
+  std::shared_ptr<coal::CollisionGeometry> shape;
+};
+
+struct Object {
+  bool halfspace;
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero(), center;
+  double offset = 0.0, radius, k, d, mu;
+  coal::Transform3s pose;
+  std::shared_ptr<coal::CollisionGeometry> shape;
+};
+
+struct ContactSet {
+  std::vector<LinkShape> links;
+  std::vector<Object> objects;
+  coal::CollisionRequest request;
+  double slip = 1e-3;
+  explicit ContactSet(double slip_velocity) : slip(slip_velocity) {
+    request.enable_contact = true;
+    request.num_max_contacts = 1;
+    request.security_margin = 0.0;
+  }
+};
+
+void ContactSetDeleter::operator()(ContactSet *c) const { delete c; }
+
+ContactSetPtr new_contact_set(double slip_velocity) { return ContactSetPtr(new ContactSet(slip_velocity)); }
+
+void add_link_shape(ContactSet &set, int joint, const Eigen::Matrix4d &placement, int kind, const std::vector<double> &params,
+                    const Points &points, const Eigen::Vector3d &center, double radius) {
+  LinkShape s;
+  s.joint = joint;
+  s.R = placement.topLeftCorner<3, 3>();
+  s.t = placement.topRightCorner<3, 1>();
+  s.center = center;
+  s.radius = radius;
+  s.shape = make_shape(kind, params, points);
+  set.links.push_back(std::move(s));
+}
+
+void add_object(ContactSet &set, int kind, const std::vector<double> &params, const Points &points, const Eigen::Matrix4d &pose,
+                const Eigen::Vector3d &center, double radius, double k, double d, double mu) {
+  Object o;
+  o.halfspace = kind == HALFSPACE;
+  if (o.halfspace) {
+    o.normal = Eigen::Vector3d(params[0], params[1], params[2]);
+    o.offset = params[3];
+  }
+  o.center = center;
+  o.radius = radius;
+  o.k = k;
+  o.d = d;
+  o.mu = mu;
+  o.pose = coal::Transform3s(coal::Matrix3s(pose.topLeftCorner<3, 3>()), coal::Vec3s(pose.topRightCorner<3, 1>()));
+  o.shape = make_shape(kind, params, points);
+  set.objects.push_back(std::move(o));
+}
+
+int object_count(const ContactSet &set) { return static_cast<int>(set.objects.size()); }
+int link_shape_count(const ContactSet &set) { return static_cast<int>(set.links.size()); }
+
+int contact_wrenches(const ContactSet &set, const std::vector<JointMotion> &joints, bool velocity, std::vector<Wrench> *wrench,
+                     ObjectTotals *totals) {
+  const std::size_t m = set.objects.size();
+  std::vector<double> weight(totals ? m : 0, 0.0);
+  int touching = 0;
+  for (std::size_t o = 0; o < m; ++o) {
+    const Object &obj = set.objects[o];
+    for (std::size_t g = 0; g < set.links.size(); ++g) {
+      const LinkShape &s = set.links[g];
+      const JointMotion &J = joints[static_cast<std::size_t>(s.joint)];
+      const Eigen::Vector3d c = J.R * s.center + J.p;  // broad phase: bounding spheres
+      const double gap = obj.halfspace ? c.dot(obj.normal) - obj.offset - s.radius : (c - obj.center).norm() - s.radius - obj.radius;
+      if (gap > 0.0) continue;
+      const Eigen::Matrix3d R = J.R * s.R;
+      const Eigen::Vector3d t = J.R * s.t + J.p;
+      coal::CollisionResult result;
+      coal::collide(s.shape.get(), coal::Transform3s(R, t), obj.shape.get(), obj.pose, set.request, result);
+      if (!result.isCollision()) continue;
+      const coal::Contact &hit = result.getContact(0);
+      const double depth = -hit.penetration_depth;
+      if (!(depth > 0.0)) continue;
+      const Eigen::Vector3d n = hit.normal, p = hit.nearest_points[0];
+      Eigen::Vector3d f;
+      if (!velocity) {
+        f = -(obj.k * depth) * n;
+      } else {  // the law of contact.py: F_n = max(0, k delta + d n.v_p), regularised Coulomb friction
+        const Eigen::Vector3d vp = J.v + J.w.cross(p);
+        const double rate = n.dot(vp);
+        const double fn = std::max(0.0, obj.k * depth + obj.d * rate);
+        f = -fn * n;
+        if (obj.mu > 0.0 && fn > 0.0) {
+          const Eigen::Vector3d vt = vp - rate * n;
+          const double sv = std::sqrt(vt.dot(vt)) / set.slip;
+          const double gain = sv > 1e-12 ? std::tanh(sv) / sv : 1.0;
+          f = f - (obj.mu * fn * gain / set.slip) * vt;
+        }
+      }
+      ++touching;
+      if (wrench) {
+        Wrench &w = (*wrench)[static_cast<std::size_t>(s.joint)];
+        w.head<3>() += f;
+        w.tail<3>() += p.cross(f);
+      }
+      if (totals) {
+        for (int a = 0; a < 3; ++a) totals->force[3 * o + a] += f[a];
+        const double wgt = f.norm() + 1e-300;
+        if (weight[o] == 0.0)
+          for (int a = 0; a < 3; ++a) totals->point[3 * o + a] = 0.0;
+        for (int a = 0; a < 3; ++a) totals->point[3 * o + a] += wgt * p[a];
+        weight[o] += wgt;
+        totals->depth[o] = std::max(totals->depth[o], depth);
+        totals->energy += 0.5 * obj.k * depth * depth;
+      }
+    }
+  }
+  if (totals)
+    for (std::size_t o = 0; o < m; ++o)
+      if (weight[o] > 0.0)
+        for (int a = 0; a < 3; ++a) totals->point[3 * o + a] /= weight[o];
+  return touching;
+}
+
+}  // namespace vsa

@@ -1,0 +1,347 @@
+"""The world around the arm: objects it can touch, their poses and contact parameters.
+
+A spec's ``environment:`` key is a list of objects, each a mapping (``docs/contact.md``)::
+
+    environment:
+      - {name: table, shape: box, size: [0.8, 0.8, 0.04], xyz: [0.5, 0, 0.2],
+         stiffness: 2.0e4, damping: 20, friction: 0.5}
+      - {name: floor, shape: plane, normal: [0, 0, 1], offset: 0, stiffness: 1.0e5}
+
+Shapes: ``plane`` (``normal``, ``offset``: the solid side is n·x ≤ offset, a half-space,
+no pose), ``box`` (``size`` [m], full edge lengths), ``sphere`` (``radius``), ``capsule``
+and ``cylinder`` (``radius``, ``length`` [m] of the axis, along the object's z), and ``mesh``
+(``file``, optional ``scale``; contact uses its convex hull). Every object but the plane has
+a pose ``xyz`` [m], ``rpy`` [rad] in the world frame. ``stiffness`` k [N/m] > 0, ``damping``
+d [N s/m] ≥ 0 and ``friction`` μ ≥ 0 set the contact law (:mod:`vsa_pin.contact`).
+
+``base:`` (``xyz``, ``rpy``) places the robot's root link in the world; gravity stays the
+world's. Objects are values (frozen, validated when made); an :class:`Environment` holds
+them, and objects may be added or removed between runs.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import ContactObjectError, UnknownNameError
+
+__all__ = ["OBJECT_KEYS", "SHAPES", "ContactObject", "Environment", "Pose", "parse_environment"]
+
+SHAPES = ("box", "capsule", "cylinder", "mesh", "plane", "sphere")
+"""The shapes an environment object may have."""
+
+SHAPE_KEYS: dict[str, tuple[str, ...]] = {
+    "plane": ("normal", "offset"),
+    "box": ("size",),
+    "sphere": ("radius",),
+    "capsule": ("radius", "length"),
+    "cylinder": ("radius", "length"),
+    "mesh": ("file",),
+}
+"""The geometry keys each shape needs (``mesh`` also takes ``scale``)."""
+
+COMMON_KEYS = ("color", "damping", "friction", "name", "shape", "stiffness")
+POSE_KEYS = ("rpy", "xyz")
+OBJECT_KEYS = tuple(sorted({*COMMON_KEYS, *POSE_KEYS, "scale", *(k for ks in SHAPE_KEYS.values() for k in ks)}))
+"""Every key an environment object may have."""
+
+
+def _number(value: object, key: str, name: str | None) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise ContactObjectError(f"must be a number (got {value!r})", name=name, key=key)
+    v = float(value)
+    if not math.isfinite(v):
+        raise ContactObjectError(f"must be finite (got {v})", name=name, key=key)
+    return v
+
+
+def _vector(value: object, size: int, key: str, name: str | None, unit: str) -> tuple[float, ...]:
+    if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)) or len(value) != size:
+        raise ContactObjectError(f"must be a list of {size} numbers {unit} (got {value!r})", name=name, key=key)
+    return tuple(_number(v, key, name) for v in value)
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A rigid placement in the world: translation ``xyz`` [m] and roll-pitch-yaw ``rpy`` [rad] (R = Rz(y) Ry(p) Rx(r))."""
+
+    xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "xyz", _vector(self.xyz, 3, "xyz", None, "[m]"))
+        object.__setattr__(self, "rpy", _vector(self.rpy, 3, "rpy", None, "[rad]"))
+
+    @property
+    def se3(self) -> pin.SE3:
+        """The placement as a Pinocchio ``SE3``."""
+        return pin.SE3(pin.rpy.rpyToMatrix(*self.rpy), np.array(self.xyz))
+
+    @property
+    def is_identity(self) -> bool:
+        """Whether the pose is the world frame itself."""
+        return not any(self.xyz) and not any(self.rpy)
+
+    @classmethod
+    def from_dict(cls, data: object, key: str = "base") -> Pose:
+        """``{xyz: [...], rpy: [...]}`` (either may be left out)."""
+        if data is None:
+            return cls()
+        if not isinstance(data, Mapping):
+            raise ContactObjectError(f"must be a mapping with 'xyz' [m] and 'rpy' [rad] (got {data!r})", key=key)
+        extra = sorted(set(data) - set(POSE_KEYS))
+        if extra:
+            raise ContactObjectError(f"unknown key '{extra[0]}'; keys are: {', '.join(POSE_KEYS)}", key=key)
+        try:
+            return cls(data.get("xyz", (0.0, 0.0, 0.0)), data.get("rpy", (0.0, 0.0, 0.0)))
+        except ContactObjectError as e:
+            raise ContactObjectError(e.rule, key=f"{key}.{e.key}") from None
+
+
+@dataclass(frozen=True)
+class ContactObject:
+    """One object of the environment (module doc), validated when made.
+
+    Attributes:
+        name: Unique within its environment.
+        shape: One of :data:`SHAPES`.
+        stiffness: Contact stiffness k [N/m] (> 0).
+        damping: Contact damping d [N s/m] (≥ 0).
+        friction: Coulomb coefficient μ (≥ 0).
+        size: ``box``: edge lengths [m].
+        radius: ``sphere``, ``capsule``, ``cylinder`` [m].
+        length: ``capsule``, ``cylinder``: axis length [m] (the capsule's straight part).
+        normal: ``plane``: unit outward normal (normalised here).
+        offset: ``plane``: the surface is n·x = offset [m]; the solid side n·x ≤ offset.
+        file: ``mesh``: the mesh file (absolute once made).
+        scale: ``mesh``: scale per axis.
+        xyz, rpy: The pose [m], [rad] (not for ``plane``).
+        color: RGBA in [0, 1] for the viewer (None: a grey).
+    """
+
+    name: str
+    shape: str
+    stiffness: float
+    damping: float = 0.0
+    friction: float = 0.0
+    size: tuple[float, float, float] | None = None
+    radius: float | None = None
+    length: float | None = None
+    normal: tuple[float, float, float] | None = None
+    offset: float | None = None
+    file: Path | None = None
+    scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    color: tuple[float, float, float, float] | None = None
+    base_dir: Path = field(default_factory=Path.cwd, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        name = self.name
+        if not isinstance(name, str) or not name.strip():
+            raise ContactObjectError(f"every object needs a 'name' (got {name!r})", key="name")
+        if self.shape not in SHAPES:
+            raise ContactObjectError(
+                f"unknown shape '{self.shape}'; shapes are: {', '.join(SHAPES)}", name=name, key="shape"
+            )
+        put = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731  # frozen: normalised values
+        k = _number(self.stiffness, "stiffness", name)
+        if k <= 0:
+            raise ContactObjectError(f"must be positive [N/m] (got {k:g})", name=name, key="stiffness")
+        put("stiffness", k)
+        d = _number(self.damping, "damping", name)
+        if d < 0:
+            raise ContactObjectError(f"must be non-negative [N s/m] (got {d:g})", name=name, key="damping")
+        put("damping", d)
+        mu = _number(self.friction, "friction", name)
+        if mu < 0:
+            raise ContactObjectError(f"must be a non-negative Coulomb coefficient (got {mu:g})", name=name, key="friction")
+        put("friction", mu)
+        shape = self.shape
+        for key in ("size", "radius", "length", "normal", "offset", "file"):
+            if key not in SHAPE_KEYS[shape] and getattr(self, key) is not None:
+                raise ContactObjectError(
+                    f"is not a key of a {shape}; its keys are: {', '.join(SHAPE_KEYS[shape])}", name=name, key=key
+                )
+        for key in SHAPE_KEYS[shape]:
+            if getattr(self, key) is None:
+                raise ContactObjectError(f"a {shape} needs '{key}'", name=name, key=key)
+        if shape == "plane":
+            n = np.array(_vector(self.normal, 3, "normal", name, ""))
+            norm = float(np.linalg.norm(n))
+            if norm < 1e-12:
+                raise ContactObjectError("must not be zero", name=name, key="normal")
+            put("normal", tuple(float(v) for v in n / norm))
+            put("offset", _number(self.offset, "offset", name))
+            if any(self.xyz) or any(self.rpy):
+                raise ContactObjectError(
+                    "a plane has no pose: its 'normal' and 'offset' place it", name=name, key="xyz" if any(self.xyz) else "rpy"
+                )
+        if shape == "box":
+            size = _vector(self.size, 3, "size", name, "[m]")
+            if min(size) <= 0:
+                raise ContactObjectError(f"must be positive edge lengths [m] (got {list(size)})", name=name, key="size")
+            put("size", size)
+        for key in ("radius", "length"):
+            if key in SHAPE_KEYS[shape]:
+                v = _number(getattr(self, key), key, name)
+                if v <= 0:
+                    raise ContactObjectError(f"must be positive [m] (got {v:g})", name=name, key=key)
+                put(key, v)
+        if shape == "mesh":
+            if not isinstance(self.file, (str, Path)) or not str(self.file).strip():
+                raise ContactObjectError(f"must be a mesh file's path (got {self.file!r})", name=name, key="file")
+            path = Path(self.file).expanduser()
+            if not path.is_absolute():
+                path = Path(self.base_dir) / path
+            if not path.is_file():
+                raise ContactObjectError(f"mesh file '{self.file}' not found (looked for {path})", name=name, key="file")
+            put("file", path.resolve())
+            scale = self.scale
+            if isinstance(scale, (int, float)) and not isinstance(scale, bool):
+                scale = (scale, scale, scale)
+            scale = _vector(scale, 3, "scale", name, "")
+            if min(scale) <= 0:
+                raise ContactObjectError(f"must be positive (got {list(scale)})", name=name, key="scale")
+            put("scale", scale)
+        put("xyz", _vector(self.xyz, 3, "xyz", name, "[m]"))
+        put("rpy", _vector(self.rpy, 3, "rpy", name, "[rad]"))
+        if self.color is not None:
+            color = self.color if len(self.color) == 4 else (*self.color, 1.0)
+            color = _vector(color, 4, "color", name, "RGBA in [0, 1]")
+            if min(color) < 0 or max(color) > 1:
+                raise ContactObjectError(f"must be RGB or RGBA in [0, 1] (got {list(self.color)})", name=name, key="color")
+            put("color", color)
+
+    @property
+    def pose(self) -> pin.SE3:
+        """The object's placement in the world (a plane: identity; its normal and offset place it)."""
+        return Pose(self.xyz, self.rpy).se3
+
+    @classmethod
+    def from_dict(cls, data: object, base_dir: str | Path | None = None, index: int | None = None) -> ContactObject:
+        """An object from its spec mapping; a relative mesh ``file`` is relative to ``base_dir``."""
+        if not isinstance(data, Mapping):
+            raise ContactObjectError(
+                f"each environment entry must be a mapping with 'name', 'shape' and 'stiffness' (got {data!r})",
+                key=None if index is None else f"environment[{index}]",
+            )
+        name = data.get("name")
+        extra = sorted(set(data) - set(OBJECT_KEYS))
+        if extra:
+            raise ContactObjectError(
+                f"unknown key '{extra[0]}'; keys are: {', '.join(OBJECT_KEYS)}", name=name if isinstance(name, str) else None
+            )
+        if "stiffness" not in data:
+            raise ContactObjectError("needs 'stiffness' [N/m]", name=name if isinstance(name, str) else None, key="stiffness")
+        given = {k: v for k, v in data.items() if k not in ("xyz", "rpy", "scale")}
+        for key, default in (("xyz", (0.0, 0.0, 0.0)), ("rpy", (0.0, 0.0, 0.0)), ("scale", (1.0, 1.0, 1.0))):
+            given[key] = data.get(key, default)
+        return cls(base_dir=Path(base_dir) if base_dir is not None else Path.cwd(), **given)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The spec mapping of this object (what :meth:`from_dict` reads back)."""
+        out: dict[str, Any] = {"name": self.name, "shape": self.shape}
+        for f in fields(self):
+            if f.name in ("name", "shape", "base_dir"):
+                continue
+            value = getattr(self, f.name)
+            if value is None or (f.name in ("xyz", "rpy") and not any(value)) or (f.name == "scale" and value == (1.0, 1.0, 1.0)):
+                continue
+            out[f.name] = str(value) if isinstance(value, Path) else (list(value) if isinstance(value, tuple) else value)
+        return out
+
+
+class Environment:
+    """The objects around one robot (``robot.environment``): add or remove them between runs.
+
+    Args:
+        objects: :class:`ContactObject` s, or their spec mappings.
+        base_dir: Folder that relative mesh files of mappings are relative to.
+
+    Attributes:
+        version: Changes whenever an object is added or removed (what the contact model follows).
+    """
+
+    def __init__(self, objects: Iterable[ContactObject | Mapping[str, Any]] = (), base_dir: str | Path | None = None) -> None:
+        self._objects: dict[str, ContactObject] = {}
+        self.version = 0
+        self._base_dir = base_dir
+        for obj in objects:
+            self.add(obj)
+
+    def add(self, obj: ContactObject | Mapping[str, Any] | None = None, **fields_: Any) -> ContactObject:
+        """Add an object (a :class:`ContactObject`, its mapping, or its fields as keywords); returns it."""
+        if obj is None:
+            obj = ContactObject.from_dict(fields_, self._base_dir)
+        elif isinstance(obj, Mapping):
+            obj = ContactObject.from_dict(obj, self._base_dir)
+        elif not isinstance(obj, ContactObject):
+            raise ContactObjectError(f"an environment holds ContactObjects or their mappings (got {type(obj).__name__})")
+        if obj.name in self._objects:
+            raise ContactObjectError("is given twice; each object needs a name of its own", name=obj.name, key="name")
+        self._objects[obj.name] = obj
+        self.version += 1
+        return obj
+
+    def remove(self, name: str) -> ContactObject:
+        """Remove the object ``name``; returns it."""
+        obj = self[name]
+        del self._objects[obj.name]
+        self.version += 1
+        return obj
+
+    def clear(self) -> None:
+        """Remove every object."""
+        if self._objects:
+            self._objects.clear()
+            self.version += 1
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The objects' names, in the order they were added (the order of ``SimLog.contact_force``)."""
+        return tuple(self._objects)
+
+    def __getitem__(self, key: str | int) -> ContactObject:
+        if isinstance(key, int):
+            return tuple(self._objects.values())[key]
+        if key not in self._objects:
+            raise UnknownNameError(str(key), self.names, what="environment object")
+        return self._objects[key]
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._objects
+
+    def __iter__(self) -> Iterator[ContactObject]:
+        return iter(tuple(self._objects.values()))
+
+    def __len__(self) -> int:
+        return len(self._objects)
+
+    def __repr__(self) -> str:
+        return f"Environment({', '.join(f'{o.name}: {o.shape}' for o in self) or 'empty'})"
+
+    def to_list(self) -> list[dict[str, Any]]:
+        """The spec list of the objects (``environment:``)."""
+        return [o.to_dict() for o in self]
+
+
+def parse_environment(data: object, base_dir: str | Path | None = None) -> tuple[ContactObject, ...]:
+    """The objects of a spec's ``environment:`` list (names unique)."""
+    if data is None:
+        return ()
+    if not isinstance(data, list):
+        raise ContactObjectError(f"must be a list of objects (got {type(data).__name__})", key="environment")
+    env = Environment(base_dir=base_dir)
+    for i, item in enumerate(data):
+        if not isinstance(item, Mapping):
+            ContactObject.from_dict(item, base_dir, index=i)
+        env.add(ContactObject.from_dict(item, base_dir, index=i))
+    return tuple(env)

@@ -207,6 +207,22 @@ def _prepare(obj: ContactObject, base_inv: pin.SE3) -> _Object:
     return _Object(obj, kind, params, points, shape, pose, pose.act(c), r, None, 0.0)
 
 
+def _gaps(prep: _Object, centers: FloatArray) -> FloatArray:
+    """Distance [m] from each point to the object (≤ 0 inside; a mesh: to its bounding sphere)."""
+    if prep.kind == "halfspace":
+        return centers @ prep.normal - prep.offset
+    if prep.kind in ("box", "capsule", "cylinder"):
+        local = (centers - prep.pose.translation) @ prep.pose.rotation  # Rᵀ (c − t), row by row
+        if prep.kind == "box":
+            half = 0.5 * np.asarray(prep.params)
+            return np.linalg.norm(local - np.clip(local, -half, half), axis=1)
+        r, half_length = prep.params[0], 0.5 * prep.params[1]
+        axis = np.zeros_like(local)
+        axis[:, 2] = np.clip(local[:, 2], -half_length, half_length)
+        return np.linalg.norm(local - axis, axis=1) - r
+    return np.linalg.norm(centers - prep.center, axis=1) - prep.radius  # a sphere; a mesh's bounding sphere
+
+
 @dataclass(frozen=True)
 class Contact:
     """One touching pair at one instant, in the world frame.
@@ -272,18 +288,15 @@ class ContactModel:
 
     # ------------------------------------------------------------------ detection
     def _candidates(self, data: pin.Data) -> list[tuple[int, int]]:
-        """(link, object) pairs whose bounding spheres meet: the only ones coal is asked about."""
+        """(link, object) pairs whose bounding sphere reaches the object (exactly for a half-space, box, sphere or
+        capsule, through the capsule around a cylinder, and the bounding sphere of a mesh): the only ones coal is asked about."""
         omi = data.oMi
         rot = np.array([omi[j].rotation for j in range(self.model.njoints)])
         trans = np.array([omi[j].translation for j in range(self.model.njoints)])
         centers = np.einsum("kij,kj->ki", rot[self._joint], self._center) + trans[self._joint]
         pairs = []
         for o, prep in enumerate(self._prepared):
-            if prep.center is None:
-                gap = centers @ prep.normal - prep.offset - self._radius
-            else:
-                gap = np.linalg.norm(centers - prep.center, axis=1) - self._radius - prep.radius
-            pairs += [(int(g), o) for g in np.flatnonzero(gap <= 0.0)]
+            pairs += [(int(g), o) for g in np.flatnonzero(_gaps(prep, centers) <= self._radius)]
         return pairs
 
     def _touch(self, data: pin.Data, g: int, o: int) -> tuple[float, FloatArray, FloatArray] | None:

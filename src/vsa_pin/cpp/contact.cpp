@@ -35,6 +35,9 @@ std::shared_ptr<coal::CollisionGeometry> make_shape(int kind, const std::vector<
 
 }  // namespace
 
+struct Object;
+double gap(const Object &o, const Eigen::Vector3d &c);
+
 struct LinkShape {
   int joint;
   Eigen::Matrix3d R;
@@ -44,7 +47,10 @@ struct LinkShape {
 };
 
 struct Object {
+  int kind;
   bool halfspace;
+  Eigen::Matrix3d R;  // the pose, for the broad phase
+  Eigen::Vector3d t, half;  // box: half edges; capsule, cylinder: (r, half length, 0)
   Eigen::Vector3d normal = Eigen::Vector3d::Zero(), center;
   double offset = 0.0, radius, k, d, mu;
   coal::Transform3s pose;
@@ -82,7 +88,13 @@ void add_link_shape(ContactSet &set, int joint, const Eigen::Matrix4d &placement
 void add_object(ContactSet &set, int kind, const std::vector<double> &params, const Points &points, const Eigen::Matrix4d &pose,
                 const Eigen::Vector3d &center, double radius, double k, double d, double mu) {
   Object o;
+  o.kind = kind;
   o.halfspace = kind == HALFSPACE;
+  o.R = pose.topLeftCorner<3, 3>();
+  o.t = pose.topRightCorner<3, 1>();
+  o.half.setZero();
+  if (kind == BOX) o.half = 0.5 * Eigen::Vector3d(params[0], params[1], params[2]);
+  if (kind == CAPSULE || kind == CYLINDER) o.half = Eigen::Vector3d(params[0], 0.5 * params[1], 0.0);
   if (o.halfspace) {
     o.normal = Eigen::Vector3d(params[0], params[1], params[2]);
     o.offset = params[3];
@@ -95,6 +107,18 @@ void add_object(ContactSet &set, int kind, const std::vector<double> &params, co
   o.pose = coal::Transform3s(coal::Matrix3s(pose.topLeftCorner<3, 3>()), coal::Vec3s(pose.topRightCorner<3, 1>()));
   o.shape = make_shape(kind, params, points);
   set.objects.push_back(std::move(o));
+}
+
+// distance [m] from c to the object (<= 0 inside; a mesh: to its bounding sphere), as contact._gaps
+double gap(const Object &o, const Eigen::Vector3d &c) {
+  if (o.halfspace) return c.dot(o.normal) - o.offset;
+  if (o.kind == BOX || o.kind == CAPSULE || o.kind == CYLINDER) {
+    const Eigen::Vector3d local = o.R.transpose() * (c - o.t);
+    if (o.kind == BOX) return (local - local.cwiseMax(-o.half).cwiseMin(o.half)).norm();
+    const Eigen::Vector3d axis(0.0, 0.0, std::min(std::max(local[2], -o.half[1]), o.half[1]));
+    return (local - axis).norm() - o.half[0];
+  }
+  return (c - o.center).norm() - o.radius;
 }
 
 int object_count(const ContactSet &set) { return static_cast<int>(set.objects.size()); }
@@ -111,8 +135,7 @@ int contact_wrenches(const ContactSet &set, const std::vector<JointMotion> &join
       const LinkShape &s = set.links[g];
       const JointMotion &J = joints[static_cast<std::size_t>(s.joint)];
       const Eigen::Vector3d c = J.R * s.center + J.p;  // broad phase: bounding spheres
-      const double gap = obj.halfspace ? c.dot(obj.normal) - obj.offset - s.radius : (c - obj.center).norm() - s.radius - obj.radius;
-      if (gap > 0.0) continue;
+      if (gap(obj, c) > s.radius) continue;
       const Eigen::Matrix3d R = J.R * s.R;
       const Eigen::Vector3d t = J.R * s.t + J.p;
       coal::CollisionResult result;

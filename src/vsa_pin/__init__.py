@@ -11,9 +11,11 @@ from typing import Any
 
 from . import backends, controllers, energy, metrics, sweeps
 from .conditions import ConditionReport, JointCondition, check_conditions
+from .environment import ContactObject, Environment
 from .equilibrium import QbarResult, qbar_jacobian, solve_qbar
 from .events import GainChange, Impulse, SigmaChange, TargetChange
 from .exceptions import (
+    ContactObjectError,
     ConvergenceError,
     DeflectionLimitError,
     DeflectionLimitWarning,
@@ -53,9 +55,12 @@ def __getattr__(name: str) -> Any:
 
 __all__ = [
     "ConditionReport",
+    "ContactObject",
+    "ContactObjectError",
     "ConvergenceError",
     "DeflectionLimitError",
     "DeflectionLimitWarning",
+    "Environment",
     "GainChange",
     "Impulse",
     "JointCondition",

@@ -1,0 +1,274 @@
+"""Contact with the environment: statics, energy, friction, culling, both backends, the spec and bad input."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+import vsa_pin
+from vsa_pin import Environment
+from vsa_pin.backends import available_backends
+from vsa_pin.contact import SLIP_VELOCITY
+from vsa_pin.environment import ContactObject
+
+from .helpers import DATA, MGL, ROBOTS, pendulum
+
+pytestmark = pytest.mark.usefixtures("backend")
+
+WALL = {"name": "wall", "shape": "plane", "normal": [1.0, 0.0, 0.0], "offset": -0.2}
+"""Solid for x ≤ −0.2 m: the pendulum's bob (centre x = −0.5 sin q, radius 0.05 m) touches it at sin q = 0.3."""
+
+
+def _hold(plant, torque, seconds, damping=0.0):  # type: ignore[no-untyped-def]
+    """Step the plant with τ_m = torque − damping θ̇ [N m]; returns the energies after each step."""
+    energies = []
+    for _ in range(int(round(seconds / plant.dt))):
+        plant.step(np.asarray(torque) - damping * plant.state.dtheta)
+        energies.append(plant.energy())
+    return np.array(energies)
+
+
+def test_static_contact_force_is_the_statics(backend):
+    """A motor torque T presses the bob on the wall: the force is k δ where T − mgl sin q = 0.5 cos q · k δ, δ = 0.5 sin q − 0.15."""
+    robot = pendulum(10.0, link_damping=0.05)
+    robot.environment.add(**WALL, stiffness=1e4, damping=30.0)
+    T, k = 4.0, 1e4
+    q_star = brentq(lambda q: T - MGL * math.sin(q) - 0.5 * math.cos(q) * k * (0.5 * math.sin(q) - 0.15), 0.3047, 0.5)
+    plant = vsa_pin.Plant(robot, 1e-3)
+    plant.reset([0.3], theta=[0.3 + T / 10.0])
+    _hold(plant, [T], 4.0, damping=0.5)
+    force, point, depth, _ = robot.contact_model().per_object(robot.configuration(plant.state.q), plant.state.dq)
+    predicted = k * (0.5 * math.sin(q_star) - 0.15)
+    assert abs(plant.state.q[0] - q_star) < 1e-7
+    assert np.allclose(force[0], [predicted, 0.0, 0.0], rtol=1e-6, atol=1e-9)
+    assert np.allclose(point[0], [-0.5 * math.sin(q_star) - 0.05, 0.0, -0.5 * math.cos(q_star)], atol=1e-9)
+    assert abs(depth[0] - predicted / k) < 1e-12
+
+
+def test_contact_spring_conserves_energy():
+    """Without damping anywhere and τ_m = 0, the bob bounces off a spring wall and H (with ½ k δ²) stays constant to 1e-5 J
+    (the kink of the force at first touch costs the integrator about 2e-6 J of the 2.3 J of motion)."""
+    robot = pendulum(10.0)
+    robot.environment.add(**WALL, stiffness=1e4)
+    plant = vsa_pin.Plant(robot, 1e-3, atol=1e-10, rtol=1e-10)
+    plant.reset([0.0], dq=[3.0], theta=[0.0])
+    h0 = plant.energy()
+    energies, deepest = [], 0.0
+    for _ in range(1000):
+        plant.step([0.0])
+        energies.append(plant.energy())
+        deepest = max(deepest, 0.5 * math.sin(plant.state.q[0]) - 0.15)
+    assert deepest > 1e-3  # it did hit the wall, millimetres deep
+    assert np.max(np.abs(np.array(energies) - h0)) < 1e-5
+
+
+def test_contact_damping_only_dissipates():
+    """With the contact's damping and friction the only losses, H never rises, and the impacts take energy out."""
+    robot = pendulum(10.0)
+    robot.environment.add(**WALL, stiffness=1e4, damping=40.0, friction=0.8)
+    plant = vsa_pin.Plant(robot, 1e-3)
+    plant.reset([0.0], dq=[3.0], theta=[0.0])
+    h0 = plant.energy()
+    energies = np.concatenate([[h0], _hold(plant, [0.0], 1.5)])
+    assert np.all(np.diff(energies) <= 1e-8)
+    assert energies[-1] < h0 - 0.1
+
+
+def _undamped_panda() -> vsa_pin.VSARobot:
+    """The shipped Panda with every joint and motor damping set to zero."""
+    import yaml
+
+    data = yaml.safe_load((ROBOTS / "panda.yaml").read_text(encoding="utf-8"))
+    for entry in (data["defaults"], *data["joints"].values()):
+        entry["link_damping"] = entry["motor_damping"] = 0.0
+    return vsa_pin.VSARobot.from_dict(data, base_dir=ROBOTS)
+
+
+def test_panda_hitting_a_box_never_gains_energy():
+    """The Panda without joint damping falls (τ_m = 0) onto a box under its hand: H never rises, with convex hulls against a box."""
+    robot = _undamped_panda()
+    q0 = robot.default_pose()
+    robot.environment.add(name="box", shape="box", size=[0.4, 0.4, 0.1], xyz=[0.65, 0.0, 0.30], stiffness=5e3, damping=20.0)
+    plant = vsa_pin.Plant(robot, 1e-3)
+    plant.reset(q0)
+    h0 = plant.energy()
+    energies = np.concatenate([[h0], _hold(plant, np.zeros(7), 0.12)])
+    force, *_ = robot.contact_model().per_object(robot.configuration(plant.state.q), plant.state.dq)
+    assert np.linalg.norm(force) > 1.0  # it landed on the box
+    assert np.all(np.diff(energies) <= 1e-6)
+
+
+@pytest.fixture
+def gantry():  # type: ignore[no-untyped-def]
+    """A 1 kg ball (r = 2 cm) on x and z sliders, resting on a floor of μ = 0.5: μ F_n = 4.905 N."""
+    robot = vsa_pin.VSARobot.from_dict(
+        {"urdf": "gantry.urdf", "defaults": {"motor_inertia": 0.1, "motor": False, "spring": {"type": "passive"}}},
+        base_dir=DATA,
+    )
+    robot.environment.add(name="floor", shape="plane", normal=[0, 0, 1], offset=0.0, stiffness=1e4, damping=100.0, friction=0.5)
+    return robot
+
+
+@pytest.mark.parametrize(("share", "slides"), [(0.5, False), (1.5, True)])
+def test_friction_holds_below_its_limit_and_slides_above(gantry, share, slides):
+    """A push of half μ F_n creeps less than v_s atanh(0.5) t (0.17 mm in 0.3 s); one of 1.5 μ F_n slides away."""
+    plant = vsa_pin.Plant(gantry, 1e-3)
+    plant.reset([0.0, 0.02 - 9.81 / 1e4], theta=[0.0, 0.0])
+    push = share * 0.5 * 9.81
+    for _ in range(300):
+        plant.step([0.0, 0.0], tau_ext=[push, 0.0])
+    moved = plant.state.q[0]
+    if slides:
+        assert moved > 0.02
+    else:
+        assert 0.0 <= moved < SLIP_VELOCITY * math.atanh(0.5) * 0.3 + 1e-4
+
+
+def test_nothing_out_of_reach_is_reported(panda):
+    """A sphere 3 m away: the contact arrays are zero (points NaN), and the run is bit for bit the run with no environment."""
+    q0 = panda.default_pose()
+    ctrl = vsa_pin.controllers.LinkSideController(panda, kp=50.0, kd=2.0, q_des=q0 + 0.1)
+    plant = vsa_pin.Plant(panda, 1 / 3330)
+    plant.reset(q0)
+    bare = vsa_pin.simulate(plant, ctrl, 0.05, progress=False)
+    panda.environment.add(name="far", shape="sphere", radius=0.2, xyz=[3.0, 0.0, 0.5], stiffness=1e4)
+    try:
+        plant.reset(q0)
+        ctrl.reset()
+        log = vsa_pin.simulate(plant, ctrl, 0.05, progress=False)
+    finally:
+        panda.environment.remove("far")
+    assert log.contact_force.shape == (len(log.t), 1, 3) and log.meta["contact_objects"] == ["far"]
+    assert not np.any(log.contact_force) and np.all(np.isnan(log.contact_point)) and not np.any(log.contact_peak)
+    assert np.array_equal(log.q, bare.q) and np.array_equal(log.H, bare.H)
+    assert bare.contact_force.shape == (len(bare.t), 0, 3)
+
+
+@pytest.mark.skipif("native" not in available_backends(), reason="the compiled kernel is not built")
+def test_backends_agree_on_a_pressing_panda():
+    """The Panda pressed onto a table under (66): the compiled and Python runs agree to 1e-8 (state and contact force)."""
+    logs = []
+    for native in (False, True):
+        robot = vsa_pin.load_robot(ROBOTS / "panda.yaml", native=native)
+        q0 = robot.default_pose()
+        robot.environment.add(name="table", shape="box", size=[0.6, 0.6, 0.04], xyz=[0.65, 0, 0.36], stiffness=2e4,
+                              damping=50.0, friction=0.5)
+        ctrl = vsa_pin.controllers.LinkSideController(robot, kp=100.0, kd=5.0, q_des=q0 + [0, 0.1, 0, 0, 0, 0, 0])
+        plant = vsa_pin.Plant(robot, 1 / 3330)
+        plant.reset(q0)
+        logs.append(vsa_pin.simulate(plant, ctrl, 0.15, progress=False))
+    py, nat = logs
+    assert nat.meta["backend"] == "native" and py.meta["backend"] == "python"
+    assert np.max(np.linalg.norm(py.contact_force, axis=2)) > 1.0
+    assert np.allclose(py.q, nat.q, atol=1e-8, rtol=0) and np.allclose(py.contact_force, nat.contact_force, atol=1e-6, rtol=1e-8)
+    assert np.allclose(py.contact_peak, nat.contact_peak, atol=1e-6, rtol=1e-8)
+
+
+def test_mesh_object_is_its_convex_hull(tmp_path):
+    """A box given as an STL mesh pushes the bob exactly as the box primitive does (to 1e-9 N)."""
+    import trimesh
+
+    mesh = trimesh.creation.box(extents=[0.2, 0.4, 0.4])
+    mesh.export(tmp_path / "block.stl")
+    forces = []
+    for shape in ({"shape": "box", "size": [0.2, 0.4, 0.4]}, {"shape": "mesh", "file": "block.stl"}):
+        robot = pendulum(10.0)
+        robot.environment = Environment([{"name": "block", **shape, "xyz": [-0.3, 0.0, -0.5], "stiffness": 1e4}], base_dir=tmp_path)
+        q = [math.asin(0.31)]  # the bob 5 mm into the block's face at x = −0.2
+        force, *_ = robot.contact_model().per_object(robot.configuration(q), np.zeros(1))
+        forces.append(force[0])
+    assert forces[0][0] == pytest.approx(1e4 * 0.005, rel=1e-6) and np.allclose(forces[0], forces[1], atol=1e-9)
+
+
+def test_base_pose_moves_the_robot_not_the_world():
+    """A pendulum based 0.6 m up and turned 90° about z meets a floor at z = 0.12 as the unmoved one meets z = −0.48."""
+    floor = {"name": "floor", "shape": "plane", "normal": [0, 0, 1], "stiffness": 1e4}
+    moved = vsa_pin.VSARobot.from_dict({
+        "urdf": "pendulum.urdf", "base": {"xyz": [0.0, 0.0, 0.6], "rpy": [0.0, 0.0, math.pi / 2]},
+        "defaults": {"motor_inertia": 0.05, "spring": {"type": "linear", "stiffness": 10.0}},
+        "environment": [{**floor, "offset": 0.12}],
+    }, base_dir=ROBOTS)
+    still = pendulum(10.0)
+    still.environment.add(**floor, offset=-0.48)
+    q = np.array([0.2])
+    f_moved, p_moved, *_ = moved.contact_model().per_object(moved.configuration(q), np.zeros(1))
+    f_still, p_still, *_ = still.contact_model().per_object(still.configuration(q), np.zeros(1))
+    assert np.allclose(moved.gravity(q), still.gravity(q)) and f_still[0, 2] > 0
+    assert np.allclose(f_moved, f_still) and np.allclose(p_moved[0], [0.0, p_still[0, 0], p_still[0, 2] + 0.6])
+
+
+def test_spec_reads_environment_and_a_log_keeps_contact(tmp_path):
+    """``environment:`` and ``base:`` load from YAML; objects come back from ``to_list``; a saved log keeps the contact arrays."""
+    spec = tmp_path / "arm.yaml"
+    spec.write_text(
+        f"urdf: {ROBOTS / 'pendulum.urdf'}\n"
+        "defaults: {motor_inertia: 0.05, spring: {type: linear, stiffness: 10.0}}\n"
+        "base: {xyz: [0, 0, 0]}\n"
+        "environment:\n"
+        "  - {name: wall, shape: plane, normal: [2, 0, 0], offset: -0.2, stiffness: 1.0e4, damping: 20}\n"
+        "  - {name: ball, shape: sphere, radius: 0.1, xyz: [1, 1, 1], stiffness: 500, friction: 0.3, color: [1, 0, 0]}\n"
+        "  - {name: post, shape: capsule, radius: 0.02, length: 0.3, xyz: [0.4, 0, -0.4], rpy: [0, 1.5708, 0], stiffness: 2.0e3}\n",
+        encoding="utf-8",
+    )
+    robot = vsa_pin.load_robot(spec)
+    env = robot.environment
+    assert env.names == ("wall", "ball", "post") and env["wall"].normal == (1.0, 0.0, 0.0) and env["ball"].color == (1.0, 0.0, 0.0, 1.0)
+    assert [ContactObject.from_dict(d) for d in env.to_list()] == list(env)
+    plant = vsa_pin.Plant(robot, 1e-3)
+    plant.reset([0.0], dq=[3.0])
+    log = vsa_pin.simulate(plant, vsa_pin.controllers.LinkSideController(robot, 5.0, 0.5, [0.0]), 0.4, control_rate=1000,
+                           progress=False, log_rate=250)
+    kept = np.linalg.norm(log.contact_force, axis=2)
+    assert log.contact_force.shape == (len(log.t), 3, 3) and kept[:, 0].max() > 1.0
+    assert np.all(log.contact_peak >= kept) and np.any(log.contact_peak > kept + 1e-3)  # the peaks between kept samples
+    back = vsa_pin.SimLog.load(log.save(tmp_path / "run"))
+    for name in ("contact_force", "contact_point", "contact_depth", "contact_peak"):
+        assert np.array_equal(getattr(back, name), getattr(log, name), equal_nan=True)
+    assert back.meta["contact_objects"] == ["wall", "ball", "post"]
+
+
+GOOD = {"name": "table", "shape": "box", "size": [1.0, 1.0, 0.1], "stiffness": 1e4}
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    ({"stiffness": -1.0}, "environment object 'table': stiffness: must be positive [N/m] (got -1)"),
+    ({"stiffness": 0}, "environment object 'table': stiffness: must be positive [N/m] (got 0)"),
+    ({"friction": -0.1}, "environment object 'table': friction: must be a non-negative Coulomb coefficient (got -0.1)"),
+    ({"damping": -2.0}, "environment object 'table': damping: must be non-negative [N s/m] (got -2)"),
+    ({"shape": "cone"}, "environment object 'table': shape: unknown shape 'cone'; shapes are: box, capsule, cylinder, mesh, plane, sphere"),
+    ({"size": [1.0, 0.0, 1.0]}, "environment object 'table': size: must be positive edge lengths [m] (got [1.0, 0.0, 1.0])"),
+    ({"radius": 0.1}, "environment object 'table': radius: is not a key of a box; its keys are: size"),
+    ({"shape": "plane", "size": None, "normal": [0, 0, 1], "offset": 0.0, "xyz": [0, 0, 1]},
+     "environment object 'table': xyz: a plane has no pose: its 'normal' and 'offset' place it"),
+    ({"shape": "sphere", "size": None}, "environment object 'table': radius: a sphere needs 'radius'"),
+    ({"mass": 3.0}, "environment object 'table': unknown key 'mass'; keys are: color, damping, file, friction, length, name, "
+                    "normal, offset, radius, rpy, scale, shape, size, stiffness, xyz"),
+])
+def test_bad_objects_are_refused(change, message):
+    """Each broken rule of an object is a ContactObjectError naming the object, the key and the rule."""
+    data = {k: v for k, v in {**GOOD, **change}.items() if v is not None}
+    with pytest.raises(vsa_pin.ContactObjectError, match="^" + re.escape(message) + "$"):
+        Environment([data])
+
+
+def test_bad_environment_in_a_spec_names_the_file(tmp_path):
+    """A missing mesh file and a duplicate name are refused with the spec file, the object and the rule."""
+    spec = tmp_path / "arm.yaml"
+    spec.write_text(
+        f"urdf: {ROBOTS / 'pendulum.urdf'}\ndefaults: {{motor_inertia: 0.05, spring: {{type: linear, stiffness: 10.0}}}}\n"
+        "environment:\n  - {name: rock, shape: mesh, file: rock.stl, stiffness: 1.0e4}\n",
+        encoding="utf-8",
+    )
+    with pytest.raises(vsa_pin.ContactObjectError, match="^" + re.escape(
+        f"{spec}: environment object 'rock': file: mesh file 'rock.stl' not found (looked for {tmp_path / 'rock.stl'})"
+    ) + "$"):
+        vsa_pin.load_robot(spec)
+    env = Environment([GOOD])
+    with pytest.raises(vsa_pin.ContactObjectError, match="^environment object 'table': name: is given twice; each object needs a name of its own$"):
+        env.add(GOOD)
+    with pytest.raises(vsa_pin.UnknownNameError, match="^unknown environment object 'chair'; environment objects are: table$"):
+        env.remove("chair")

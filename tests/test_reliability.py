@@ -239,7 +239,7 @@ def test_saved_log_records_its_provenance(tmp_path):
     assert meta["vsa_pin_version"] == vsa_pin.__version__ and meta["backend"] == robot.backend
     assert meta["spec_text"] == (ROBOTS / "vsa_arm2.yaml").read_text()
     assert meta["spec_sha256"] == hashlib.sha256(meta["spec_text"].encode()).hexdigest()
-    assert meta["format"] == vsa_pin.log.LOG_FORMAT == 4 and meta["seeds"] == {}
+    assert meta["format"] == vsa_pin.log.LOG_FORMAT == 5 and meta["seeds"] == {}
 
 
 def test_older_and_newer_log_formats(tmp_path):

@@ -2,7 +2,11 @@
 
 For each pair of a link's collision shape and an environment object that touch, coal gives
 the penetration depth δ > 0 [m], the normal n (from the link into the object) and the
-deepest point p of the link. The object pushes the link with
+deepest point p of the link. A round shape (sphere, capsule, cylinder) touches there; a shape
+with corners (a box, a convex hull) touches at every corner past the object's surface plane
+(through coal's point on the object, normal n), each with its own depth δ (the deepest is
+coal's): a face resting on a face bears on its corners, as a contact manifold does, instead of
+on one corner that jumps. At each touching point the object pushes the link with
 
     F_n = max(0, k δ + d δ̇),   δ̇ = n · v_p                     (normal, never pulling)
     F_t = −μ F_n tanh(|v_t| / v_s) v_t / |v_t|                 (regularised Coulomb)
@@ -12,7 +16,8 @@ where v_p is the velocity of the link's material point at p and v_t its part tan
 the surface. The force is continuous at first touch (δ = 0) when d δ̇ is small. Below the
 friction limit, |F_t| < μ F_n, the contact creeps at v = v_s atanh(|F_t| / μ F_n): with
 :data:`SLIP_VELOCITY` v_s = 1 mm/s, ≤ 0.55 mm/s at half the limit and ≤ 1 mm/s up to 76 % of
-it. The stored energy is ½ k δ² per contact (:meth:`ContactModel.potential`, part of
+it. The stiffness k is per touching point: a box resting flat on its face has four. The stored
+energy is ½ k δ² per touching point (:meth:`ContactModel.potential`, part of
 ``Plant.energy()``); d and friction only dissipate, and the cut at F_n = 0 only drops
 stored energy, so H plus the dissipated energy never rises.
 
@@ -100,6 +105,16 @@ def _primitive(geo: Any) -> tuple[str, tuple[float, ...], FloatArray | None]:
     if isinstance(geo, coal.Cylinder):
         return "cylinder", (float(geo.radius), 2.0 * float(geo.halfLength)), None
     raise TypeError(type(geo).__name__)
+
+
+def _corners(shape: LinkShape) -> FloatArray | None:
+    """The corners [m] of a box or a convex hull in its own frame (None for a round shape)."""
+    if shape.kind == "convex":
+        return np.array(shape.shape.points(), dtype=float)
+    if shape.kind == "box":
+        h = 0.5 * np.asarray(shape.params)
+        return np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float) * h
+    return None
 
 
 def _bounds(kind: str, params: Sequence[float], points: FloatArray | None) -> tuple[FloatArray, float]:
@@ -280,6 +295,7 @@ class ContactModel:
         self._radius = np.array([s.radius for s in self.links])
         self._tf_local = [s.placement for s in self.links]
         self._zero = [pin.Force.Zero() for _ in range(model.njoints)]
+        self._corners = [_corners(s) for s in self.links]
 
     @property
     def empty(self) -> bool:
@@ -299,8 +315,14 @@ class ContactModel:
             pairs += [(int(g), o) for g in np.flatnonzero(_gaps(prep, centers) <= self._radius)]
         return pairs
 
-    def _touch(self, data: pin.Data, g: int, o: int) -> tuple[float, FloatArray, FloatArray] | None:
-        """(δ, n, p) of link shape g in object o, base frame, or None if they do not touch."""
+    def _touch(self, data: pin.Data, g: int, o: int) -> list[tuple[float, FloatArray, FloatArray]]:
+        """The touching points [(δ, n, p)] of link shape g in object o, base frame (none if they do not touch).
+
+        coal gives the deepest point, the depth and the normal n. A shape with corners (a box, a
+        convex hull) touches at each corner past the object's surface plane there (through coal's
+        point on the object, normal n), with its own depth: a face resting on a face bears on all
+        its corners, so the point of action does not jump between them.
+        """
         link, prep = self.links[g], self._prepared[o]
         placement = data.oMi[link.joint] * link.placement
         result = coal.CollisionResult()
@@ -309,23 +331,25 @@ class ContactModel:
             prep.shape, coal.Transform3s(prep.pose.rotation, prep.pose.translation), self._request, result,
         )
         if not result.isCollision():
-            return None
+            return []
         c = result.getContact(0)
         depth = -float(c.penetration_depth)
         if not depth > 0.0:
-            return None
-        return depth, np.array(c.normal, dtype=float), np.array(c.getNearestPoint1(), dtype=float)
+            return []
+        n = np.array(c.normal, dtype=float)
+        corners = self._corners[g]
+        if corners is None:  # a round shape: coal's deepest point
+            return [(depth, n, np.array(c.getNearestPoint1(), dtype=float))]
+        world = corners @ np.asarray(placement.rotation).T + np.asarray(placement.translation)
+        depths = (world - np.array(c.getNearestPoint2(), dtype=float)) @ n
+        return [(float(depths[i]), n, world[i]) for i in np.flatnonzero(depths > 0.0)]
 
     def _forces(self, data: pin.Data, with_velocity: bool) -> list[tuple[int, int, float, FloatArray, FloatArray, FloatArray]]:
-        """(link, object, δ, n, p, F) in the base frame for every touching pair, after forward kinematics."""
+        """(link, object, δ, n, p, F) in the base frame for every touching point, after forward kinematics."""
         out = []
         for g, o in self._candidates(data):
-            touch = self._touch(data, g, o)
-            if touch is None:
-                continue
-            depth, n, p = touch
-            force = self._law(data, g, o, depth, n, p, with_velocity)
-            out.append((g, o, depth, n, p, force))
+            for depth, n, p in self._touch(data, g, o):
+                out.append((g, o, depth, n, p, self._law(data, g, o, depth, n, p, with_velocity)))
         return out
 
     def _law(self, data: pin.Data, g: int, o: int, depth: float, n: FloatArray, p: FloatArray, with_velocity: bool) -> FloatArray:

@@ -42,7 +42,12 @@ def plot_log(
     energies: bool = True,
 ) -> Any:
     """Plot a run: link position q, target q_d and the feedback variable per joint, the
-    commands, and the energies V (28), V₁ (11), H (39); saved as PNG if ``path`` is given.
+    commands, the contact forces (when the arm touched the environment), and the energies
+    V (28), V₁ (11), H (39); saved as PNG if ``path`` is given.
+
+    The contact panel (only for a run with contact) shows |F| [N] per object that was
+    touched, and faintly the largest |F| between thinned samples (``contact_peak``) where
+    it differs.
 
     Args:
         log: The :class:`~vsa_pin.SimLog`.
@@ -70,7 +75,8 @@ def plot_log(
     if feedback is None:
         feedback = "qbar" if not np.isnan(log.qbar).all() else "theta"
     labels = {"theta": "θ (motor)", "qbar": "q̄ (link-side equivalent)", "q": "q (link)"}
-    rows = len(cols) + 1 + int(energies)
+    contact = _contact_norms(log)
+    rows = len(cols) + 1 + int(contact is not None) + int(energies)
     fig, axes = plt.subplots(rows, 1, figsize=(10, 2.0 * rows + 0.8), sharex=True, squeeze=False, layout="constrained")
     axes = axes[:, 0]
     t = log.t - log.t[0]
@@ -96,6 +102,8 @@ def plot_log(
     ax.legend(handles=handles, ncol=1 if len(handles) <= 8 else 2, **outside)
     ax.set_ylabel("force [N]" if all(prismatic) else "torque [N m]" if not any(prismatic) else "torque [N m] / force [N]")
     _floor_span(ax, 1e-2)
+    if contact is not None:
+        _plot_contact(axes[len(cols) + 1], t, *contact, outside)
     if energies:
         ax = axes[-1]
         for name, label in (("V", "V (28)"), ("V1", "V₁ (11)")):
@@ -119,6 +127,45 @@ def plot_log(
     if path is not None:
         fig.savefig(Path(path), dpi=110)
     return fig
+
+
+def _contact_norms(log: Any) -> tuple[list[str], np.ndarray, np.ndarray] | None:
+    """The objects' names, |F| [N] and peak |F| [N] (samples, objects) of a run with contact; None without."""
+    force = getattr(log, "contact_force", None)
+    if force is None or np.ndim(force) != 3 or np.shape(force)[1] == 0:
+        return None
+    norm = np.linalg.norm(np.asarray(force, dtype=float), axis=2)
+    peak = getattr(log, "contact_peak", None)
+    peak = norm if peak is None else np.asarray(peak, dtype=float)
+    if not (np.any(norm > 0) or np.any(peak > 0)):
+        return None
+    names = [str(n) for n in log.meta.get("contact_objects") or ()]
+    if len(names) != norm.shape[1]:
+        names = [f"object {j}" for j in range(norm.shape[1])]
+    return names, norm, peak
+
+
+def _plot_contact(ax: Any, t: np.ndarray, names: list[str], norm: np.ndarray, peak: np.ndarray, outside: dict[str, Any]) -> None:
+    """The contact panel: |F| per touched object, its peak between samples faint where it differs."""
+    from matplotlib.lines import Line2D
+
+    handles = []
+    faint = False
+    for j, name in enumerate(names):
+        if not (np.any(norm[:, j] > 0) or np.any(peak[:, j] > 0)):
+            continue  # never touched
+        colour = f"C{j % 10}"
+        if np.any(np.abs(peak[:, j] - norm[:, j]) > 1e-9 * max(1.0, float(np.max(peak[:, j])))):
+            ax.plot(t, peak[:, j], color=colour, lw=0.8, alpha=0.35)
+            faint = True
+        ax.plot(t, norm[:, j], color=colour, lw=1.0)
+        handles.append(Line2D([], [], color=colour, lw=1.0, label=name))
+    if faint:
+        handles.append(Line2D([], [], color="grey", lw=0.8, alpha=0.35, label="peak between samples"))
+    ax.legend(handles=handles, ncol=1 if len(handles) <= 8 else 2, **outside)
+    ax.set_ylabel("contact force [N]")
+    ax.set_ylim(bottom=0.0)
+    _floor_span(ax, 1e-2)
 
 
 def _floor_span(ax: Any, minimum: float) -> None:

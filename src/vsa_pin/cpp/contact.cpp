@@ -44,6 +44,7 @@ struct LinkShape {
   Eigen::Vector3d t, center;
   double radius;
   std::shared_ptr<coal::CollisionGeometry> shape;
+  std::vector<Eigen::Vector3d> corners;  // a box's or a hull's corners in its frame (none: a round shape)
 };
 
 struct Object {
@@ -82,6 +83,15 @@ void add_link_shape(ContactSet &set, int joint, const Eigen::Matrix4d &placement
   s.center = center;
   s.radius = radius;
   s.shape = make_shape(kind, params, points);
+  if (kind == CONVEX) {
+    const auto &hull = static_cast<const coal::ConvexBase &>(*s.shape);
+    for (const auto &v : *hull.points) s.corners.emplace_back(v[0], v[1], v[2]);
+  } else if (kind == BOX) {
+    const Eigen::Vector3d h = 0.5 * Eigen::Vector3d(params[0], params[1], params[2]);
+    for (int sx : {-1, 1})
+      for (int sy : {-1, 1})
+        for (int sz : {-1, 1}) s.corners.emplace_back(sx * h[0], sy * h[1], sz * h[2]);
+  }
   set.links.push_back(std::move(s));
 }
 
@@ -142,39 +152,52 @@ int contact_wrenches(const ContactSet &set, const std::vector<JointMotion> &join
       coal::collide(s.shape.get(), coal::Transform3s(R, t), obj.shape.get(), obj.pose, set.request, result);
       if (!result.isCollision()) continue;
       const coal::Contact &hit = result.getContact(0);
-      const double depth = -hit.penetration_depth;
-      if (!(depth > 0.0)) continue;
-      const Eigen::Vector3d n = hit.normal, p = hit.nearest_points[0];
-      Eigen::Vector3d f;
-      if (!velocity) {
-        f = -(obj.k * depth) * n;
-      } else {  // the law of contact.py: F_n = max(0, k delta + d n.v_p), regularised Coulomb friction
-        const Eigen::Vector3d vp = J.v + J.w.cross(p);
-        const double rate = n.dot(vp);
-        const double fn = std::max(0.0, obj.k * depth + obj.d * rate);
-        f = -fn * n;
-        if (obj.mu > 0.0 && fn > 0.0) {
-          const Eigen::Vector3d vt = vp - rate * n;
-          const double sv = std::sqrt(vt.dot(vt)) / set.slip;
-          const double gain = sv > 1e-12 ? std::tanh(sv) / sv : 1.0;
-          f = f - (obj.mu * fn * gain / set.slip) * vt;
+      const double deepest = -hit.penetration_depth;
+      if (!(deepest > 0.0)) continue;
+      const Eigen::Vector3d n = hit.normal;
+      // one touching point: the law of contact.py, F_n = max(0, k delta + d n.v_p), regularised Coulomb friction
+      auto touch = [&](double depth, const Eigen::Vector3d &p) {
+        Eigen::Vector3d f;
+        if (!velocity) {
+          f = -(obj.k * depth) * n;
+        } else {
+          const Eigen::Vector3d vp = J.v + J.w.cross(p);
+          const double rate = n.dot(vp);
+          const double fn = std::max(0.0, obj.k * depth + obj.d * rate);
+          f = -fn * n;
+          if (obj.mu > 0.0 && fn > 0.0) {
+            const Eigen::Vector3d vt = vp - rate * n;
+            const double sv = std::sqrt(vt.dot(vt)) / set.slip;
+            const double gain = sv > 1e-12 ? std::tanh(sv) / sv : 1.0;
+            f = f - (obj.mu * fn * gain / set.slip) * vt;
+          }
         }
+        ++touching;
+        if (wrench) {
+          Wrench &w = (*wrench)[static_cast<std::size_t>(s.joint)];
+          w.head<3>() += f;
+          w.tail<3>() += p.cross(f);
+        }
+        if (totals) {
+          for (int a = 0; a < 3; ++a) totals->force[3 * o + a] += f[a];
+          const double wgt = f.norm() + 1e-300;
+          if (weight[o] == 0.0)
+            for (int a = 0; a < 3; ++a) totals->point[3 * o + a] = 0.0;
+          for (int a = 0; a < 3; ++a) totals->point[3 * o + a] += wgt * p[a];
+          weight[o] += wgt;
+          totals->depth[o] = std::max(totals->depth[o], depth);
+          totals->energy += 0.5 * obj.k * depth * depth;
+        }
+      };
+      if (s.corners.empty()) {  // a round shape: coal's deepest point
+        touch(deepest, hit.nearest_points[0]);
+        continue;
       }
-      ++touching;
-      if (wrench) {
-        Wrench &w = (*wrench)[static_cast<std::size_t>(s.joint)];
-        w.head<3>() += f;
-        w.tail<3>() += p.cross(f);
-      }
-      if (totals) {
-        for (int a = 0; a < 3; ++a) totals->force[3 * o + a] += f[a];
-        const double wgt = f.norm() + 1e-300;
-        if (weight[o] == 0.0)
-          for (int a = 0; a < 3; ++a) totals->point[3 * o + a] = 0.0;
-        for (int a = 0; a < 3; ++a) totals->point[3 * o + a] += wgt * p[a];
-        weight[o] += wgt;
-        totals->depth[o] = std::max(totals->depth[o], depth);
-        totals->energy += 0.5 * obj.k * depth * depth;
+      const Eigen::Vector3d surface = hit.nearest_points[1];
+      for (const auto &c : s.corners) {  // every corner past the object's surface plane
+        const Eigen::Vector3d p = R * c + t;
+        const double depth = (p - surface).dot(n);
+        if (depth > 0.0) touch(depth, p);
       }
     }
   }

@@ -1,7 +1,9 @@
 <?xml version="1.0"?>
 <!-- A 2-DoF arm in a vertical plane on the scale of a DLR Hand Arm System shoulder/elbow
      pair: 0.5 m upper arm (4 kg), 0.45 m forearm (2 kg) with a 1 kg hand. q = 0 hangs
-     down; both joints turn about y. Used by the Fig. 6 and Fig. 7 examples. -->
+     down; both joints turn about y. Used by the Fig. 6 and Fig. 7 examples. The collision shapes
+     (shorter than the links, so that they never touch each other at the elbow) meet the
+     environment in the collision example. -->
 <robot name="vsa_arm2">
   <link name="base">
     <visual><geometry><box size="0.12 0.12 0.12"/></geometry>
@@ -15,6 +17,7 @@
     </inertial>
     <visual><origin xyz="0 0 -0.25"/><geometry><cylinder radius="0.045" length="0.5"/></geometry>
       <material name="blue"><color rgba="0.25 0.45 0.8 1"/></material></visual>
+    <collision><origin xyz="0 0 -0.25"/><geometry><cylinder radius="0.045" length="0.4"/></geometry></collision>
   </link>
   <link name="forearm">
     <inertial>
@@ -26,6 +29,8 @@
       <material name="blue"><color rgba="0.25 0.45 0.8 1"/></material></visual>
     <visual><origin xyz="0 0 -0.45"/><geometry><sphere radius="0.05"/></geometry>
       <material name="orange"><color rgba="0.9 0.5 0.1 1"/></material></visual>
+    <collision><origin xyz="0 0 -0.2"/><geometry><cylinder radius="0.035" length="0.3"/></geometry></collision>
+    <collision><origin xyz="0 0 -0.45"/><geometry><sphere radius="0.05"/></geometry></collision>
   </link>
   <joint name="shoulder" type="revolute">
     <parent link="base"/><child link="upper_arm"/><axis xyz="0 1 0"/>

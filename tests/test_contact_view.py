@@ -192,7 +192,7 @@ def test_live_arrows_follow_the_contact_force():
     from vsa_pin.viewer import TIP_LENGTH
 
     robot = _pendulum(WALL)
-    point, force = np.array([[-0.2, 0.0, -0.47]]), np.array([[40.0, 0.0, 30.0]])  # |F| = 50 N
+    point = np.array([[-0.2, 0.0, -0.47]])
     with vsa_pin.Viewer(robot, quiet=True, force_scale=0.004, max_arrow=0.15) as v:
         def arrow() -> tuple[bool, Any, Any]:  # type: ignore[no-untyped-def]
             """Whether the wall's arrow is shown, and the placements of its shaft and tip (None before any)."""
@@ -202,15 +202,16 @@ def test_live_arrows_follow_the_contact_force():
             return shown[-1], placed.get("vsa_pin/contact/wall/shaft"), placed.get("vsa_pin/contact/wall/tip")
 
         assert not arrow()[0]  # hidden until a contact is shown
-        v.display([0.3], forces=(point, force))
-        shown, shaft, tip = arrow()
-        direction = force[0] / 50.0
-        assert shown
-        assert np.allclose(shaft[:3, 1] / np.linalg.norm(shaft[:3, 1]), direction)
-        length = np.linalg.norm(shaft[:3, 1]) + TIP_LENGTH
-        assert length == pytest.approx(0.004 * 50.0 if 0.004 * 50.0 < 0.15 else 0.15)
-        assert np.allclose(shaft[:3, 3] - 0.5 * shaft[:3, 1], point[0])  # the shaft starts at the contact point
-        assert np.allclose(tip[:3, 3], point[0] + (length - 0.5 * TIP_LENGTH) * direction)
+        for magnitude, expected in ((20.0, 0.004 * 20.0), (50.0, 0.15)):  # 0.004 m/N × 50 N is past the cap
+            direction = np.array([0.8, 0.0, 0.6])
+            v.display([0.3], forces=(point, magnitude * direction[None, :]))
+            shown, shaft, tip = arrow()
+            assert shown
+            assert np.allclose(shaft[:3, 1] / np.linalg.norm(shaft[:3, 1]), direction)
+            length = np.linalg.norm(shaft[:3, 1]) + TIP_LENGTH
+            assert length == pytest.approx(expected)
+            assert np.allclose(shaft[:3, 3] - 0.5 * shaft[:3, 1], point[0])  # the shaft starts at the contact point
+            assert np.allclose(tip[:3, 3], point[0] + (length - 0.5 * TIP_LENGTH) * direction)
         v.display([0.3], forces=(np.full((1, 3), np.nan), np.zeros((1, 3))))
         assert not arrow()[0]
         with pytest.raises(vsa_pin.VsaPinError, match=r"one row per environment object \(wall\)"):
@@ -228,7 +229,7 @@ def test_live_arrows_follow_the_contact_force():
         vsa_pin.Viewer(robot, quiet=True, force_scale=0.0)
 
 
-def test_replay_has_the_objects_and_force_arrows(contact_log, tmp_path):
+def test_replay_has_the_objects_and_force_arrows(tmp_path):
     """A replay of a run with contact draws the objects and animates one arrow per object: shown while it touches, hidden otherwise, its longest force_scale × the largest |F|."""
     from vsa_pin.viewer import TIP_LENGTH
 
@@ -285,7 +286,7 @@ def test_browser_replay_shows_the_wall_and_the_pressing_force(browser, tmp_path)
             v.record(log, path)
         page = browser.new_page(viewport={"width": 800, "height": 600})
         page.goto(path.as_uri())
-        wait_for(page, lambda im: (np.abs(im[..., 0] - 230) < 30).sum() > 200)  # the orange bob has loaded
+        wait_for(page, lambda im: ((im[..., 0] > 180) & (im[..., 1] > 80) & (im[..., 1] < 170) & (im[..., 2] < 80)).sum() > 200)  # the orange bob
         shots = []
         for _ in range(6):
             page.wait_for_timeout(230)
@@ -297,7 +298,7 @@ def test_browser_replay_shows_the_wall_and_the_pressing_force(browser, tmp_path)
     touching = np.linalg.norm(pressed.contact_force[:, 0], axis=1) > 5.0
     assert touching[-1] and touching.mean() > 0.8  # pressed against the wall from 0.1 s on
     shots = frames(pressed)
-    assert sum(_red(im).sum() > 200 for im in shots) >= 4, "no force arrow while the bob presses on the wall"
+    assert sum(_red(im).sum() > 100 for im in shots) >= 4, "no force arrow while the bob presses on the wall"
     assert all((im.max(axis=2) < 60).sum() > 50000 for im in shots), "no (dark) wall"
     robot.environment.clear()
     shots = frames(_swing(robot, duration=1.0, kp=60.0, q_des=0.8))

@@ -253,7 +253,7 @@ def test_older_and_newer_log_formats(tmp_path):
         arrays = {k: getattr(log, k) for k in ("t", "q", "dq", "theta", "dtheta", "u", "tau_m", "tau", "tau_ext", "qbar", "q_des", "sigma", "kp", "kd", "H", "V", "V1")}
         np.savez_compressed(tmp_path / f"{name}.npz", meta=np.array(json.dumps(meta)), **arrays)
     assert np.array_equal(vsa_pin.SimLog.load(tmp_path / "old.npz").q, log.q)
-    with pytest.raises(vsa_pin.VsaPinError, match=r"log format 99 was written by vsa_pin .*; this vsa_pin reads formats 1 to 4: upgrade"):
+    with pytest.raises(vsa_pin.VsaPinError, match=r"log format 99 was written by vsa_pin .*; this vsa_pin reads formats 1 to 5: upgrade"):
         vsa_pin.SimLog.load(tmp_path / "new.npz")
 
 

@@ -154,7 +154,7 @@ def test_sigma_outside_the_table(tmp_path):
 @pytest.mark.parametrize(
     ("text", "message"),
     [
-        (GOOD + "joint: {}\n", "unknown top-level key 'joint'; top-level keys are: defaults, description, gravity, joints, "
+        (GOOD + "joint: {}\n", "unknown top-level key 'joint'; top-level keys are: base, defaults, description, environment, gravity, joints, "
          "locked_joints, name, package_dirs, urdf"),
         (GOOD + "joints:\n  panda_joint1: {stifness: 3}\n", "joint 'panda_joint1': unknown joint key 'stifness'; "
          "joint keys are: end_stops, link_damping, max_deflection, max_motor_torque, motor, motor_damping, motor_friction, motor_inertia, sigma, spring"),

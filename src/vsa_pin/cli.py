@@ -162,7 +162,8 @@ def _metrics_lines(log: SimLog) -> list[str]:
         f"  overshoot {m['overshoot']:.3g} rad; settling time {settling} after the last input",
         f"  peak deflection {100 * m['peak_deflection_ratio']:.1f} % of max_deflection; "
         f"motors at their torque limit {100 * m['saturation_fraction']:.1f} % of cycles; energy decreasing: {energy}",
-    ]
+    ] + ([f"  peak contact force {m['peak_contact_force']:.3g} N ({', '.join(log.meta['contact_objects'])})"]
+         if log.meta.get("contact_objects") else [])
 
 
 def _viewer(robot: VSARobot, no_view: bool) -> Any:
@@ -445,7 +446,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             raise VsaPinError(f"--out {out}: exists; not overwritten (use --resume to finish it, or --force)")
     plot = _output_path("--plot", args.plot, args.force or args.resume)
     if plot is not None:
-        numeric = ("steady_state_error", "rms_error", "overshoot", "settling_time", "peak_deflection_ratio", "saturation_fraction", "wall_time")
+        numeric = ("steady_state_error", "rms_error", "overshoot", "settling_time", "peak_deflection_ratio", "saturation_fraction",
+                   "peak_contact_force", "wall_time")
         if args.value not in numeric:
             raise VsaPinError(f"--value {args.value}: not a number to map; choices are: {', '.join(numeric)}")
         if len(params) < 2:

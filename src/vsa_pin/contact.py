@@ -46,7 +46,7 @@ from numpy.typing import NDArray
 
 from .environment import ContactObject
 
-__all__ = ["SLIP_VELOCITY", "Contact", "ContactModel", "LinkShape", "link_shapes"]
+__all__ = ["Contact", "ContactModel", "LinkShape", "SHAPE_CODES", "SLIP_VELOCITY", "link_shapes"]
 
 FloatArray = NDArray[np.float64]
 
@@ -137,14 +137,16 @@ def link_shapes(model: pin.Model, geometry: pin.GeometryModel) -> tuple[LinkShap
     out = []
     for obj in geometry.geometryObjects:
         geo = obj.geometry
+        points: FloatArray | None
+        params: tuple[float, ...] = ()
         if isinstance(geo, coal.BVHModelBase):
             points = np.array(geo.vertices(), dtype=float)
             if len(points) < 4:
                 continue
-            shape, kind, params = _hull(points), "convex", ()
+            shape, kind = _hull(points), "convex"
         elif isinstance(geo, coal.ConvexBase):
             points = np.array(geo.points(), dtype=float)
-            shape, kind, params = _hull(points), "convex", ()
+            shape, kind = _hull(points), "convex"
         else:
             try:
                 kind, params, points = _primitive(geo)
@@ -197,7 +199,7 @@ def _prepare(obj: ContactObject, base_inv: pin.SE3) -> _Object:
     if obj.shape == "plane":
         n_w = np.asarray(obj.normal, dtype=float)
         n = base_inv.rotation @ n_w
-        offset = float(obj.offset) + float(n @ base_inv.translation)  # n_b · x_b = n_w · x_w − n_w · t_base
+        offset = float(obj.offset or 0.0) + float(n @ base_inv.translation)  # n_b · x_b = n_w · x_w − n_w · t_base
         return _Object(obj, "halfspace", (*n, offset), None, coal.Halfspace(n, offset), pin.SE3.Identity(), None, 0.0, n, offset)
     pose = base_inv * obj.pose
     points = None
@@ -225,7 +227,7 @@ def _prepare(obj: ContactObject, base_inv: pin.SE3) -> _Object:
 def _gaps(prep: _Object, centers: FloatArray) -> FloatArray:
     """Distance [m] from each point to the object (≤ 0 inside; a mesh: to its bounding sphere)."""
     if prep.kind == "halfspace":
-        return centers @ prep.normal - prep.offset
+        return centers @ np.asarray(prep.normal) - prep.offset
     if prep.kind in ("box", "capsule", "cylinder"):
         local = (centers - prep.pose.translation) @ prep.pose.rotation  # Rᵀ (c − t), row by row
         if prep.kind == "box":
@@ -235,7 +237,7 @@ def _gaps(prep: _Object, centers: FloatArray) -> FloatArray:
         axis = np.zeros_like(local)
         axis[:, 2] = np.clip(local[:, 2], -half_length, half_length)
         return np.linalg.norm(local - axis, axis=1) - r
-    return np.linalg.norm(centers - prep.center, axis=1) - prep.radius  # a sphere; a mesh's bounding sphere
+    return np.linalg.norm(centers - np.asarray(prep.center), axis=1) - prep.radius  # a sphere; a mesh's bounding sphere
 
 
 @dataclass(frozen=True)

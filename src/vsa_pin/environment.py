@@ -32,7 +32,7 @@ import pinocchio as pin
 
 from .exceptions import ContactObjectError, UnknownNameError
 
-__all__ = ["OBJECT_KEYS", "SHAPES", "ContactObject", "Environment", "Pose", "parse_environment"]
+__all__ = ["ContactObject", "Environment", "OBJECT_KEYS", "Pose", "SHAPES", "parse_environment"]
 
 SHAPES = ("box", "capsule", "cylinder", "mesh", "plane", "sphere")
 """The shapes an environment object may have."""
@@ -207,18 +207,18 @@ class ContactObject:
             scale = self.scale
             if isinstance(scale, (int, float)) and not isinstance(scale, bool):
                 scale = (scale, scale, scale)
-            scale = _vector(scale, 3, "scale", name, "")
-            if min(scale) <= 0:
-                raise ContactObjectError(f"must be positive (got {list(scale)})", name=name, key="scale")
-            put("scale", scale)
+            factors = _vector(scale, 3, "scale", name, "")
+            if min(factors) <= 0:
+                raise ContactObjectError(f"must be positive (got {list(factors)})", name=name, key="scale")
+            put("scale", factors)
         put("xyz", _vector(self.xyz, 3, "xyz", name, "[m]"))
         put("rpy", _vector(self.rpy, 3, "rpy", name, "[rad]"))
         if self.color is not None:
-            color = self.color if len(self.color) == 4 else (*self.color, 1.0)
-            color = _vector(color, 4, "color", name, "RGBA in [0, 1]")
-            if min(color) < 0 or max(color) > 1:
+            given = self.color if len(self.color) == 4 else (*self.color, 1.0)
+            rgba = _vector(given, 4, "color", name, "RGBA in [0, 1]")
+            if min(rgba) < 0 or max(rgba) > 1:
                 raise ContactObjectError(f"must be RGB or RGBA in [0, 1] (got {list(self.color)})", name=name, key="color")
-            put("color", color)
+            put("color", rgba)
 
     @property
     def pose(self) -> pin.SE3:

@@ -106,6 +106,8 @@ def summary(log: Any, tolerance: float = TOLERANCE) -> dict[str, Any]:
         peak_deflection_ratio: max |θ − q| / max_deflection (NaN for logs without it).
         saturation_fraction: share of cycles with a motor at its torque limit (0 when the
             run had no limits).
+        peak_contact_force: the largest |force| [N] any environment object exerted on the arm,
+            over every cycle (``contact_peak``; 0 without objects or contact).
         energy_decreasing: whether V (66), or V₁ (65) above its gain bound, never rose between
             inputs while q_d stood still; None for controllers without an energy function.
         verdict: by these rules, in order: ``"stopped"`` if the run ended early
@@ -158,9 +160,16 @@ def summary(log: Any, tolerance: float = TOLERANCE) -> dict[str, Any]:
         "settling_time": settling,
         "peak_deflection_ratio": peak,
         "saturation_fraction": saturation,
+        "peak_contact_force": _peak_contact(log),
         "energy_decreasing": _energy_decreasing(log) if finite else None,
         "verdict": verdict,
     }
+
+
+def _peak_contact(log: Any) -> float:
+    """max |F| [N] over objects and cycles (0 for logs without contact arrays or objects)."""
+    peak = getattr(log, "contact_peak", None)
+    return float(np.max(peak)) if peak is not None and np.size(peak) else 0.0
 
 
 def _swing(e: FloatArray) -> FloatArray:

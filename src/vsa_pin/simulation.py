@@ -142,7 +142,7 @@ def simulate(
     ext_of = [(t0 + ev.t0, t0 + ev.t1, ev.vector(robot)) for ev in impulses]
     cuts = sorted({t for a, b, _ in ext_of for t in (a, b)})
     bar = _progress_bar(cycles, progress)
-    frame = _Frames(viewer, realtime, t0)
+    frame = _Frames(viewer, realtime, t0, contact_rows=None if touching is None else touching[1])
     qbar_last: QbarResult | None = None
     stopped = None
     next_event = 0
@@ -430,8 +430,9 @@ def _progress_bar(cycles: int, progress: bool | None) -> Any:
 class _Frames:
     """Live viewer updates at a steady frame rate; drops frames, never slows the run (unless realtime)."""
 
-    def __init__(self, viewer: Any, realtime: bool, t0: float, fps: float = 30.0) -> None:
+    def __init__(self, viewer: Any, realtime: bool, t0: float, fps: float = 30.0, contact_rows: Any = None) -> None:
         self.viewer = viewer
+        self.contact_rows = contact_rows  # per object: force on the arm [N] and its point [m] (world), for the arrows
         self.realtime = realtime
         self.t0 = t0
         self.wall0 = time.perf_counter()
@@ -449,5 +450,9 @@ class _Frames:
                 now = time.perf_counter()
         if self.viewer is not None and now >= self.next_wall:
             s = plant.state
-            self.viewer.submit(s.q, theta=s.theta, qbar=controller.qbar, q_des=controller.q_des)  # never waits
+            forces = None
+            if self.contact_rows is not None:
+                force, point, _, _ = self.contact_rows(plant.x[None, :])
+                forces = (point[0], force[0])
+            self.viewer.submit(s.q, theta=s.theta, qbar=controller.qbar, q_des=controller.q_des, forces=forces)  # never waits
             self.next_wall = now + self.period

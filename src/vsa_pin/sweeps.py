@@ -47,7 +47,8 @@ JOURNAL_SUFFIX = ".journal.jsonl"
 
 _METRIC_NAN = {
     "steady_state_error": math.nan, "rms_error": math.nan, "overshoot": math.nan, "settling_time": math.nan,
-    "peak_deflection_ratio": math.nan, "saturation_fraction": math.nan, "energy_decreasing": None, "verdict": None,
+    "peak_deflection_ratio": math.nan, "saturation_fraction": math.nan, "peak_contact_force": math.nan,
+    "energy_decreasing": None, "verdict": None,
 }
 
 

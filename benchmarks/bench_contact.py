@@ -10,7 +10,7 @@ pure Python (the reference):
 * the sub-steps the integrator took (contact is stiff: more of them);
 * µs per contact evaluation (forward kinematics, broad phase, coal, the law) of one state
   in contact, against one state out of reach (the broad phase alone);
-* the steady contact force (the two backends agree).
+* the peak contact force of the run (the first impact; the two backends agree).
 
 Run:  python benchmarks/bench_contact.py [--seconds 2]
 """
@@ -67,14 +67,15 @@ def main() -> None:
         print(f"(no compiled kernel: {robots[0][1].native_reason})")
         robots = []
     robots.append(("python", vsa_pin.load_robot(ROOT / "robots" / "panda.yaml", native=False)))
-    print(f"{'backend':8s} {'run':12s} {'x real time':>12s} {'sub-steps/s':>12s} {'steady F_z [N]':>15s}")
+    print(f"{'backend':8s} {'run':12s} {'x real time':>12s} {'sub-steps/s':>12s} {'peak |F| [N]':>15s}")
     for name, robot in robots:
         seconds = args.seconds if name == "native" else args.seconds / 4
         robot.environment.add(TABLE)
+        run(robot, 0.05)  # warm-up: the collision geometry and the kernel's first calls
         speed, substeps, log = run(robot, seconds)
         robot.environment.remove("table")
         free, free_substeps, _ = run(robot, seconds)
-        fz = float(log.contact_force[-1, 0, 2])
+        fz = float(log.contact_peak.max())
         print(f"{name:8s} {'table':12s} {speed:12.1f} {substeps / seconds:12.0f} {fz:15.3f}")
         print(f"{name:8s} {'no table':12s} {free:12.1f} {free_substeps / seconds:12.0f} {'':>15s}")
         robot.environment.add(TABLE)

@@ -168,6 +168,28 @@ def test_backends_agree_on_a_pressing_panda():
     assert np.allclose(py.contact_peak, nat.contact_peak, atol=1e-6, rtol=1e-8)
 
 
+def test_face_contacts_without_coal_are_coal_s(monkeypatch):
+    """The Panda's hand pressed into a box table at random poses: the exact face path (no coal call) gives coal's forces to 1e-6 N."""
+    import vsa_pin.contact as contact
+
+    robot = vsa_pin.load_robot(ROBOTS / "panda.yaml", native=False)
+    robot.environment.add(name="table", shape="box", size=[0.5, 0.6, 0.04], xyz=[0.6, 0.0, 0.36], stiffness=2e4, damping=40.0,
+                          friction=0.5)
+    rng = np.random.default_rng(3)
+    model = robot.contact_model()
+    q0 = robot.default_pose() + [0, 0.025, 0, 0, 0, 0, 0]  # the fingertips about 1 cm into the top
+    touched = 0
+    for _ in range(12):
+        q, dq = q0 + rng.normal(scale=0.005, size=7), rng.normal(scale=0.1, size=7)
+        fast = model.per_object(robot.configuration(q), dq)
+        with monkeypatch.context() as m:
+            m.setattr(contact, "_flat_contact", lambda prep, world: None)
+            slow = model.per_object(robot.configuration(q), dq)
+        touched += bool(np.any(fast[0]))
+        assert np.allclose(fast[0], slow[0], atol=1e-6, rtol=1e-6) and abs(fast[3] - slow[3]) <= 1e-8 * fast[3] + 1e-12
+    assert touched >= 8
+
+
 def test_mesh_object_is_its_convex_hull(tmp_path):
     """A box given as an STL mesh pushes the bob exactly as the box primitive does (to 1e-9 N)."""
     import trimesh

@@ -107,6 +107,11 @@ def _primitive(geo: Any) -> tuple[str, tuple[float, ...], FloatArray | None]:
     raise TypeError(type(geo).__name__)
 
 
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """a × b of two 3-vectors (NumPy's cross costs tens of µs per call)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def _corners(shape: LinkShape) -> FloatArray | None:
     """The corners [m] of a box or a convex hull in its own frame (None for a round shape)."""
     if shape.kind == "convex":
@@ -224,6 +229,36 @@ def _prepare(obj: ContactObject, base_inv: pin.SE3) -> _Object:
     return _Object(obj, kind, params, points, shape, pose, pose.act(c), r, None, 0.0)
 
 
+def _flat_contact(prep: _Object, world: FloatArray) -> tuple[FloatArray, FloatArray] | None:
+    """(n, depth of each corner) of a cornered shape against a half-space or a box, exactly, or None to ask coal.
+
+    A half-space: the corners' depths below its plane (coal's answer, which is the deepest
+    corner). A box: along each of its 6 face normals the overlap D with the shape; if some
+    D ≤ 0 the box's axis separates them (no corner has a depth). Else the face of least D is
+    the penetration's, exactly, when the shape's deepest corner a lies within that face by D
+    (|aⱼ| ≤ hⱼ − D on its two other axes, box frame, half edges h) and D ≤ h_k: for any unit u
+    the Minkowski support h_B(u) + h_A(−u) ≥ Σⱼ |uⱼ| D ≥ D, and u = the face normal gives D. Otherwise
+    (the shape near an edge or a corner of the box, or deep in it) coal decides.
+    """
+    if prep.kind == "halfspace":
+        normal = np.asarray(prep.normal)
+        return -normal, prep.offset - world @ normal
+    rot, half = np.asarray(prep.pose.rotation), 0.5 * np.asarray(prep.params)
+    local = (world - np.asarray(prep.pose.translation)) @ rot  # Rᵀ (p − t), row by row
+    overlap = np.concatenate([half - local.min(axis=0), half + local.max(axis=0)])  # faces +x +y +z, then −x −y −z
+    if overlap.min() <= 0.0:  # an axis of the box separates them
+        return np.zeros(3), np.full(len(world), -1.0)
+    face = int(np.argmin(overlap))
+    k, sign = face % 3, (1.0 if face < 3 else -1.0)
+    D = float(overlap[face])
+    deepest = local[int(np.argmin(sign * local[:, k]))]
+    others = [j for j in range(3) if j != k]
+    if D > half[k] or np.any(np.abs(deepest[others]) > half[others] - D):
+        return None
+    axis = sign * rot[:, k]  # the face's outward normal, base frame
+    return -axis, half[k] - sign * local[:, k]
+
+
 def _gaps(prep: _Object, centers: FloatArray) -> FloatArray:
     """Distance [m] from each point to the object (≤ 0 inside; a mesh: to its bounding sphere)."""
     if prep.kind == "halfspace":
@@ -327,6 +362,13 @@ class ContactModel:
         """
         link, prep = self.links[g], self._prepared[o]
         placement = data.oMi[link.joint] * link.placement
+        corners = self._corners[g]
+        if corners is not None and prep.kind in ("halfspace", "box"):
+            world = corners @ np.asarray(placement.rotation).T + np.asarray(placement.translation)
+            flat = _flat_contact(prep, world)
+            if flat is not None:  # exact without coal (a half-space; a box by its face)
+                n, depths = flat
+                return [(float(depths[i]), n, world[i]) for i in np.flatnonzero(depths > 0.0)]
         result = coal.CollisionResult()
         coal.collide(
             link.shape, coal.Transform3s(placement.rotation, placement.translation),
@@ -339,7 +381,6 @@ class ContactModel:
         if not depth > 0.0:
             return []
         n = np.array(c.normal, dtype=float)
-        corners = self._corners[g]
         if corners is None:  # a round shape: coal's deepest point
             return [(depth, n, np.array(c.getNearestPoint1(), dtype=float))]
         world = corners @ np.asarray(placement.rotation).T + np.asarray(placement.translation)
@@ -361,7 +402,7 @@ class ContactModel:
             return -(k * depth) * n
         joint = self.links[g].joint
         vw = data.oMi[joint].act(data.v[joint])
-        vp = np.asarray(vw.linear) + np.cross(np.asarray(vw.angular), p)
+        vp = np.asarray(vw.linear) + _cross(np.asarray(vw.angular), p)
         rate = float(n @ vp)
         fn = max(0.0, k * depth + d * rate)
         force = -fn * n
@@ -383,10 +424,15 @@ class ContactModel:
         touching = self._forces(data, True)
         if not touching:
             return None
-        fext = [f.copy() for f in self._zero]
+        wrench: dict[int, FloatArray] = {}  # per joint: (force, moment about the base origin), base frame
         for g, _o, _depth, _n, p, force in touching:
             joint = self.links[g].joint
-            fext[joint] += data.oMi[joint].actInv(pin.Force(force, np.cross(p, force)))
+            w = wrench.setdefault(joint, np.zeros(6))
+            w[:3] += force
+            w[3:] += _cross(p, force)
+        fext = [f.copy() for f in self._zero]
+        for joint, w in wrench.items():
+            fext[joint] = data.oMi[joint].actInv(pin.Force(w[:3], w[3:]))
         return fext
 
     def potential(self, qc: FloatArray) -> float:

@@ -131,6 +131,51 @@ double gap(const Object &o, const Eigen::Vector3d &c) {
   return (c - o.center).norm() - o.radius;
 }
 
+// contact._flat_contact: the corners' depths against a half-space, or against a box by its face
+// when that is exact (the deepest corner within the face by the overlap D, D <= the half edge);
+// false: ask coal. `n` is the normal from the link into the object.
+bool flat_contact(const Object &o, const std::vector<Eigen::Vector3d> &world, Eigen::Vector3d &n, std::vector<double> &depth) {
+  depth.resize(world.size());
+  if (o.halfspace) {
+    n = -o.normal;
+    for (std::size_t i = 0; i < world.size(); ++i) depth[i] = o.offset - world[i].dot(o.normal);
+    return true;
+  }
+  if (o.kind != BOX) return false;
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(INFINITY), hi = Eigen::Vector3d::Constant(-INFINITY);
+  std::vector<Eigen::Vector3d> local(world.size());
+  for (std::size_t i = 0; i < world.size(); ++i) {
+    local[i] = o.R.transpose() * (world[i] - o.t);
+    lo = lo.cwiseMin(local[i]);
+    hi = hi.cwiseMax(local[i]);
+  }
+  double overlap[6];
+  for (int k = 0; k < 3; ++k) {
+    overlap[k] = o.half[k] - lo[k];      // faces +x +y +z
+    overlap[k + 3] = o.half[k] + hi[k];  // faces -x -y -z
+  }
+  int face = 0;
+  for (int f = 1; f < 6; ++f)
+    if (overlap[f] < overlap[face]) face = f;
+  const double D = overlap[face];
+  if (D <= 0.0) {  // an axis of the box separates them
+    n.setZero();
+    std::fill(depth.begin(), depth.end(), -1.0);
+    return true;
+  }
+  const int k = face % 3;
+  const double sign = face < 3 ? 1.0 : -1.0;
+  std::size_t deepest = 0;
+  for (std::size_t i = 1; i < local.size(); ++i)
+    if (sign * local[i][k] < sign * local[deepest][k]) deepest = i;
+  if (D > o.half[k]) return false;
+  for (int j = 0; j < 3; ++j)
+    if (j != k && std::abs(local[deepest][j]) > o.half[j] - D) return false;
+  n = -sign * o.R.col(k);
+  for (std::size_t i = 0; i < local.size(); ++i) depth[i] = o.half[k] - sign * local[i][k];
+  return true;
+}
+
 int object_count(const ContactSet &set) { return static_cast<int>(set.objects.size()); }
 int link_shape_count(const ContactSet &set) { return static_cast<int>(set.links.size()); }
 
@@ -138,6 +183,8 @@ int contact_wrenches(const ContactSet &set, const std::vector<JointMotion> &join
                      ObjectTotals *totals) {
   const std::size_t m = set.objects.size();
   std::vector<double> weight(totals ? m : 0, 0.0);
+  std::vector<Eigen::Vector3d> world;
+  std::vector<double> depths;
   int touching = 0;
   for (std::size_t o = 0; o < m; ++o) {
     const Object &obj = set.objects[o];
@@ -148,15 +195,8 @@ int contact_wrenches(const ContactSet &set, const std::vector<JointMotion> &join
       if (gap(obj, c) > s.radius) continue;
       const Eigen::Matrix3d R = J.R * s.R;
       const Eigen::Vector3d t = J.R * s.t + J.p;
-      coal::CollisionResult result;
-      coal::collide(s.shape.get(), coal::Transform3s(R, t), obj.shape.get(), obj.pose, set.request, result);
-      if (!result.isCollision()) continue;
-      const coal::Contact &hit = result.getContact(0);
-      const double deepest = -hit.penetration_depth;
-      if (!(deepest > 0.0)) continue;
-      const Eigen::Vector3d n = hit.normal;
       // one touching point: the law of contact.py, F_n = max(0, k delta + d n.v_p), regularised Coulomb friction
-      auto touch = [&](double depth, const Eigen::Vector3d &p) {
+      auto touch = [&](const Eigen::Vector3d &n, double depth, const Eigen::Vector3d &p) {
         Eigen::Vector3d f;
         if (!velocity) {
           f = -(obj.k * depth) * n;
@@ -189,15 +229,32 @@ int contact_wrenches(const ContactSet &set, const std::vector<JointMotion> &join
           totals->energy += 0.5 * obj.k * depth * depth;
         }
       };
+      if (!s.corners.empty() && (obj.halfspace || obj.kind == BOX)) {  // exact without coal where it can be
+        world.resize(s.corners.size());
+        for (std::size_t i = 0; i < world.size(); ++i) world[i] = R * s.corners[i] + t;
+        Eigen::Vector3d n;
+        if (flat_contact(obj, world, n, depths)) {
+          for (std::size_t i = 0; i < world.size(); ++i)
+            if (depths[i] > 0.0) touch(n, depths[i], world[i]);
+          continue;
+        }
+      }
+      coal::CollisionResult result;
+      coal::collide(s.shape.get(), coal::Transform3s(R, t), obj.shape.get(), obj.pose, set.request, result);
+      if (!result.isCollision()) continue;
+      const coal::Contact &hit = result.getContact(0);
+      const double deepest = -hit.penetration_depth;
+      if (!(deepest > 0.0)) continue;
+      const Eigen::Vector3d n = hit.normal;
       if (s.corners.empty()) {  // a round shape: coal's deepest point
-        touch(deepest, hit.nearest_points[0]);
+        touch(n, deepest, hit.nearest_points[0]);
         continue;
       }
       const Eigen::Vector3d surface = hit.nearest_points[1];
       for (const auto &c : s.corners) {  // every corner past the object's surface plane
         const Eigen::Vector3d p = R * c + t;
         const double depth = (p - surface).dot(n);
-        if (depth > 0.0) touch(depth, p);
+        if (depth > 0.0) touch(n, depth, p);
       }
     }
   }

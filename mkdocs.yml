@@ -11,6 +11,7 @@ nav:
   - The paper's experiments: paper.md
   - Controllers meet reality: reality.md
   - Sweeps and robustness maps: sweeps.md
+  - Contact with the environment: contact.md
   - Benchmarks: benchmarks.md
   - Design: design.md
   - API reference: api.md

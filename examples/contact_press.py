@@ -89,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     q0 = robot.default_pose()
     top = lowest_point(robot, q0) - GAP
     table = {"name": "table", "shape": "box", "size": [0.5, 0.6, 0.04], "xyz": [0.6, 0.0, top - 0.02], "stiffness": K_TABLE,
-             "damping": float(__import__("os").environ.get("TD", 40)), "friction": float(__import__("os").environ.get("TMU", 0)), "color": [0.6, 0.45, 0.3, 1.0]}
+             "damping": 40.0, "friction": 0.0, "color": [0.6, 0.45, 0.3, 1.0]}
     # the poses that put the lowest fingertip DEPTH below the top in free space
     reach = controllers.CartesianImpedanceController(robot, TOOL, (800.0, 50.0), KD, np.eye(4))
     x0 = reach.pose(q0)

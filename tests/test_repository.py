@@ -98,6 +98,22 @@ def test_reality_examples_run(tmp_path):
     assert len(worst) == 2 and worst[1] < 0.5 * worst[0]
 
 
+def test_contact_examples_show_what_their_docs_say(tmp_path):
+    """Pressing: both controllers' steady force is the series statics within 2 %; the swing into a wall: soft σ lowers the impact peak by over 10 %."""
+    runs = {}
+    for script in ("contact_press.py", "contact_collision.py"):
+        runs[script] = subprocess.run(
+            [sys.executable, str(ROOT / "examples" / script), "--out", str(tmp_path)],
+            capture_output=True, text=True, timeout=600, check=True,
+        ).stdout
+    press = [float(line.split("statics predict ")[1].split("(")[1].split(" %")[0]) for line in runs["contact_press.py"].splitlines()
+             if "statics predict" in line]
+    assert len(press) == 2 and max(press) < 2.0
+    lower = [line for line in runs["contact_collision.py"].splitlines() if line.startswith("the soft springs lower")]
+    assert len(lower) == 1 and int(lower[0].split("by ")[1].split(" %")[0]) > 10
+    assert (tmp_path / "contact_press.png").read_bytes()[:4] == b"\x89PNG" and (tmp_path / "contact_collision.png").is_file()
+
+
 def test_fig6_under_reality_shows_what_its_doc_says():
     """Fig. 6 rerun on the heavier arm: (66) holds the offset the statics predict (mean over 6–8 s, to 5 mrad); (67) is switched off sooner; (65) falls at K_P 20."""
     sys.path.insert(0, str(ROOT / "examples"))

@@ -32,28 +32,35 @@ def _hold(plant, torque, seconds, damping=0.0):  # type: ignore[no-untyped-def]
     return np.array(energies)
 
 
-def test_static_contact_force_is_the_statics(backend):
-    """A motor torque T presses the bob on the wall: the force is k δ where T − mgl sin q = 0.5 cos q · k δ, δ = 0.5 sin q − 0.15."""
+LAWS = [({"stiffness": 1e4}, 1.0), ({"stiffness": 3e5, "law": "hunt_crossley", "exponent": 1.5}, 1.5)]
+"""The linear law at 10⁴ N/m, and Hunt–Crossley δ^1.5 at 3·10⁵ N/m^1.5 (as stiff at 1.1 mm)."""
+
+
+@pytest.mark.parametrize(("law", "e"), LAWS, ids=["linear", "hunt_crossley"])
+def test_static_contact_force_is_the_statics(backend, law, e):
+    """A motor torque T presses the bob on the wall: F = k δᵉ where T − mgl sin q = 0.5 cos q · k δᵉ, δ = 0.5 sin q − 0.15."""
     robot = pendulum(10.0, link_damping=0.05)
-    robot.environment.add(**WALL, stiffness=1e4, damping=30.0)
-    T, k = 4.0, 1e4
-    q_star = brentq(lambda q: T - MGL * math.sin(q) - 0.5 * math.cos(q) * k * (0.5 * math.sin(q) - 0.15), 0.3047, 0.5)
+    robot.environment.add(**WALL, **law, damping=30.0 if e == 1.0 else 4e5)  # Hunt–Crossley: d δ^1.5 ≈ 30 N s/m at 1.7 mm
+    T, k = 4.0, law["stiffness"]
+    q_star = brentq(lambda q: T - MGL * math.sin(q) - 0.5 * math.cos(q) * k * (0.5 * math.sin(q) - 0.15) ** e, 0.3047, 0.5)
     plant = vsa_pin.Plant(robot, 1e-3)
     plant.reset([0.3], theta=[0.3 + T / 10.0])
     _hold(plant, [T], 4.0, damping=0.5)
-    force, point, depth, _ = robot.contact_model().per_object(robot.configuration(plant.state.q), plant.state.dq)
-    predicted = k * (0.5 * math.sin(q_star) - 0.15)
-    assert abs(plant.state.q[0] - q_star) < 1e-7
-    assert np.allclose(force[0], [predicted, 0.0, 0.0], rtol=1e-6, atol=1e-9)
-    assert np.allclose(point[0], [-0.5 * math.sin(q_star) - 0.05, 0.0, -0.5 * math.cos(q_star)], atol=1e-9)
-    assert abs(depth[0] - predicted / k) < 1e-12
+    force, point, depth, energy = robot.contact_model().per_object(robot.configuration(plant.state.q), np.zeros(1))
+    q = plant.state.q[0]
+    delta = 0.5 * math.sin(q) - 0.15
+    assert abs(q - q_star) < 1e-7  # the statics
+    assert np.allclose(force[0], [k * delta**e, 0.0, 0.0], rtol=1e-9, atol=1e-9)  # the law, at the pose reached
+    assert np.allclose(point[0], [-0.5 * math.sin(q) - 0.05, 0.0, -0.5 * math.cos(q)], atol=1e-12)
+    assert abs(depth[0] - delta) < 1e-9 and energy == pytest.approx(k * depth[0] ** (e + 1) / (e + 1), rel=1e-12)
 
 
-def test_contact_spring_conserves_energy():
-    """Without damping anywhere and τ_m = 0, the bob bounces off a spring wall and H (with ½ k δ²) stays constant to 1e-5 J
-    (the kink of the force at first touch costs the integrator about 2e-6 J of the 2.3 J of motion)."""
+@pytest.mark.parametrize(("law", "e"), LAWS, ids=["linear", "hunt_crossley"])
+def test_contact_spring_conserves_energy(law, e):
+    """Without damping anywhere and τ_m = 0, the bob bounces off a spring wall and H (with the contact spring's k δᵉ⁺¹/(e + 1))
+    stays constant to 1e-5 J (the linear law's kink at first touch costs the integrator about 2e-6 J of the 2.3 J of motion)."""
     robot = pendulum(10.0)
-    robot.environment.add(**WALL, stiffness=1e4)
+    robot.environment.add(**WALL, **law)
     plant = vsa_pin.Plant(robot, 1e-3, atol=1e-10, rtol=1e-10)
     plant.reset([0.0], dq=[3.0], theta=[0.0])
     h0 = plant.energy()
@@ -256,6 +263,19 @@ def test_spec_reads_environment_and_a_log_keeps_contact(tmp_path):
 GOOD = {"name": "table", "shape": "box", "size": [1.0, 1.0, 0.1], "stiffness": 1e4}
 
 
+def test_hunt_crossley_starts_from_zero_force():
+    """With damping, the linear law steps by d δ̇ at first touch; Hunt–Crossley starts from zero (the force on a bob arriving at 3 rad/s)."""
+    peaks = []
+    for law in ({"stiffness": 1e4}, {"stiffness": 3e5, "law": "hunt_crossley", "exponent": 1.5}):
+        robot = pendulum(10.0)
+        robot.environment.add(**WALL, **law, damping=50.0)
+        model = robot.contact_model()
+        q = math.asin(0.3 + 2e-6)  # 1 µm into the wall, moving in at 0.5 cos q · 3 rad/s
+        force, *_ = model.per_object(robot.configuration([q]), np.array([3.0]))
+        peaks.append(float(np.linalg.norm(force[0])))
+    assert peaks[0] == pytest.approx(50.0 * 1.5 * math.cos(math.asin(0.3)), rel=1e-3) and peaks[1] < 1e-3
+
+
 @pytest.mark.parametrize(("change", "message"), [
     ({"stiffness": -1.0}, "environment object 'table': stiffness: must be positive [N/m] (got -1)"),
     ({"stiffness": 0}, "environment object 'table': stiffness: must be positive [N/m] (got 0)"),
@@ -267,8 +287,10 @@ GOOD = {"name": "table", "shape": "box", "size": [1.0, 1.0, 0.1], "stiffness": 1
     ({"shape": "plane", "size": None, "normal": [0, 0, 1], "offset": 0.0, "xyz": [0, 0, 1]},
      "environment object 'table': xyz: a plane has no pose: its 'normal' and 'offset' place it"),
     ({"shape": "sphere", "size": None}, "environment object 'table': radius: a sphere needs 'radius'"),
-    ({"mass": 3.0}, "environment object 'table': unknown key 'mass'; keys are: color, damping, file, friction, length, name, "
-                    "normal, offset, radius, rpy, scale, shape, size, stiffness, xyz"),
+    ({"mass": 3.0}, "environment object 'table': unknown key 'mass'; keys are: color, damping, exponent, file, friction, law, length, "
+                    "name, normal, offset, radius, rpy, scale, shape, size, stiffness, xyz"),
+    ({"law": "hertz"}, "environment object 'table': law: unknown law 'hertz'; laws are: hunt_crossley, linear"),
+    ({"law": "hunt_crossley", "exponent": 0.5}, "environment object 'table': exponent: must be at least 1 (got 0.5)"),
 ])
 def test_bad_objects_are_refused(change, message):
     """Each broken rule of an object is a ContactObjectError naming the object, the key and the rule."""

@@ -8,7 +8,8 @@ with corners (a box, a convex hull) touches at every corner past the object's su
 coal's): a face resting on a face bears on its corners, as a contact manifold does, instead of
 on one corner that jumps. At each touching point the object pushes the link with
 
-    F_n = max(0, k δ + d δ̇),   δ̇ = n · v_p                     (normal, never pulling)
+    F_n = max(0, k δ + d δ̇),   δ̇ = n · v_p                     (normal, never pulling;
+                                                               law: hunt_crossley: k δᵉ + d δᵉ δ̇)
     F_t = −μ F_n tanh(|v_t| / v_s) v_t / |v_t|                 (regularised Coulomb)
     F = −F_n n + F_t, applied at p
 
@@ -327,6 +328,8 @@ class ContactModel:
         self._k = np.array([o.stiffness for o in self.objects])
         self._d = np.array([o.damping for o in self.objects])
         self._mu = np.array([o.friction for o in self.objects])
+        self._hc = np.array([o.law == "hunt_crossley" for o in self.objects])
+        self._e = np.array([o.exponent if o.law == "hunt_crossley" else 1.0 for o in self.objects])
         self._joint = np.array([s.joint for s in self.links], dtype=np.intp)
         self._center = np.array([s.center for s in self.links]).reshape(-1, 3)
         self._radius = np.array([s.radius for s in self.links])
@@ -398,6 +401,9 @@ class ContactModel:
     def _law(self, data: pin.Data, g: int, o: int, depth: float, n: FloatArray, p: FloatArray, with_velocity: bool) -> FloatArray:
         """F on the link [N], base frame: F_n = max(0, k δ + d δ̇) against n, and the regularised Coulomb friction."""
         k, d, mu = self._k[o], self._d[o], self._mu[o]
+        if self._hc[o]:  # Hunt–Crossley: k δᵉ and d δᵉ δ̇
+            power = depth ** self._e[o]
+            k, d = k * (power / depth), d * power
         if not with_velocity:
             return -(k * depth) * n
         joint = self.links[g].joint
@@ -441,7 +447,14 @@ class ContactModel:
             return 0.0
         data = self.data
         pin.forwardKinematics(self.model, data, qc)
-        return float(sum(0.5 * self._k[o] * depth**2 for _g, o, depth, *_ in self._forces(data, False)))
+        return float(sum(self._stored(o, depth) for _g, o, depth, *_ in self._forces(data, False)))
+
+    def _stored(self, o: int, depth: float) -> float:
+        """The energy [J] of object o's spring at one touching point of depth δ: ½ k δ², or k δᵉ⁺¹/(e + 1)."""
+        if self._hc[o]:
+            e = self._e[o]
+            return float(self._k[o] * depth ** (e + 1.0) / (e + 1.0))
+        return float(0.5 * self._k[o] * depth**2)
 
     def contacts(self, qc: FloatArray, dq: FloatArray) -> list[Contact]:
         """Every touching pair at (``qc``, ``dq``), in the world frame."""
@@ -470,7 +483,7 @@ class ContactModel:
             weighted[c.obj] += w * c.point
             weight[c.obj] += w
             depth[c.obj] = max(depth[c.obj], c.depth)
-            energy += 0.5 * self._k[c.obj] * c.depth**2
+            energy += self._stored(c.obj, c.depth)
         hit = weight > 0
         point[hit] = weighted[hit] / weight[hit, None]
         return force, point, depth, energy
@@ -486,7 +499,7 @@ class ContactModel:
             (SHAPE_CODES[p.kind], [float(v) for v in p.params],
              np.zeros((0, 3)) if p.points is None else np.ascontiguousarray(p.points), np.asarray(p.pose.homogeneous),
              np.zeros(3) if p.center is None else np.asarray(p.center), p.radius, p.source.stiffness, p.source.damping,
-             p.source.friction)
-            for p in self._prepared
+             p.source.friction, float(self._e[i]) if self._hc[i] else 0.0)
+            for i, p in enumerate(self._prepared)
         ]
         return links, objects

@@ -12,7 +12,8 @@ no pose), ``box`` (``size`` [m], full edge lengths), ``sphere`` (``radius``), ``
 and ``cylinder`` (``radius``, ``length`` [m] of the axis, along the object's z), and ``mesh``
 (``file``, optional ``scale``; contact uses its convex hull). Every object but the plane has
 a pose ``xyz`` [m], ``rpy`` [rad] in the world frame. ``stiffness`` k [N/m] > 0, ``damping``
-d [N s/m] ≥ 0 and ``friction`` μ ≥ 0 set the contact law (:mod:`vsa_pin.contact`).
+d [N s/m] ≥ 0 and ``friction`` μ ≥ 0 set the contact law (:mod:`vsa_pin.contact`);
+``law: hunt_crossley`` with an ``exponent`` e makes it k δᵉ + d δᵉ δ̇ (k in N/mᵉ).
 
 ``base:`` (``xyz``, ``rpy``) places the robot's root link in the world; gravity stays the
 world's. Objects are values (frozen, validated when made); an :class:`Environment` holds
@@ -47,7 +48,9 @@ SHAPE_KEYS: dict[str, tuple[str, ...]] = {
 }
 """The geometry keys each shape needs (``mesh`` also takes ``scale``)."""
 
-COMMON_KEYS = ("color", "damping", "friction", "name", "shape", "stiffness")
+COMMON_KEYS = ("color", "damping", "exponent", "friction", "law", "name", "shape", "stiffness")
+LAWS = ("hunt_crossley", "linear")
+"""The contact laws: ``linear`` F_n = max(0, k δ + d δ̇); ``hunt_crossley`` F_n = max(0, k δᵉ + d δᵉ δ̇)."""
 POSE_KEYS = ("rpy", "xyz")
 OBJECT_KEYS = tuple(sorted({*COMMON_KEYS, *POSE_KEYS, "scale", *(k for ks in SHAPE_KEYS.values() for k in ks)}))
 """Every key an environment object may have."""
@@ -115,6 +118,9 @@ class ContactObject:
         stiffness: Contact stiffness k [N/m] (> 0).
         damping: Contact damping d [N s/m] (≥ 0).
         friction: Coulomb coefficient μ (≥ 0).
+        law: ``"linear"`` (F_n = max(0, k δ + d δ̇); k [N/m], d [N s/m]) or ``"hunt_crossley"``
+            (F_n = max(0, k δᵉ + d δᵉ δ̇); k [N/mᵉ], d [N s/mᵉ⁺¹], zero at first touch).
+        exponent: e of ``hunt_crossley`` (≥ 1; 1.5 is Hertz's for a sphere on a plane).
         size: ``box``: edge lengths [m].
         radius: ``sphere``, ``capsule``, ``cylinder`` [m].
         length: ``capsule``, ``cylinder``: axis length [m] (the capsule's straight part).
@@ -131,6 +137,8 @@ class ContactObject:
     stiffness: float
     damping: float = 0.0
     friction: float = 0.0
+    law: str = "linear"
+    exponent: float = 1.5
     size: tuple[float, float, float] | None = None
     radius: float | None = None
     length: float | None = None
@@ -164,6 +172,12 @@ class ContactObject:
         if mu < 0:
             raise ContactObjectError(f"must be a non-negative Coulomb coefficient (got {mu:g})", name=name, key="friction")
         put("friction", mu)
+        if self.law not in LAWS:
+            raise ContactObjectError(f"unknown law '{self.law}'; laws are: {', '.join(LAWS)}", name=name, key="law")
+        e = _number(self.exponent, "exponent", name)
+        if e < 1.0:
+            raise ContactObjectError(f"must be at least 1 (got {e:g})", name=name, key="exponent")
+        put("exponent", e)
         shape = self.shape
         for key in ("size", "radius", "length", "normal", "offset", "file"):
             if key not in SHAPE_KEYS[shape] and getattr(self, key) is not None:
@@ -253,7 +267,9 @@ class ContactObject:
             if f.name in ("name", "shape", "base_dir"):
                 continue
             value = getattr(self, f.name)
-            if value is None or (f.name in ("xyz", "rpy") and not any(value)) or (f.name == "scale" and value == (1.0, 1.0, 1.0)):
+            if value is None or (f.name in ("xyz", "rpy") and not any(value)) or (f.name == "scale" and value == (1.0, 1.0, 1.0)) or (
+                f.name == "exponent" and self.law == "linear"
+            ):
                 continue
             out[f.name] = str(value) if isinstance(value, Path) else (list(value) if isinstance(value, tuple) else value)
         return out

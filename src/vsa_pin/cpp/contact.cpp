@@ -54,6 +54,7 @@ struct Object {
   Eigen::Vector3d t, half;  // box: half edges; capsule, cylinder: (r, half length, 0)
   Eigen::Vector3d normal = Eigen::Vector3d::Zero(), center;
   double offset = 0.0, radius, k, d, mu;
+  double exponent = 0.0;  // Hunt-Crossley's e (0: the linear law)
   coal::Transform3s pose;
   std::shared_ptr<coal::CollisionGeometry> shape;
 };
@@ -96,7 +97,7 @@ void add_link_shape(ContactSet &set, int joint, const Eigen::Matrix4d &placement
 }
 
 void add_object(ContactSet &set, int kind, const std::vector<double> &params, const Points &points, const Eigen::Matrix4d &pose,
-                const Eigen::Vector3d &center, double radius, double k, double d, double mu) {
+                const Eigen::Vector3d &center, double radius, double k, double d, double mu, double exponent) {
   Object o;
   o.kind = kind;
   o.halfspace = kind == HALFSPACE;
@@ -114,6 +115,7 @@ void add_object(ContactSet &set, int kind, const std::vector<double> &params, co
   o.k = k;
   o.d = d;
   o.mu = mu;
+  o.exponent = exponent;
   o.pose = coal::Transform3s(coal::Matrix3s(pose.topLeftCorner<3, 3>()), coal::Vec3s(pose.topRightCorner<3, 1>()));
   o.shape = make_shape(kind, params, points);
   set.objects.push_back(std::move(o));
@@ -197,13 +199,15 @@ int contact_wrenches(const ContactSet &set, const std::vector<JointMotion> &join
       const Eigen::Vector3d t = J.R * s.t + J.p;
       // one touching point: the law of contact.py, F_n = max(0, k delta + d n.v_p), regularised Coulomb friction
       auto touch = [&](const Eigen::Vector3d &n, double depth, const Eigen::Vector3d &p) {
+        const double power = obj.exponent > 0.0 ? std::pow(depth, obj.exponent) : depth;  // Hunt-Crossley: k delta^e, d delta^e delta'
+        const double scale = power / depth, damp = obj.exponent > 0.0 ? power : 1.0;
         Eigen::Vector3d f;
         if (!velocity) {
-          f = -(obj.k * depth) * n;
+          f = -(obj.k * scale * depth) * n;
         } else {
           const Eigen::Vector3d vp = J.v + J.w.cross(p);
           const double rate = n.dot(vp);
-          const double fn = std::max(0.0, obj.k * depth + obj.d * rate);
+          const double fn = std::max(0.0, obj.k * scale * depth + obj.d * damp * rate);
           f = -fn * n;
           if (obj.mu > 0.0 && fn > 0.0) {
             const Eigen::Vector3d vt = vp - rate * n;
@@ -226,7 +230,8 @@ int contact_wrenches(const ContactSet &set, const std::vector<JointMotion> &join
           for (int a = 0; a < 3; ++a) totals->point[3 * o + a] += wgt * p[a];
           weight[o] += wgt;
           totals->depth[o] = std::max(totals->depth[o], depth);
-          totals->energy += 0.5 * obj.k * depth * depth;
+          totals->energy += obj.exponent > 0.0 ? obj.k * std::pow(depth, obj.exponent + 1.0) / (obj.exponent + 1.0)
+                                               : 0.5 * obj.k * depth * depth;
         }
       };
       if (!s.corners.empty() && (obj.halfspace || obj.kind == BOX)) {  // exact without coal where it can be

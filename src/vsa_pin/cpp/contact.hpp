@@ -28,9 +28,10 @@ ContactSetPtr new_contact_set(double slip_velocity);
 // a collision shape fixed to `joint` at `placement`; convex shapes are the hull of `points`
 void add_link_shape(ContactSet &set, int joint, const Eigen::Matrix4d &placement, int kind, const std::vector<double> &params,
                     const Points &points, const Eigen::Vector3d &center, double radius);
-// an object at `pose` (base frame), bounding sphere (center, radius), contact stiffness k, damping d, friction mu
+// an object at `pose` (base frame), bounding sphere (center, radius), contact stiffness k, damping d, friction mu,
+// and Hunt-Crossley's exponent (0: the linear law k delta + d delta')
 void add_object(ContactSet &set, int kind, const std::vector<double> &params, const Points &points, const Eigen::Matrix4d &pose,
-                const Eigen::Vector3d &center, double radius, double k, double d, double mu);
+                const Eigen::Vector3d &center, double radius, double k, double d, double mu, double exponent);
 int object_count(const ContactSet &set);
 int link_shape_count(const ContactSet &set);
 

@@ -159,7 +159,7 @@ class Robot {
   }
 
   // links: (joint, placement 4x4, kind, params, points, center, radius) per shape; objects: (kind, params,
-  // points, pose 4x4, center, radius, k, d, mu) per object, all in the base frame (contact.ContactModel.kernel_setting)
+  // points, pose 4x4, center, radius, k, d, mu, Hunt-Crossley exponent or 0) per object, all in the base frame (contact.ContactModel.kernel_setting)
   void set_contacts(const py::list &links, const py::list &objects) {
     ++version;
     auto set = vsa::new_contact_set(SLIP_VELOCITY);
@@ -173,7 +173,7 @@ class Robot {
     for (const auto &item : objects) {
       const py::tuple t = item.cast<py::tuple>();
       vsa::add_object(*set, t[0].cast<int>(), values_of(t[1]), points_of(t[2]), pose_of(t[3]), vec3_of(t[4]),
-                      t[5].cast<double>(), t[6].cast<double>(), t[7].cast<double>(), t[8].cast<double>());
+                      t[5].cast<double>(), t[6].cast<double>(), t[7].cast<double>(), t[8].cast<double>(), t[9].cast<double>());
     }
     touches = vsa::object_count(*set) > 0 && vsa::link_shape_count(*set) > 0;
     contacts = touches ? std::move(set) : nullptr;

@@ -47,10 +47,13 @@ _loaded: list[ModuleType] = []
 def load_kernel() -> ModuleType:
     """Import ``vsa_pin._kernel``, or raise :class:`NativeUnavailable` saying how to get it.
 
-    The kernel must have been compiled against the Pinocchio that runs (``pin.__version__``).
+    The kernel must have been compiled against the Pinocchio that runs (``pin.__version__``),
+    and against the coal it links (``coal.__version__``).
     """
     if _loaded:
         return _loaded[0]
+    import coal  # its library first: the kernel links it (contact.cpp)
+
     try:
         import importlib
 
@@ -61,6 +64,11 @@ def load_kernel() -> ModuleType:
         raise NativeUnavailable(
             f"vsa_pin._kernel was built against Pinocchio {_kernel.PINOCCHIO_VERSION}, but pin "
             f"{pin.__version__} runs; {INSTALL_HINT}"
+        )
+    if getattr(_kernel, "COAL_VERSION", None) != coal.__version__:
+        raise NativeUnavailable(
+            f"vsa_pin._kernel was built against coal {getattr(_kernel, 'COAL_VERSION', '?')}, but coal "
+            f"{coal.__version__} runs; {INSTALL_HINT}"
         )
     _loaded.append(_kernel)
     return _kernel

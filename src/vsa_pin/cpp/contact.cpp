@@ -178,6 +178,8 @@ bool flat_contact(const Object &o, const std::vector<Eigen::Vector3d> &world, Ei
   return true;
 }
 
+const char *coal_version() { return COAL_VERSION; }
+
 int object_count(const ContactSet &set) { return static_cast<int>(set.objects.size()); }
 int link_shape_count(const ContactSet &set) { return static_cast<int>(set.links.size()); }
 

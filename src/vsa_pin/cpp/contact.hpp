@@ -33,6 +33,7 @@ void add_link_shape(ContactSet &set, int joint, const Eigen::Matrix4d &placement
 void add_object(ContactSet &set, int kind, const std::vector<double> &params, const Points &points, const Eigen::Matrix4d &pose,
                 const Eigen::Vector3d &center, double radius, double k, double d, double mu, double exponent);
 int object_count(const ContactSet &set);
+const char *coal_version();  // the coal the kernel was compiled against
 int link_shape_count(const ContactSet &set);
 
 // per object: total force on the arm (objects x 3), force-weighted point (objects x 3, NaN: none),

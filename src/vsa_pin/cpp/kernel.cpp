@@ -865,6 +865,7 @@ class Integrator {
 PYBIND11_MODULE(_kernel, m) {
   m.doc() = "vsa_pin's compiled inner loops (q-bar Newton solve, (66), RK4 plant steps) on Pinocchio";
   m.attr("PINOCCHIO_VERSION") = vsa::pinocchio_version();
+  m.attr("COAL_VERSION") = vsa::coal_version();
   py::dict status;
   status["DONE"] = static_cast<int>(DONE);
   status["NON_FINITE"] = static_cast<int>(NON_FINITE);

@@ -135,6 +135,22 @@ def test_friction_holds_below_its_limit_and_slides_above(gantry, share, slides):
         assert 0.0 <= moved < SLIP_VELOCITY * math.atanh(0.5) * 0.3 + 1e-4
 
 
+def test_starting_inside_an_object_warns():
+    """A reset with the bob 67.5 mm into the wall warns, naming the object, the depth and the push; one 0.5 mm in does not."""
+    robot = pendulum(10.0)
+    robot.environment.add(**WALL, stiffness=1e4)
+    plant = vsa_pin.Plant(robot, 1e-3)
+    with pytest.warns(vsa_pin.InitialContactWarning, match=re.escape(
+        "the arm starts 67.5 mm inside environment object 'wall' (it pushes with 674.8 N); check the start pose and the objects' poses"
+    )):
+        plant.reset([0.45])
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        plant.reset([math.asin(0.301)])
+
+
 def test_nothing_out_of_reach_is_reported(panda):
     """A sphere 3 m away: the contact arrays are zero (points NaN), and the run is bit for bit the run with no environment."""
     q0 = panda.default_pose()
@@ -175,26 +191,73 @@ def test_backends_agree_on_a_pressing_panda():
     assert np.allclose(py.contact_peak, nat.contact_peak, atol=1e-6, rtol=1e-8)
 
 
-def test_face_contacts_without_coal_are_coal_s(monkeypatch):
-    """The Panda's hand pressed into a box table at random poses: the exact face path (no coal call) gives coal's forces to 1e-6 N."""
-    import vsa_pin.contact as contact
+def _contact_torque(robot, q):  # type: ignore[no-untyped-def]
+    """τ_c [N m]: the joint torques of the contact forces at q, at rest (RNEA with and without them)."""
+    import pinocchio as pin
+
+    qc, zero = robot.configuration(q), np.zeros(robot.nq)
+    fext = robot.contact_model().joint_forces(qc, zero)
+    if fext is None:
+        return zero
+    data = robot.model.createData()
+    return pin.rnea(robot.model, data, qc, zero, zero) - pin.rnea(robot.model, data, qc, zero, zero, fext)
+
+
+@pytest.mark.parametrize("obj", [
+    {"shape": "plane", "normal": [0, 0, 1], "offset": 0.37},
+    {"shape": "box", "size": [0.5, 0.6, 0.04], "xyz": [0.6, 0.0, 0.35]},
+    {"shape": "box", "size": [0.2, 0.2, 0.2], "xyz": [0.72, 0.05, 0.28], "rpy": [0.3, 0.2, 0.4]},
+], ids=["plane", "box-face", "box-turned"])
+def test_contact_torques_are_the_potentials_gradient(obj, rng):
+    """At random poses of the Panda's hand in an object, τ_c = −∂(Σ ½ k δ²)/∂q by central differences: the corner forces are a potential's."""
+    robot = vsa_pin.load_robot(ROBOTS / "panda.yaml", native=False)
+    robot.environment.add(name="thing", stiffness=2e4, **obj)
+    model = robot.contact_model()
+    q0 = robot.default_pose() + [0, 0.03, 0, 0, 0, 0, 0]
+    checked = 0
+    for _ in range(8):
+        q = q0 + rng.normal(scale=0.01, size=7)
+        if model.potential(robot.configuration(q)) < 1e-4:
+            continue
+        h = 1e-7
+        grad = np.array([(model.potential(robot.configuration(q + h * e)) - model.potential(robot.configuration(q - h * e))) / (2 * h)
+                         for e in np.eye(7)])
+        tau = _contact_torque(robot, q)
+        assert np.allclose(tau, -grad, rtol=1e-5, atol=1e-5 * np.abs(tau).max())
+        checked += 1
+    assert checked >= 4
+
+
+def test_a_box_face_gives_coal_s_depth(rng):
+    """The fingertips pressed into a box table's face: the deepest corner's depth is coal's penetration depth (to coal's 1e-6 m)."""
+    import coal
+    import pinocchio as pin
 
     robot = vsa_pin.load_robot(ROBOTS / "panda.yaml", native=False)
-    robot.environment.add(name="table", shape="box", size=[0.5, 0.6, 0.04], xyz=[0.6, 0.0, 0.36], stiffness=2e4, damping=40.0,
-                          friction=0.5)
-    rng = np.random.default_rng(3)
+    robot.environment.add(name="table", shape="box", size=[0.5, 0.6, 0.04], xyz=[0.6, 0.0, 0.36], stiffness=2e4)
     model = robot.contact_model()
-    q0 = robot.default_pose() + [0, 0.025, 0, 0, 0, 0, 0]  # the fingertips about 1 cm into the top
-    touched = 0
-    for _ in range(12):
-        q, dq = q0 + rng.normal(scale=0.005, size=7), rng.normal(scale=0.1, size=7)
-        fast = model.per_object(robot.configuration(q), dq)
-        with monkeypatch.context() as m:
-            m.setattr(contact, "_flat_contact", lambda prep, world: None)
-            slow = model.per_object(robot.configuration(q), dq)
-        touched += bool(np.any(fast[0]))
-        assert np.allclose(fast[0], slow[0], atol=1e-6, rtol=1e-6) and abs(fast[3] - slow[3]) <= 1e-8 * fast[3] + 1e-12
-    assert touched >= 8
+    request = coal.CollisionRequest()
+    request.enable_contact = True
+    checked = 0
+    for _ in range(10):
+        q = robot.default_pose() + [0, 0.012, 0, 0, 0, 0, 0] + rng.normal(scale=0.003, size=7)
+        data = model.data
+        pin.forwardKinematics(robot.model, data, robot.configuration(q))
+        for g, shape in enumerate(model.links):
+            if shape.kind != "box":
+                continue
+            touching = model._touch(data, g, 0)
+            if not touching:
+                continue
+            placement = data.oMi[shape.joint] * shape.placement
+            result = coal.CollisionResult()
+            table = model._prepared[0]
+            coal.collide(shape.shape, coal.Transform3s(placement.rotation, placement.translation), table.shape,
+                         coal.Transform3s(table.pose.rotation, table.pose.translation), request, result)
+            assert result.isCollision()
+            assert max(d for d, *_ in touching) == pytest.approx(-result.getContact(0).penetration_depth, abs=1e-6)
+            checked += 1
+    assert checked >= 8
 
 
 def test_mesh_object_is_its_convex_hull(tmp_path):
@@ -276,6 +339,62 @@ def test_hunt_crossley_starts_from_zero_force():
     assert peaks[0] == pytest.approx(50.0 * 1.5 * math.cos(math.asin(0.3)), rel=1e-3) and peaks[1] < 1e-3
 
 
+@pytest.mark.skipif("native" not in available_backends(), reason="the compiled kernel is not built")
+def test_backends_agree_on_every_shape(tmp_path):
+    """Objects of every shape at random poses around the Panda: the kernel's contact forces are the Python reference's,
+    to 1e-11 relative on planes, boxes, spheres and capsules and to 1e-3 on cylinders and meshes (coal's EPA tolerance)."""
+    import pinocchio as pin
+    import trimesh
+
+    trimesh.creation.icosphere(subdivisions=2, radius=0.08).export(tmp_path / "rock.stl")
+    py, nat = (vsa_pin.load_robot(ROBOTS / "panda.yaml", native=native) for native in (False, True))
+    rng = np.random.default_rng(7)
+    worst: dict[str, float] = {}
+    touched: dict[str, int] = {}
+    for _ in range(6):
+        q0 = py.default_pose() + rng.normal(scale=0.3, size=7)
+        data = py.model.createData()
+        pin.framesForwardKinematics(py.model, data, py.configuration(q0))
+        frames = [data.oMf[i].translation for i in range(len(py.model.frames))]
+        near = lambda: list(frames[rng.integers(len(frames))] + rng.normal(scale=0.04, size=3))  # noqa: E731
+        turn = lambda: list(rng.normal(size=3))  # noqa: E731
+        objects = [
+            {"name": "plane", "shape": "plane", "normal": [0, 0.3, 1], "offset": float(near()[2]), "stiffness": 1e4, "damping": 5, "friction": 0.3},
+            {"name": "box", "shape": "box", "size": [0.2, 0.1, 0.3], "xyz": near(), "rpy": turn(), "stiffness": 1e4, "damping": 2, "friction": 0.4},
+            {"name": "sphere", "shape": "sphere", "radius": 0.08, "xyz": near(), "stiffness": 3e4, "damping": 1, "friction": 0.2},
+            {"name": "capsule", "shape": "capsule", "radius": 0.04, "length": 0.2, "xyz": near(), "rpy": turn(), "stiffness": 1e4},
+            {"name": "cylinder", "shape": "cylinder", "radius": 0.05, "length": 0.3, "xyz": near(), "rpy": turn(), "stiffness": 1e4},
+            {"name": "mesh", "shape": "mesh", "file": str(tmp_path / "rock.stl"), "xyz": near(), "rpy": turn(), "stiffness": 1e4},
+        ]
+        py.environment, nat.environment = Environment(objects), Environment(objects)
+        x = np.zeros((20, 28))
+        x[:, :7] = q0 + rng.normal(scale=0.02, size=(20, 7))
+        x[:, 7:14] = rng.normal(size=(20, 7))
+        a = py.engine.contact_rows(py.contact_model(), x)
+        b = nat.engine.contact_rows(nat.contact_model(), x)
+        for k, name in enumerate(py.environment.names):
+            size = np.maximum(np.linalg.norm(a[0][:, k], axis=1), 1e-3)
+            worst[name] = max(worst.get(name, 0.0), float(np.max(np.linalg.norm(a[0][:, k] - b[0][:, k], axis=1) / size)))
+            touched[name] = touched.get(name, 0) + int(np.sum(np.linalg.norm(a[0][:, k], axis=1) > 0))
+    assert all(n > 10 for n in touched.values()), touched
+    assert max(worst[n] for n in ("plane", "box", "sphere", "capsule")) < 1e-11 and max(worst["cylinder"], worst["mesh"]) < 1e-3, worst
+
+
+def test_a_new_environment_is_never_taken_for_an_old_one():
+    """Replacing the environment (even by one that reuses a freed one's id) gives the new objects; the fixed base's shapes never touch."""
+    robot = vsa_pin.load_robot(ROBOTS / "panda.yaml")
+    wall = {"name": "wall", "shape": "plane", "normal": [0, 0, 1], "offset": 0.001, "stiffness": 1e4}
+    robot.environment = Environment([wall])
+    assert robot.contact_model().names == ("wall",)
+    for _ in range(20):
+        robot.environment = Environment()
+        robot.environment = Environment([{**wall, "name": "ball"}])
+        assert robot.contact_model().names == ("ball",)
+    assert all(shape.joint > 0 for shape in robot.contact_model().links)
+    force, *_ = robot.contact_model().per_object(robot.configuration(robot.default_pose()), np.zeros(7))
+    assert not np.any(force)  # the floor at z = 1 mm cuts the base link only: it cannot push anything
+
+
 @pytest.mark.parametrize(("change", "message"), [
     ({"stiffness": -1.0}, "environment object 'table': stiffness: must be positive [N/m] (got -1)"),
     ({"stiffness": 0}, "environment object 'table': stiffness: must be positive [N/m] (got 0)"),
@@ -290,6 +409,10 @@ def test_hunt_crossley_starts_from_zero_force():
     ({"mass": 3.0}, "environment object 'table': unknown key 'mass'; keys are: color, damping, exponent, file, friction, law, length, "
                     "name, normal, offset, radius, rpy, scale, shape, size, stiffness, xyz"),
     ({"law": "hertz"}, "environment object 'table': law: unknown law 'hertz'; laws are: hunt_crossley, linear"),
+    ({"name": None}, "needs 'name': a name of its own"),
+    ({"shape": None}, "environment object 'table': shape: needs 'shape': a shape: one of box, capsule, cylinder, mesh, plane, sphere"),
+    ({"color": "red"}, "environment object 'table': color: must be RGB or RGBA in [0, 1] (got 'red')"),
+    ({"color": [1, 2, 0]}, "environment object 'table': color: must be RGB or RGBA in [0, 1] (got [1, 2, 0])"),
     ({"law": "hunt_crossley", "exponent": 0.5}, "environment object 'table': exponent: must be at least 1 (got 0.5)"),
 ])
 def test_bad_objects_are_refused(change, message):
@@ -309,6 +432,11 @@ def test_bad_environment_in_a_spec_names_the_file(tmp_path):
     )
     with pytest.raises(vsa_pin.ContactObjectError, match="^" + re.escape(
         f"{spec}: environment object 'rock': file: mesh file 'rock.stl' not found (looked for {tmp_path / 'rock.stl'})"
+    ) + "$"):
+        vsa_pin.load_robot(spec)
+    (tmp_path / "rock.stl").write_text("not a mesh", encoding="utf-8")
+    with pytest.raises(vsa_pin.ContactObjectError, match="^" + re.escape(
+        f"{spec}: environment object 'rock': file: cannot read mesh file '{tmp_path / 'rock.stl'}' as a mesh (no vertices in it)"
     ) + "$"):
         vsa_pin.load_robot(spec)
     env = Environment([GOOD])

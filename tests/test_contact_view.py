@@ -218,7 +218,8 @@ def test_live_arrows_follow_the_contact_force():
             v.display([0.3], forces=(np.zeros((2, 3)), np.zeros((2, 3))))
         # what the simulation's live view hands over: the contact rows of the plant's state
         plant = vsa_pin.Plant(robot, 1e-3)
-        plant.reset([0.45])  # the bob pressed into the wall
+        with pytest.warns(vsa_pin.InitialContactWarning):
+            plant.reset([0.45])  # the bob pressed into the wall
         f, p, _, _ = robot.engine.contact_rows(robot.contact_model(), plant.x[None, :])
         assert np.linalg.norm(f[0, 0]) > 0
         v.submit(plant.state.q, forces=(p[0], f[0]))

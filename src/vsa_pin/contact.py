@@ -1,12 +1,13 @@
 """Compliant contact between the arm's collision geometry and the environment: depth → force → joint torques.
 
-For each pair of a link's collision shape and an environment object that touch, coal gives
-the penetration depth δ > 0 [m], the normal n (from the link into the object) and the
-deepest point p of the link. A round shape (sphere, capsule, cylinder) touches there; a shape
-with corners (a box, a convex hull) touches at every corner past the object's surface plane
-(through coal's point on the object, normal n), each with its own depth δ (the deepest is
-coal's): a face resting on a face bears on its corners, as a contact manifold does, instead of
-on one corner that jumps. At each touching point the object pushes the link with
+A link's collision shape with corners (a box, a convex hull) touches a half-space or a box at
+each corner inside it, with that corner's own depth δ > 0 [m] below the plane, or below the
+box's nearest face, and that face's normal n (from the link into the object): a face resting
+on a face bears on its corners, as a contact manifold does. Each corner's depth depends on its
+position alone, so the forces below are the gradient of the stored energy. In every other case
+(a round link shape; a sphere, capsule, cylinder or mesh object; a box's edge across a shape
+with no corner in the box) coal gives the one deepest point p, its depth and the normal. At
+each touching point the object pushes the link with
 
     F_n = max(0, k δ + d δ̇),   δ̇ = n · v_p                     (normal, never pulling;
                                                                law: hunt_crossley: k δᵉ + d δᵉ δ̇)
@@ -18,15 +19,14 @@ the surface. The force is continuous at first touch (δ = 0) when d δ̇ is smal
 friction limit, |F_t| < μ F_n, the contact creeps at v = v_s atanh(|F_t| / μ F_n): with
 :data:`SLIP_VELOCITY` v_s = 1 mm/s, ≤ 0.55 mm/s at half the limit and ≤ 1 mm/s up to 76 % of
 it. The stiffness k is per touching point: a box resting flat on its face has four. The stored
-energy is ½ k δ² per touching point (:meth:`ContactModel.potential`, part of
+energy is ½ k δ² per touching point (k δᵉ⁺¹/(e + 1) for Hunt–Crossley) (:meth:`ContactModel.potential`, part of
 ``Plant.energy()``); d and friction only dissipate, and the cut at F_n = 0 only drops
-stored energy, so H plus the dissipated energy never rises.
+stored energy, so H plus the dissipated energy does not rise.
 
-Link shapes are the URDF's collision geometry (Pinocchio's ``GeometryModel``): primitives as
-they are, meshes through their convex hull (coal's depth is meaningful on convex shapes).
-A bounding sphere per link shape, against a bounding sphere per object (a half-space:
-the signed distance of the sphere's centre), culls the pairs that cannot touch before coal
-is called. Forces enter the link dynamics as external spatial forces on the joints, in
+Link shapes are the URDF's collision geometry (Pinocchio's ``GeometryModel``) of the moving
+links: primitives as they are, meshes through their convex hull (coal's depth is meaningful on
+convex shapes). A bounding sphere per link shape, tested against each object (exactly for a
+half-space, box, sphere or capsule), culls the pairs that cannot touch before anything else. Forces enter the link dynamics as external spatial forces on the joints, in
 Pinocchio's ABA, the same as Jᵀ F through the point Jacobians. Self-collision is not modelled.
 
 The robot's base pose places it in the world: objects are kept in the base frame here,
@@ -139,9 +139,12 @@ def _bounds(kind: str, params: Sequence[float], points: FloatArray | None) -> tu
 
 
 def link_shapes(model: pin.Model, geometry: pin.GeometryModel) -> tuple[LinkShape, ...]:
-    """The arm's collision shapes: meshes as convex hulls, primitives as they are; others are skipped."""
+    """The arm's collision shapes that move (not those of the fixed base): meshes as convex hulls, primitives as
+    they are; other geometry is left out."""
     out = []
     for obj in geometry.geometryObjects:
+        if obj.parentJoint == 0:  # fixed to the base: it cannot move, and what touches it moves nothing
+            continue
         geo = obj.geometry
         points: FloatArray | None
         params: tuple[float, ...] = ()
@@ -184,22 +187,6 @@ class _Object:
     offset: float
 
 
-def _mesh_points(obj: ContactObject) -> FloatArray:
-    """The mesh file's vertices [m], scaled."""
-    import trimesh
-
-    from .exceptions import ContactObjectError
-
-    try:
-        mesh = trimesh.load(str(obj.file), force="mesh", process=False)
-    except Exception as e:  # trimesh raises many kinds for unreadable files
-        raise ContactObjectError(f"cannot read mesh file '{obj.file}' ({e})", name=obj.name, key="file") from None
-    points = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))), dtype=float) * np.asarray(obj.scale)
-    if len(points) < 4 or np.linalg.matrix_rank(points - points.mean(axis=0), tol=1e-9) < 3:
-        raise ContactObjectError(f"mesh file '{obj.file}' has no volume (needs 4 points not in a plane)", name=obj.name, key="file")
-    return points
-
-
 def _prepare(obj: ContactObject, base_inv: pin.SE3) -> _Object:
     """The object in the base frame: coal shape, pose and bounding sphere."""
     if obj.shape == "plane":
@@ -222,7 +209,7 @@ def _prepare(obj: ContactObject, base_inv: pin.SE3) -> _Object:
         shape = (coal.Capsule if obj.shape == "capsule" else coal.Cylinder)(*params)
         c, r = _bounds(obj.shape, params, None)
     else:  # a mesh: its convex hull
-        points = _mesh_points(obj)
+        points = np.array(obj.vertices, dtype=float)
         shape = _hull(points)
         params = ()
         c, r = _bounds("convex", (), points)
@@ -230,34 +217,28 @@ def _prepare(obj: ContactObject, base_inv: pin.SE3) -> _Object:
     return _Object(obj, kind, params, points, shape, pose, pose.act(c), r, None, 0.0)
 
 
-def _flat_contact(prep: _Object, world: FloatArray) -> tuple[FloatArray, FloatArray] | None:
-    """(n, depth of each corner) of a cornered shape against a half-space or a box, exactly, or None to ask coal.
+def _corner_depths(prep: _Object, world: FloatArray) -> tuple[FloatArray, FloatArray, bool]:
+    """Each corner's penetration [m] into a half-space or a box (≤ 0 outside), its normal (from the link
+    into the object; base frame, rows of (corners, 3)), and whether an axis of the box separates the shape from it.
 
-    A half-space: the corners' depths below its plane (coal's answer, which is the deepest
-    corner). A box: along each of its 6 face normals the overlap D with the shape; if some
-    D ≤ 0 the box's axis separates them (no corner has a depth). Else the face of least D is
-    the penetration's, exactly, when the shape's deepest corner a lies within that face by D
-    (|aⱼ| ≤ hⱼ − D on its two other axes, box frame, half edges h) and D ≤ h_k: for any unit u
-    the Minkowski support h_B(u) + h_A(−u) ≥ Σⱼ |uⱼ| D ≥ D, and u = the face normal gives D. Otherwise
-    (the shape near an edge or a corner of the box, or deep in it) coal decides.
+    A half-space: the depth below its plane. A box: the depth below its nearest face, the way
+    out of the box, so a corner past a face's plane beside the box does not count. Each
+    corner's depth depends on its position alone, so Σ ½ k δ² is a potential and its forces
+    are exactly its gradient. A box's face touched by a flat face gives every corner of it
+    its depth below that face; the deepest is coal's penetration depth there.
     """
     if prep.kind == "halfspace":
         normal = np.asarray(prep.normal)
-        return -normal, prep.offset - world @ normal
+        return prep.offset - world @ normal, np.broadcast_to(-normal, world.shape), False
     rot, half = np.asarray(prep.pose.rotation), 0.5 * np.asarray(prep.params)
     local = (world - np.asarray(prep.pose.translation)) @ rot  # Rᵀ (p − t), row by row
-    overlap = np.concatenate([half - local.min(axis=0), half + local.max(axis=0)])  # faces +x +y +z, then −x −y −z
-    if overlap.min() <= 0.0:  # an axis of the box separates them
-        return np.zeros(3), np.full(len(world), -1.0)
-    face = int(np.argmin(overlap))
-    k, sign = face % 3, (1.0 if face < 3 else -1.0)
-    D = float(overlap[face])
-    deepest = local[int(np.argmin(sign * local[:, k]))]
-    others = [j for j in range(3) if j != k]
-    if D > half[k] or np.any(np.abs(deepest[others]) > half[others] - D):
-        return None
-    axis = sign * rot[:, k]  # the face's outward normal, base frame
-    return -axis, half[k] - sign * local[:, k]
+    inside = np.concatenate([half - local, half + local], axis=1)  # below the faces +x +y +z, then −x −y −z
+    face = np.argmin(inside, axis=1)
+    depth = inside[np.arange(len(world)), face]
+    outward = np.zeros((len(world), 3))
+    outward[np.arange(len(world)), face % 3] = np.where(face < 3, 1.0, -1.0)
+    separated = bool(np.any(inside.max(axis=0) <= 0.0))  # the shape wholly beyond some face's plane
+    return depth, -(outward @ rot.T), separated
 
 
 def _gaps(prep: _Object, centers: FloatArray) -> FloatArray:
@@ -325,6 +306,7 @@ class ContactModel:
         self._request.enable_contact = True
         self._request.num_max_contacts = 1
         self._request.security_margin = 0.0
+
         self._k = np.array([o.stiffness for o in self.objects])
         self._d = np.array([o.damping for o in self.objects])
         self._mu = np.array([o.friction for o in self.objects])
@@ -358,21 +340,22 @@ class ContactModel:
     def _touch(self, data: pin.Data, g: int, o: int) -> list[tuple[float, FloatArray, FloatArray]]:
         """The touching points [(δ, n, p)] of link shape g in object o, base frame (none if they do not touch).
 
-        coal gives the deepest point, the depth and the normal n. A shape with corners (a box, a
-        convex hull) touches at each corner past the object's surface plane there (through coal's
-        point on the object, normal n), with its own depth: a face resting on a face bears on all
-        its corners, so the point of action does not jump between them.
+        A shape with corners (a box, a convex hull) against a half-space or a box touches at each
+        corner inside the object, with the corner's own depth (:func:`_corner_depths`): a face
+        resting on a face bears on all its corners. Otherwise (a round link shape, a sphere,
+        capsule, cylinder or mesh object, or a box's edge across a shape with no corner in the
+        box) coal gives the one deepest point, its depth and the normal.
         """
         link, prep = self.links[g], self._prepared[o]
         placement = data.oMi[link.joint] * link.placement
         corners = self._corners[g]
-        if corners is not None and prep.kind in ("halfspace", "box"):
+        if corners is not None and prep.kind in ("halfspace", "box"):  # the corners inside, exactly, without coal
             world = corners @ np.asarray(placement.rotation).T + np.asarray(placement.translation)
-            flat = _flat_contact(prep, world)
-            if flat is not None:  # exact without coal (a half-space; a box by its face)
-                n, depths = flat
-                return [(float(depths[i]), n, world[i]) for i in np.flatnonzero(depths > 0.0)]
-        result = coal.CollisionResult()
+            depths, normals, separated = _corner_depths(prep, world)
+            inside = np.flatnonzero(depths > 0.0)
+            if inside.size or separated or prep.kind == "halfspace":
+                return [(float(depths[i]), np.array(normals[i]), world[i]) for i in inside]
+        result = coal.CollisionResult()  # a round shape, another object, or a box edge across the shape: coal's deepest point
         coal.collide(
             link.shape, coal.Transform3s(placement.rotation, placement.translation),
             prep.shape, coal.Transform3s(prep.pose.rotation, prep.pose.translation), self._request, result,
@@ -383,12 +366,7 @@ class ContactModel:
         depth = -float(c.penetration_depth)
         if not depth > 0.0:
             return []
-        n = np.array(c.normal, dtype=float)
-        if corners is None:  # a round shape: coal's deepest point
-            return [(depth, n, np.array(c.getNearestPoint1(), dtype=float))]
-        world = corners @ np.asarray(placement.rotation).T + np.asarray(placement.translation)
-        depths = (world - np.array(c.getNearestPoint2(), dtype=float)) @ n
-        return [(float(depths[i]), n, world[i]) for i in np.flatnonzero(depths > 0.0)]
+        return [(depth, np.array(c.normal, dtype=float), np.array(c.getNearestPoint1(), dtype=float))]
 
     def _forces(self, data: pin.Data, with_velocity: bool) -> list[tuple[int, int, float, FloatArray, FloatArray, FloatArray]]:
         """(link, object, δ, n, p, F) in the base frame for every touching point, after forward kinematics."""

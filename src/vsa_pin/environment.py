@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import NDArray
 
 from .exceptions import ContactObjectError, UnknownNameError
 
@@ -52,6 +53,8 @@ COMMON_KEYS = ("color", "damping", "exponent", "friction", "law", "name", "shape
 LAWS = ("hunt_crossley", "linear")
 """The contact laws: ``linear`` F_n = max(0, k δ + d δ̇); ``hunt_crossley`` F_n = max(0, k δᵉ + d δᵉ δ̇)."""
 POSE_KEYS = ("rpy", "xyz")
+FloatArray = NDArray[np.float64]
+
 OBJECT_KEYS = tuple(sorted({*COMMON_KEYS, *POSE_KEYS, "scale", *(k for ks in SHAPE_KEYS.values() for k in ks)}))
 """Every key an environment object may have."""
 
@@ -67,8 +70,25 @@ def _number(value: object, key: str, name: str | None) -> float:
 
 def _vector(value: object, size: int, key: str, name: str | None, unit: str) -> tuple[float, ...]:
     if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)) or len(value) != size:
-        raise ContactObjectError(f"must be a list of {size} numbers {unit} (got {value!r})", name=name, key=key)
+        raise ContactObjectError(f"must be a list of {size} numbers{' ' + unit if unit else ''} (got {value!r})", name=name, key=key)
     return tuple(_number(v, key, name) for v in value)
+
+
+def _mesh_vertices(path: Path, scale: Sequence[float], name: str) -> FloatArray:
+    """The vertices [m] of a mesh file, scaled (its convex hull is what touches); read-only."""
+    import trimesh
+
+    try:
+        mesh = trimesh.load(str(path), force="mesh", process=False)
+    except Exception as e:  # trimesh raises many kinds for files it cannot read
+        raise ContactObjectError(f"cannot read mesh file '{path}' ({e})", name=name, key="file") from None
+    points = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))), dtype=float).reshape(-1, 3) * np.asarray(scale)
+    if len(points) == 0:
+        raise ContactObjectError(f"cannot read mesh file '{path}' as a mesh (no vertices in it)", name=name, key="file")
+    if len(points) < 4 or np.linalg.matrix_rank(points - points.mean(axis=0), tol=1e-9) < 3:
+        raise ContactObjectError(f"mesh file '{path}' has no volume (needs 4 points not in a plane)", name=name, key="file")
+    points.flags.writeable = False
+    return points
 
 
 @dataclass(frozen=True)
@@ -225,14 +245,22 @@ class ContactObject:
             if min(factors) <= 0:
                 raise ContactObjectError(f"must be positive (got {list(factors)})", name=name, key="scale")
             put("scale", factors)
+            put("_vertices", _mesh_vertices(path, factors, name))
         put("xyz", _vector(self.xyz, 3, "xyz", name, "[m]"))
         put("rpy", _vector(self.rpy, 3, "rpy", name, "[rad]"))
         if self.color is not None:
-            given = self.color if len(self.color) == 4 else (*self.color, 1.0)
-            rgba = _vector(given, 4, "color", name, "RGBA in [0, 1]")
+            if isinstance(self.color, (str, bytes)) or not isinstance(self.color, (Sequence, np.ndarray)) or len(self.color) not in (3, 4):
+                raise ContactObjectError(f"must be RGB or RGBA in [0, 1] (got {self.color!r})", name=name, key="color")
+            values = _vector(self.color, len(self.color), "color", name, "in [0, 1]")
+            rgba = values if len(values) == 4 else (*values, 1.0)
             if min(rgba) < 0 or max(rgba) > 1:
                 raise ContactObjectError(f"must be RGB or RGBA in [0, 1] (got {list(self.color)})", name=name, key="color")
             put("color", rgba)
+
+    @property
+    def vertices(self) -> FloatArray:
+        """A mesh's vertices [m], scaled, in its own frame (read when the object is made); (0, 3) for other shapes."""
+        return getattr(self, "_vertices", np.zeros((0, 3)))
 
     @property
     def pose(self) -> pin.SE3:
@@ -253,8 +281,11 @@ class ContactObject:
             raise ContactObjectError(
                 f"unknown key '{extra[0]}'; keys are: {', '.join(OBJECT_KEYS)}", name=name if isinstance(name, str) else None
             )
-        if "stiffness" not in data:
-            raise ContactObjectError("needs 'stiffness' [N/m]", name=name if isinstance(name, str) else None, key="stiffness")
+        where = None if index is None else f"environment[{index}]"
+        for key, what in (("name", "a name of its own"), ("shape", f"a shape: one of {', '.join(SHAPES)}"), ("stiffness", "a stiffness [N/m]")):
+            if key not in data:
+                known = isinstance(name, str)
+                raise ContactObjectError(f"needs '{key}': {what}", name=name if known else None, key=key if known else where)
         given = {k: v for k, v in data.items() if k not in ("xyz", "rpy", "scale")}
         for key, default in (("xyz", (0.0, 0.0, 0.0)), ("rpy", (0.0, 0.0, 0.0)), ("scale", (1.0, 1.0, 1.0))):
             given[key] = data.get(key, default)

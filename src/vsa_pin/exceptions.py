@@ -16,6 +16,7 @@ __all__ = [
     "DeflectionLimitError",
     "DeflectionLimitWarning",
     "GainBelowBoundWarning",
+    "InitialContactWarning",
     "NativeUnavailable",
     "NonFiniteStateError",
     "PurePythonWarning",
@@ -237,6 +238,10 @@ class DeflectionLimitWarning(UserWarning):
 
 class GainBelowBoundWarning(UserWarning):
     """K_P is below the lower bound above which the motor PD (65) is stable."""
+
+
+class InitialContactWarning(UserWarning):
+    """A plant is reset with the arm already deep in an object of its environment (it will be thrown out)."""
 
 
 class PurePythonWarning(UserWarning):

@@ -28,6 +28,7 @@ import math
 import warnings
 from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -39,6 +40,7 @@ from .exceptions import (
     ConvergenceError,
     DeflectionLimitError,
     DeflectionLimitWarning,
+    InitialContactWarning,
     NonFiniteStateError,
     VsaPinError,
 )
@@ -49,6 +51,8 @@ __all__ = ["DeflectionLimitError", "DeflectionLimitWarning", "Plant", "PlantEven
 FloatArray = NDArray[np.float64]
 
 ON_DEFLECTION = ("ignore", "raise", "record", "warn")
+INITIAL_DEPTH = 1e-3
+"""[m] A reset with the arm deeper than this in an object warns (:class:`InitialContactWarning`)."""
 INTEGRATORS = ("adaptive", "fixed")
 
 
@@ -150,10 +154,12 @@ class Plant:
         self.t = 0.0
         self.substeps = 0
         self.rejected = 0
+        self._placeholder = True  # the first state is a placeholder: no warning about where it is
         try:  # a first state; callers set theirs with reset()
             self.reset(np.zeros(n))
         except ConvergenceError:  # no motor position holds q = 0 (a passive joint under gravity)
             self.reset(np.zeros(n), theta=np.zeros(n))
+        self._placeholder = False
 
     # ------------------------------------------------------------------ set-up
     def reset(
@@ -189,6 +195,8 @@ class Plant:
         self._any_over = False
         self._bank = r.spring_bank()
         self._contact = r.contact_model()
+        if self._contact is not None and not self._contact.empty and not self._placeholder:
+            self._check_start(self._contact, x)
         self._integrator = r.engine.integrator()
         omega = self.highest_frequency(q)
         h = 0.3 / omega if omega > 0 else self.dt  # no spring, no stiff mode (all joints passive): steps of dt
@@ -199,6 +207,19 @@ class Plant:
         self.substeps = 0
         self.rejected = 0
         return self.state
+
+    def _check_start(self, contact: Any, x: FloatArray) -> None:
+        """Warn when the arm starts deeper than :data:`INITIAL_DEPTH` in an object (a pose or placement mistake)."""
+        n = self.n
+        force, _, depth, _ = contact.per_object(self.robot.configuration(x[:n]), x[n : 2 * n])
+        deep = np.flatnonzero(depth > INITIAL_DEPTH)
+        if deep.size:
+            worst = int(deep[np.argmax(depth[deep])])
+            warnings.warn(
+                f"the arm starts {1e3 * depth[worst]:.3g} mm inside environment object '{contact.names[worst]}' (it pushes "
+                f"with {np.linalg.norm(force[worst]):.4g} N); check the start pose and the objects' poses",
+                InitialContactWarning, stacklevel=3,
+            )
 
     def highest_frequency(self, q: VectorLike | None = None) -> float:
         """Estimate of the stiffest mode ω_max [rad/s]: max over joints of √(k_max (1/B + (M⁻¹)_ii)).

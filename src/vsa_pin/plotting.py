@@ -156,7 +156,7 @@ def _plot_contact(ax: Any, t: np.ndarray, names: list[str], norm: np.ndarray, pe
             continue  # never touched
         colour = f"C{j % 10}"
         if np.any(np.abs(peak[:, j] - norm[:, j]) > 1e-9 * max(1.0, float(np.max(peak[:, j])))):
-            ax.plot(t, peak[:, j], color=colour, lw=0.8, alpha=0.35)
+            ax.plot(t, peak[:, j], color=colour, lw=0.8, alpha=0.35, drawstyle="steps-post")  # a sample's peak: its cycles after it
             faint = True
         ax.plot(t, norm[:, j], color=colour, lw=1.0)
         handles.append(Line2D([], [], color=colour, lw=1.0, label=name))

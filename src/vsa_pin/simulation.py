@@ -269,7 +269,7 @@ def simulate(
         "plant_events": [str(e) for e in plant.events],
         "stopped": stopped,
         "contact_objects": [] if contact is None else list(contact.names),
-        "base": [list(map(float, robot.base.translation)), list(map(float, pin.rpy.matrixToRpy(robot.base.rotation)))],
+        "base": [[float(v) + 0.0 for v in robot.base.translation], [float(v) + 0.0 for v in pin.rpy.matrixToRpy(robot.base.rotation)]],
         "max_deflection": list(map(float, robot.max_deflection)),
         "saturated_cycles": saturated,
         "cycles": samples - 1,

@@ -68,6 +68,7 @@ struct ContactSet {
     request.enable_contact = true;
     request.num_max_contacts = 1;
     request.security_margin = 0.0;
+
   }
 };
 
@@ -133,49 +134,38 @@ double gap(const Object &o, const Eigen::Vector3d &c) {
   return (c - o.center).norm() - o.radius;
 }
 
-// contact._flat_contact: the corners' depths against a half-space, or against a box by its face
-// when that is exact (the deepest corner within the face by the overlap D, D <= the half edge);
-// false: ask coal. `n` is the normal from the link into the object.
-bool flat_contact(const Object &o, const std::vector<Eigen::Vector3d> &world, Eigen::Vector3d &n, std::vector<double> &depth) {
+// contact._corner_depths: each corner's penetration into a half-space or a box (<= 0 outside) and its
+// normal from the link into the object; returns whether an axis of the box separates the shape from it
+bool corner_depths(const Object &o, const std::vector<Eigen::Vector3d> &world, std::vector<double> &depth,
+                   std::vector<Eigen::Vector3d> &normal) {
   depth.resize(world.size());
+  normal.resize(world.size());
   if (o.halfspace) {
-    n = -o.normal;
-    for (std::size_t i = 0; i < world.size(); ++i) depth[i] = o.offset - world[i].dot(o.normal);
-    return true;
+    for (std::size_t i = 0; i < world.size(); ++i) {
+      depth[i] = o.offset - world[i].dot(o.normal);
+      normal[i] = -o.normal;
+    }
+    return false;
   }
-  if (o.kind != BOX) return false;
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(INFINITY), hi = Eigen::Vector3d::Constant(-INFINITY);
-  std::vector<Eigen::Vector3d> local(world.size());
+  double most[6];
+  std::fill(most, most + 6, -INFINITY);
   for (std::size_t i = 0; i < world.size(); ++i) {
-    local[i] = o.R.transpose() * (world[i] - o.t);
-    lo = lo.cwiseMin(local[i]);
-    hi = hi.cwiseMax(local[i]);
+    const Eigen::Vector3d local = o.R.transpose() * (world[i] - o.t);
+    double inside[6];
+    for (int k = 0; k < 3; ++k) {
+      inside[k] = o.half[k] - local[k];      // below the faces +x +y +z
+      inside[k + 3] = o.half[k] + local[k];  // and -x -y -z
+    }
+    int face = 0;
+    for (int f = 1; f < 6; ++f)
+      if (inside[f] < inside[face]) face = f;
+    for (int f = 0; f < 6; ++f) most[f] = std::max(most[f], inside[f]);
+    depth[i] = inside[face];
+    normal[i] = -(face < 3 ? 1.0 : -1.0) * o.R.col(face % 3);
   }
-  double overlap[6];
-  for (int k = 0; k < 3; ++k) {
-    overlap[k] = o.half[k] - lo[k];      // faces +x +y +z
-    overlap[k + 3] = o.half[k] + hi[k];  // faces -x -y -z
-  }
-  int face = 0;
-  for (int f = 1; f < 6; ++f)
-    if (overlap[f] < overlap[face]) face = f;
-  const double D = overlap[face];
-  if (D <= 0.0) {  // an axis of the box separates them
-    n.setZero();
-    std::fill(depth.begin(), depth.end(), -1.0);
-    return true;
-  }
-  const int k = face % 3;
-  const double sign = face < 3 ? 1.0 : -1.0;
-  std::size_t deepest = 0;
-  for (std::size_t i = 1; i < local.size(); ++i)
-    if (sign * local[i][k] < sign * local[deepest][k]) deepest = i;
-  if (D > o.half[k]) return false;
-  for (int j = 0; j < 3; ++j)
-    if (j != k && std::abs(local[deepest][j]) > o.half[j] - D) return false;
-  n = -sign * o.R.col(k);
-  for (std::size_t i = 0; i < local.size(); ++i) depth[i] = o.half[k] - sign * local[i][k];
-  return true;
+  for (int f = 0; f < 6; ++f)
+    if (most[f] <= 0.0) return true;  // the shape wholly beyond some face's plane
+  return false;
 }
 
 const char *coal_version() { return COAL_VERSION; }
@@ -187,7 +177,7 @@ int contact_wrenches(const ContactSet &set, const std::vector<JointMotion> &join
                      ObjectTotals *totals) {
   const std::size_t m = set.objects.size();
   std::vector<double> weight(totals ? m : 0, 0.0);
-  std::vector<Eigen::Vector3d> world;
+  std::vector<Eigen::Vector3d> world, normals;
   std::vector<double> depths;
   int touching = 0;
   for (std::size_t o = 0; o < m; ++o) {
@@ -236,33 +226,26 @@ int contact_wrenches(const ContactSet &set, const std::vector<JointMotion> &join
                                                : 0.5 * obj.k * depth * depth;
         }
       };
-      if (!s.corners.empty() && (obj.halfspace || obj.kind == BOX)) {  // exact without coal where it can be
+      if (!s.corners.empty() && (obj.halfspace || obj.kind == BOX)) {  // the corners inside, exactly, without coal
         world.resize(s.corners.size());
         for (std::size_t i = 0; i < world.size(); ++i) world[i] = R * s.corners[i] + t;
-        Eigen::Vector3d n;
-        if (flat_contact(obj, world, n, depths)) {
-          for (std::size_t i = 0; i < world.size(); ++i)
-            if (depths[i] > 0.0) touch(n, depths[i], world[i]);
-          continue;
-        }
+        const bool separated = corner_depths(obj, world, depths, normals);
+        bool any = false;
+        for (std::size_t i = 0; i < world.size(); ++i)
+          if (depths[i] > 0.0) {
+            touch(normals[i], depths[i], world[i]);
+            any = true;
+          }
+        if (any || separated || obj.halfspace) continue;
       }
+      // a round shape, another object, or a box edge across the shape: coal's deepest point
       coal::CollisionResult result;
       coal::collide(s.shape.get(), coal::Transform3s(R, t), obj.shape.get(), obj.pose, set.request, result);
       if (!result.isCollision()) continue;
       const coal::Contact &hit = result.getContact(0);
       const double deepest = -hit.penetration_depth;
       if (!(deepest > 0.0)) continue;
-      const Eigen::Vector3d n = hit.normal;
-      if (s.corners.empty()) {  // a round shape: coal's deepest point
-        touch(n, deepest, hit.nearest_points[0]);
-        continue;
-      }
-      const Eigen::Vector3d surface = hit.nearest_points[1];
-      for (const auto &c : s.corners) {  // every corner past the object's surface plane
-        const Eigen::Vector3d p = R * c + t;
-        const double depth = (p - surface).dot(n);
-        if (depth > 0.0) touch(n, depth, p);
-      }
+      touch(hit.normal, deepest, hit.nearest_points[0]);
     }
   }
   if (totals)

@@ -19,6 +19,7 @@ import pytest
 import vsa_pin
 from vsa_pin.backends import available_backends, default_backend, set_default_backend
 
+from .browser import ARGS, chromium_path, require_browser
 from .helpers import DATA, ROBOTS
 
 HAVE_KERNEL = "native" in available_backends()
@@ -62,3 +63,13 @@ def panda_mixed() -> vsa_pin.VSARobot:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(12345)
+
+
+@pytest.fixture(scope="module")
+def browser():  # type: ignore[no-untyped-def]
+    """A headless Chromium for the viewer's browser tests (skipped without one, unless CI requires it)."""
+    sync_playwright = require_browser()
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=chromium_path(), headless=True, args=ARGS)
+        yield b
+        b.close()

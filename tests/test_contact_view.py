@@ -14,7 +14,7 @@ import pytest
 import vsa_pin
 from vsa_pin import controllers as C
 
-from .browser import ARGS, chromium_path, require_browser, wait_for
+from .browser import wait_for
 from .helpers import ROBOTS
 
 WALL = {"name": "wall", "shape": "plane", "normal": [1, 0, 0], "offset": -0.2, "stiffness": 1e4}
@@ -257,15 +257,6 @@ def test_replay_has_the_objects_and_force_arrows(tmp_path):
 
 
 # ------------------------------------------------------------------ browser
-
-
-@pytest.fixture(scope="module")
-def browser():
-    sync_playwright = require_browser()
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=chromium_path(), headless=True, args=ARGS)
-        yield b
-        b.close()
 
 
 def _red(img: np.ndarray) -> np.ndarray:

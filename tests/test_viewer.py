@@ -11,24 +11,12 @@ import vsa_pin
 from vsa_pin import controllers as C
 
 from .browser import (
-    ARGS,
-    chromium_path,
     colour_mask,
-    require_browser,
     robot_mask,
     wait_for,
 )
 
 Q = np.array([0.0, 0.3, 0.0, -1.5, 0.0, 1.8, 0.8])
-
-
-@pytest.fixture(scope="module")
-def browser():
-    sync_playwright = require_browser()
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=chromium_path(), headless=True, args=ARGS)
-        yield b
-        b.close()
 
 
 @pytest.fixture

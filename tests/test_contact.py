@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 
@@ -258,6 +259,21 @@ def test_a_box_face_gives_coal_s_depth(rng):
             assert max(d for d, *_ in touching) == pytest.approx(-result.getContact(0).penetration_depth, abs=1e-6)
             checked += 1
     assert checked >= 8
+
+
+def test_a_scenario_brings_its_own_world():
+    """A Scenario's environment replaces the spec's for its runs only: a sweep over K_P reports the wall's peak force growing
+    with K_P, and the same scenario without it (on the same cached robot) touches nothing."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    walled = vsa_pin.Scenario("pendulum_stiff", kp=5.0, kd=0.5, q_des=[0.5], q0=[0.0], duration=1.5, environment=[{**WALL, "stiffness": 1e4}])
+    with ThreadPoolExecutor(1) as pool:
+        table = vsa_pin.sweep(walled, {"kp": [5.0, 20.0]}, executor=pool, progress=False)
+    assert list(table["status"]) == ["ok", "ok"] and 0 < table["peak_contact_force"][0] < table["peak_contact_force"][1]
+    bare = dataclasses.replace(walled, environment=None).run()
+    assert bare.contact_force.shape[1] == 0 and vsa_pin.metrics.summary(bare)["peak_contact_force"] == 0.0
+    with pytest.raises(vsa_pin.ContactObjectError, match="environment object 'wall': stiffness: must be positive"):
+        vsa_pin.Scenario("pendulum_stiff", environment=[{**WALL, "stiffness": -1.0}])
 
 
 def test_mesh_object_is_its_convex_hull(tmp_path):

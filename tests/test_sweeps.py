@@ -126,7 +126,7 @@ def test_a_lost_worker_is_retried_once_then_recorded():
 
 
 @pytest.mark.parametrize(("params", "message"), [
-    ({"kpp": [1.0]}, "Scenario has no parameter 'kpp'; parameters are: control_rate, controller, duration, events, kd, kp, log_rate"),
+    ({"kpp": [1.0]}, "Scenario has no parameter 'kpp'; parameters are: control_rate, controller, duration, environment, events, kd, kp, log_rate"),
     ({"perturbation.mass": [1.0]}, "Scenario has no parameter 'perturbation.mass'"),
     ({"kp": [10.0, -1.0]}, "sweep run 1 ({\"kp\": -1.0}): Scenario kp must be finite and ≥ 0 (got -1.0)"),
     ({"controller": ["link-side", "pid"]}, "Scenario controller 'pid' is unknown; choices are: link-pd, link-side, motor-pd"),

@@ -109,7 +109,7 @@ class VSARobot:
         if spec.gravity is not None:
             self.model.gravity.linear = np.array(spec.gravity)
         self.base: pin.SE3 = spec.base.se3
-        if not np.allclose(self.base.rotation, np.eye(3), rtol=0.0, atol=0.0):  # gravity is the world's: in the base frame
+        if not np.array_equal(self.base.rotation, np.eye(3)):  # gravity is the world's: in the base frame
             self.model.gravity.linear = self.base.rotation.T @ np.array(self.model.gravity.linear)
         self._environment = Environment(spec.environment)
         self._contact: ContactModel | None = None

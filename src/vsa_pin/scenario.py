@@ -156,6 +156,8 @@ class Scenario:
         seed: Seed of everything random in the run (the sensors' noise); None draws afresh
             each run (``sweep`` gives every row its own seed, from 0 by default).
         q0: The initial link position [rad] (None: the target's start), the motors holding it.
+        environment: The objects the arm can touch (mappings as in a spec's ``environment:``, or
+            :class:`~vsa_pin.ContactObject` s), in place of the spec's; None keeps the spec's.
     """
 
     spec: str | Path
@@ -173,9 +175,11 @@ class Scenario:
     log_rate: float | None = None
     seed: int | None = None
     q0: Any = None
+    environment: Any = None
 
     def __post_init__(self) -> None:
         from .controllers import BY_NAME
+        from .environment import Environment
 
         if not isinstance(self.spec, (str, Path)) or not str(self.spec):
             raise ScenarioError(f"Scenario spec must be a spec file or a shipped arm's name (got {self.spec!r})")
@@ -198,6 +202,10 @@ class Scenario:
         if self.torque_feedback is not None:
             _gains("torque_feedback", self.torque_feedback)
         object.__setattr__(self, "events", tuple(self.events))
+        if self.environment is not None:  # validated now: a sweep checks its scenarios before it runs them
+            if isinstance(self.environment, (str, bytes, Mapping)) or not hasattr(self.environment, "__iter__"):
+                raise ScenarioError(f"Scenario environment must be a list of objects (got {self.environment!r})")
+            object.__setattr__(self, "environment", tuple(Environment(self.environment)))
         for name, keys in DICT_FIELDS.items():
             value = getattr(self, name)
             if not isinstance(value, Mapping):
@@ -271,11 +279,15 @@ class Scenario:
     def build(self) -> tuple[Any, Any, Any]:
         """(plant, controller, sensors) of this scenario, the plant reset at q0 (robots from :func:`cached_robot`)."""
         from . import controllers as C
+        from .environment import Environment
         from .plant import Plant
         from .sensors import Sensors
 
         nominal = cached_robot(self.spec)
         true = cached_robot(self.spec, self.perturbation) if self.perturbation else nominal
+        world = tuple(true.spec.environment) if self.environment is None else self.environment
+        if tuple(true.environment) != world:  # the robot is shared by the runs of a process: its world is this run's
+            true.environment = Environment(world)
         q_des = nominal.default_pose() if self.q_des is None else self.q_des
         if isinstance(self.controller, str):
             import warnings

@@ -22,11 +22,11 @@ PUSH = vsa_pin.Impulse(0.5, 0.55, [8.0, 3.0])
 D_L = 10.0  # [N m s/rad]
 
 
-def _run(damped: bool, duration: float) -> vsa_pin.SimLog:
+def _run(damped: bool, duration: float, kd: float = 3.0) -> vsa_pin.SimLog:
     """Fig. 6(b) at its low gain (K_P = 20 N m/rad, K_D = 3 N m s/rad): (66) in the torque loop (56) with B_θ = B/3, or damped with B_η = B/3."""
     robot = vsa_pin.load_robot(ROBOTS / "vsa_arm2.yaml")
     b = np.asarray(robot.motor_inertia)
-    inner = C.LinkSideController(robot, 20.0, 3.0, Q_DES)
+    inner = C.LinkSideController(robot, 20.0, kd, Q_DES)
     ctrl = C.LinkSideDamping(inner, D_L, motor_inertia=b / 3) if damped else C.TorqueFeedback(inner, b / 3)
     plant = vsa_pin.Plant(robot, 1 / 3330)
     plant.reset(Q_DES)
@@ -40,16 +40,19 @@ def _settling(log: vsa_pin.SimLog) -> float:
     return float(log.t[err > 0.02 * peak][-1] - PUSH.t1)
 
 
-def test_settles_within_two_periods_with_the_same_rest():
-    """Plain (66) swings at 0.42 Hz for more than 5 periods; damped it settles within 2, at the same pose (1e-5 rad)."""
-    plain, damped = _run(False, 20.0), _run(True, 8.0)
+@pytest.mark.parametrize(("kd", "periods"), [(3.0, 5), (1.0, 10)])
+def test_settles_within_two_periods_with_the_same_rest(kd, periods):
+    """Plain (66) swings at 0.42 Hz for more than 5 periods (K_D = 3 N m s/rad, Fig. 6's) or 10 (K_D = 1); damped it settles
+    within 2, at the same pose (1e-5 rad; the plain arm swings about it)."""
+    plain, damped = _run(False, 8.0 + 3.0 * periods, kd), _run(True, 8.0, kd)
     e = plain.q[:, 0] - Q_DES[0]
     after = plain.t > PUSH.t1 + 0.1
     crossings = plain.t[after][1:][np.diff(np.sign(e[after])) != 0]
     period = 2.0 * float(np.median(np.diff(crossings)))
     assert 2.0 < period < 2.8
-    assert _settling(plain) > 5 * period and _settling(damped) < 2 * period
-    assert np.allclose(damped.q[-1], Q_DES, atol=1e-5) and np.allclose(plain.q[-1], Q_DES, atol=1e-4)
+    assert _settling(plain) > periods * period and _settling(damped) < 2 * period
+    swing = plain.q[plain.t > plain.t[-1] - 2 * period].mean(axis=0)  # the plain arm still swings: about where
+    assert np.allclose(damped.q[-1], Q_DES, atol=1e-5) and np.allclose(swing, Q_DES, atol=2e-4)
 
 
 def test_storage_function_never_rises_after_the_push():

@@ -93,12 +93,16 @@ def _hull(points: FloatArray) -> Any:
     return coal.ConvexBase.convexHull(vec, False, "Qt")
 
 
+def _box_corners(half: FloatArray) -> FloatArray:
+    """The 8 corners [m] of a box of half edges ``half``, centred at its origin (the kernel's order too)."""
+    return np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float) * half
+
+
 def _primitive(geo: Any) -> tuple[str, tuple[float, ...], FloatArray | None]:
     """(kind, kernel params, corner points for the bounding sphere) of a coal primitive."""
     if isinstance(geo, coal.Box):
         h = np.asarray(geo.halfSide, dtype=float)
-        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h
-        return "box", tuple(2.0 * h), corners
+        return "box", tuple(2.0 * h), _box_corners(h)
     if isinstance(geo, coal.Sphere):
         return "sphere", (float(geo.radius),), None
     if isinstance(geo, coal.Capsule):
@@ -118,8 +122,7 @@ def _corners(shape: LinkShape) -> FloatArray | None:
     if shape.kind == "convex":
         return np.array(shape.shape.points(), dtype=float)
     if shape.kind == "box":
-        h = 0.5 * np.asarray(shape.params)
-        return np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float) * h
+        return _box_corners(0.5 * np.asarray(shape.params))
     return None
 
 
@@ -259,7 +262,7 @@ def _gaps(prep: _Object, centers: FloatArray) -> FloatArray:
 
 @dataclass(frozen=True)
 class Contact:
-    """One touching pair at one instant, in the world frame.
+    """One touching point at one instant, in the world frame.
 
     Attributes:
         obj: Index of the environment object.
@@ -315,7 +318,6 @@ class ContactModel:
         self._joint = np.array([s.joint for s in self.links], dtype=np.intp)
         self._center = np.array([s.center for s in self.links]).reshape(-1, 3)
         self._radius = np.array([s.radius for s in self.links])
-        self._tf_local = [s.placement for s in self.links]
         self._zero = [pin.Force.Zero() for _ in range(model.njoints)]
         self._corners = [_corners(s) for s in self.links]
 
@@ -435,7 +437,7 @@ class ContactModel:
         return float(0.5 * self._k[o] * depth**2)
 
     def contacts(self, qc: FloatArray, dq: FloatArray) -> list[Contact]:
-        """Every touching pair at (``qc``, ``dq``), in the world frame."""
+        """Every touching point at (``qc``, ``dq``), in the world frame."""
         if self.empty:
             return []
         data = self.data

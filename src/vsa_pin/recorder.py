@@ -68,7 +68,7 @@ class Recorder:
             "qbar": np.empty((out, n)), "q_des": np.empty((out, n)),
         }
         self.peak = np.zeros((out, n))
-        self._contact_rows: Any = None
+        self._contact_rows: Any
         self.objects, self._contact_rows = (0, None) if contact is None else contact
         k = self.objects
         self.contact: dict[str, FloatArray] = {

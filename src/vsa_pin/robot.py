@@ -113,7 +113,8 @@ class VSARobot:
             self.model.gravity.linear = self.base.rotation.T @ np.array(self.model.gravity.linear)
         self._environment = Environment(spec.environment)
         self._contact: ContactModel | None = None
-        self._contact_key: tuple[Environment, int] | None = None
+        self._contact_env: Environment | None = None  # the environment and version _contact was built for
+        self._contact_version = -1
         self.data = self.model.createData()
         model = self.model
         self.joint_names: tuple[str, ...] = tuple(model.names[i] for i in range(1, model.njoints))
@@ -205,15 +206,15 @@ class VSARobot:
         The robot's backend is told of each new one (the compiled kernel keeps its own copy).
         """
         env = self._environment
-        key = (env, env.version)  # the object itself: a new environment may reuse a freed one's id
-        if self._contact_key is None or key[0] is not self._contact_key[0] or key[1] != self._contact_key[1]:
+        # the object itself, not its id: a new environment may reuse a freed one's id
+        if env is not self._contact_env or env.version != self._contact_version:
             if len(env):
                 links = self.cached("contact.links", lambda: link_shapes(self.model, self.collision_geometry()))
                 model: ContactModel | None = ContactModel(self.model, links, tuple(env), self.base)
             else:
                 model = None
             self.engine.contacts_changed(model)
-            self._contact, self._contact_key = model, key
+            self._contact, self._contact_env, self._contact_version = model, env, env.version
         return self._contact
 
     @property

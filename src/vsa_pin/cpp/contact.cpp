@@ -174,11 +174,12 @@ int object_count(const ContactSet &set) { return static_cast<int>(set.objects.si
 int link_shape_count(const ContactSet &set) { return static_cast<int>(set.links.size()); }
 
 int contact_wrenches(const ContactSet &set, const std::vector<JointMotion> &joints, bool velocity, std::vector<Wrench> *wrench,
-                     ObjectTotals *totals) {
+                     ObjectTotals *totals, ContactScratch &scratch) {
   const std::size_t m = set.objects.size();
-  std::vector<double> weight(totals ? m : 0, 0.0);
-  std::vector<Eigen::Vector3d> world, normals;
-  std::vector<double> depths;
+  std::vector<double> &weight = scratch.weight;
+  weight.assign(totals ? m : 0, 0.0);
+  std::vector<Eigen::Vector3d> &world = scratch.world, &normals = scratch.normals;
+  std::vector<double> &depths = scratch.depths;
   int touching = 0;
   for (std::size_t o = 0; o < m; ++o) {
     const Object &obj = set.objects[o];

@@ -46,7 +46,14 @@ struct ObjectTotals {
 // Every touching pair at the joints' placements and velocities: each one's wrench is added to
 // wrench[joint] (when given), and to the totals (when given). `velocity` false: the springs
 // k delta alone (statics, energy). Returns the number of touching pairs.
+// The work space of contact_wrenches, kept by its caller (an integrator, a batch of rows) so that
+// the hot path allocates nothing; one per thread.
+struct ContactScratch {
+  std::vector<Eigen::Vector3d> world, normals;  // a shape's corners in the base frame, their normals
+  std::vector<double> depths, weight;           // the corners' depths; per object, the force weights of its point
+};
+
 int contact_wrenches(const ContactSet &set, const std::vector<JointMotion> &joints, bool velocity, std::vector<Wrench> *wrench,
-                     ObjectTotals *totals);
+                     ObjectTotals *totals, ContactScratch &scratch);
 
 }  // namespace vsa

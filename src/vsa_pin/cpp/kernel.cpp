@@ -195,6 +195,7 @@ class Robot {
     auto data = vsa::new_data(*model);
     Vec qc(nq), v(n);
     std::vector<vsa::JointMotion> motion;
+    vsa::ContactScratch scratch;
     for (py::ssize_t i = 0; i < m; ++i) {
       const double *row = X.data() + i * 4 * n;
       configuration(row, qc);
@@ -204,7 +205,7 @@ class Robot {
       totals.force = F.mutable_data() + i * k * 3;
       totals.point = P.mutable_data() + i * k * 3;
       totals.depth = D.mutable_data() + i * k;
-      vsa::contact_wrenches(*contacts, motion, true, nullptr, &totals);
+      vsa::contact_wrenches(*contacts, motion, true, nullptr, &totals, scratch);
       E.mutable_data()[i] = totals.energy;
     }
     return py::make_tuple(F, P, D, E);
@@ -527,6 +528,7 @@ class Integrator {
   Vec cached_tm, cached_ext;
   std::vector<vsa::JointMotion> motion;  // contact: the joints' placements and velocities
   std::vector<vsa::Wrench> wrench;       // contact: the wrench on each joint
+  vsa::ContactScratch scratch;           // contact: its work space
   bool cached = false, cached_has_ext = false;
   unsigned long cached_version = 0;  // the robot's version the cached stage was computed with
   const double *tm = nullptr, *ext = nullptr;
@@ -544,7 +546,7 @@ class Integrator {
     if (r->touches) {  // the environment pushes on the links: wrenches on their joints
       vsa::kinematics(*r->model, *data, qc, v, motion);
       wrench.assign(motion.size(), vsa::Wrench::Zero());
-      if (vsa::contact_wrenches(*r->contacts, motion, true, &wrench, nullptr) > 0) {
+      if (vsa::contact_wrenches(*r->contacts, motion, true, &wrench, nullptr, scratch) > 0) {
         const Vec &ddq = vsa::aba_with_wrenches(*r->model, *data, qc, v, link, wrench);
         finish(s, d, ddq, dth);
         return;

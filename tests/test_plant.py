@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+import re
 import warnings
 
 import numpy as np
@@ -174,3 +176,74 @@ def test_bad_plant_arguments(panda):
         vsa_pin.Plant(panda, 1e-3, "euler")
     with pytest.raises(vsa_pin.VsaPinError, match="choices are: ignore, raise, record, warn"):
         vsa_pin.Plant(panda, 1e-3, on_deflection="clip")
+
+
+ATOL_RULE = (
+    "[rad, rad/s] (got {}): the error test |err| ≤ atol + rtol |x| needs an absolute floor where a state passes 0"
+)
+
+
+@pytest.mark.parametrize(("options", "message"), [
+    ({"atol": 0, "rtol": 0}, "atol must be a finite number > 0 " + ATOL_RULE.format("0")),
+    ({"atol": 0.0, "rtol": 1e-8}, "atol must be a finite number > 0 " + ATOL_RULE.format("0.0")),
+    ({"atol": math.nan}, "atol must be a finite number > 0 " + ATOL_RULE.format("nan")),
+    ({"atol": -1.0}, "atol must be a finite number > 0 " + ATOL_RULE.format("-1.0")),
+    ({"atol": math.inf}, "atol must be a finite number > 0 " + ATOL_RULE.format("inf")),
+    ({"atol": "x"}, "atol must be a finite number > 0 " + ATOL_RULE.format("'x'")),
+    ({"rtol": math.nan}, "rtol must be a finite number ≥ 0 (got nan)"),
+    ({"rtol": -1e-8}, "rtol must be a finite number ≥ 0 (got -1e-08)"),
+    ({"substeps": 4}, "substeps=4 sets the equal sub-steps of integrator='fixed'; the adaptive integrator sizes its own "
+                      "by atol and rtol: pass integrator='fixed' with it, or leave substeps out"),
+    ({"integrator": "fixed", "substeps": 0}, "substeps must be a whole number ≥ 1 or None (got 0)"),
+    ({"max_substeps": 0}, "max_substeps must be a whole number ≥ 1 or None (got 0)"),
+])
+def test_tolerances_the_error_control_cannot_honour_are_refused(options, message):
+    """Non-finite, negative or zero atol, a bad rtol, and substeps with the adaptive integrator are refused, by name."""
+    with pytest.raises(vsa_pin.VsaPinError, match=re.escape(message)):
+        vsa_pin.Plant(pendulum(30.0), 1e-3, **options)
+
+
+def test_a_scenario_s_plant_tolerances_are_checked():
+    """Scenario(plant={...}) reaches the plant's checks: atol = 0 is refused, and substeps with the adaptive integrator."""
+    with pytest.raises(vsa_pin.VsaPinError, match="atol must be a finite number > 0"):
+        vsa_pin.Scenario(spec=ROBOTS / "vsa_arm2.yaml", duration=0.01, plant={"atol": 0.0, "rtol": 1e-8}).run()
+    with pytest.raises(vsa_pin.VsaPinError, match=re.escape("substeps=4 sets the equal sub-steps of integrator='fixed'")):
+        vsa_pin.Scenario(spec=ROBOTS / "vsa_arm2.yaml", duration=0.01, plant={"substeps": 4}).run()
+
+
+def test_a_collapsing_step_ends_with_an_error_naming_the_object():
+    """An arm started deep inside a box: the step's sub-step collapses and the budget ends it, naming the box; state kept."""
+    robot = vsa_pin.load_robot(ROBOTS / "vsa_arm2.yaml")
+    robot.environment.add(name="block", shape="box", size=[1e6] * 3, xyz=[0, 0, 0], stiffness=1e4)
+    q = np.array([0.8, 0.6])
+    with pytest.warns(vsa_pin.InitialContactWarning):
+        plant = vsa_pin.Plant(robot, 1e-3, max_substeps=40)
+        plant.reset(q)
+    x0 = plant.x.copy()
+    assert plant.step_budget == 40 and vsa_pin.Plant(robot, 1e-3).step_budget == vsa_pin.plant.MAX_SUBSTEPS
+    with pytest.raises(vsa_pin.StepBudgetError, match=r"^t = 0 s: the adaptive step ran out of sub-steps \(max_substeps = 40\) "
+                       r".* the arm is 5e\+08 mm inside environment object 'block' \(it pushes with .* N\); check the start "
+                       r"pose, the object's pose and size, and its stiffness$") as caught:
+        plant.step(robot.gravity(q))
+    assert caught.value.contact == "block" and caught.value.substeps == 40 and caught.value.t == 0.0
+    assert np.array_equal(plant.x, x0) and plant.t == 0.0
+    with pytest.warns(vsa_pin.InitialContactWarning):
+        plant.reset(q)
+    with pytest.raises(vsa_pin.StepBudgetError, match="inside environment object 'block'"):  # the closed loop (compiled: fused) too
+        vsa_pin.simulate(plant, vsa_pin.controllers.LinkSideController(robot, 20.0, 3.0, q), 0.01, 1000, progress=False)
+
+
+def test_a_joint_without_a_spring_has_no_deflection_limit():
+    """A passive joint swinging 1 rad from its spring-less anchor never passes a max_deflection: no event, no warning."""
+    robot = vsa_pin.VSARobot.from_dict(
+        {"urdf": "pendulum.urdf", "defaults": {"motor_inertia": 0.05, "max_deflection": 0.05, "motor": False, "spring": {"type": "passive"}}},
+        base_dir=ROBOTS,
+    )
+    plant = vsa_pin.Plant(robot, 1e-3)
+    plant.reset([1.0], theta=[0.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DeflectionLimitWarning)
+        for _ in range(100):
+            plant.step([0.0])
+    assert plant.events == [] and abs(plant.state.theta[0] - plant.state.q[0]) > 0.5
+    assert np.array_equal(plant.deflection_limits, [np.inf])

@@ -85,14 +85,20 @@ def test_measured_signals_are_saved(tmp_path):
 
 @pytest.mark.parametrize(("kwargs", "message"), [
     ({"noise": {"q": -1.0}}, "Sensors noise['q'] must be ≥ 0 (got -1.0)"),
-    ({"resolution": {"theta": -1e-5}}, "Sensors resolution['theta'] must be ≥ 0 (got -1e-05)"),
+    ({"resolution": {"theta": -1e-5}}, "Sensors resolution['theta'] must be ≥ 1e-12 (got -1e-05): a step is positive"),
+    ({"resolution": {"q": 0.0}}, "Sensors resolution['q'] must be ≥ 1e-12 (got 0.0): a step is positive"),
+    ({"resolution": {"q": 1e-320}}, "Sensors resolution['q'] must be ≥ 1e-12 (got 1e-320): a step is positive, and finer "
+                                    "ones are no sensor's (near the floating-point limit they turn readings into inf)"),
+    ({"resolution": {"tau": math.inf}}, "Sensors resolution['tau'] must be finite (got inf)"),
+    ({"noise": {"q": "abc"}}, "Sensors noise['q'] must be a number, one per joint, or a {joint: number} mapping (got 'abc')"),
+    ({"bias": {"q": [1.0, [2.0]]}}, "Sensors bias['q'] must be a number, one per joint, or a {joint: number} mapping (got [1.0, [2.0]])"),
     ({"delay": 1.5}, "Sensors delay must be a whole number of control cycles ≥ 0 (got 1.5)"),
     ({"delay": -1}, "Sensors delay must be a whole number of control cycles ≥ 0 (got -1)"),
     ({"noise": {"speed": 1.0}}, "Sensors noise: unknown signal 'speed'; signals are: q, dq, theta, dtheta, tau"),
     ({"velocity": "kalman"}, "Sensors velocity 'kalman' is unknown; choices are: difference, exact"),
 ])
 def test_bad_sensors_are_refused(kwargs, message):
-    """Negative noise or resolution, a non-integer or negative delay, an unknown signal or velocity: a clear error."""
+    """Bad noise, resolution (≤ 0, subnormal, inf), values that are not numbers, delay, signal or velocity: a clear error."""
     with pytest.raises(vsa_pin.VsaPinError, match=re.escape(message)):
         vsa_pin.Sensors(**kwargs)
 
@@ -111,3 +117,15 @@ def test_compiled_loop_reads_as_the_cycle_loop(backend, monkeypatch, velocity):
     slow = _run(sens, ctrl, duration=0.2)
     for name in ("q", "theta", "u", "tau_m", "q_meas", "theta_meas", "dtheta_meas", "tau_meas"):
         assert np.allclose(getattr(fused, name), getattr(slow, name), rtol=0, atol=1e-12), name
+
+
+def test_a_reading_the_controller_cannot_use_is_named_not_the_springs():
+    """A θ reading that noise made inf ends the run with an error naming the reading, the joint and the state, not the springs."""
+    message = (
+        "t = 0 s: the controller read a non-finite θ on joint 'shoulder' (inf), so its q̄ solve (61) failed; the plant's "
+        "state is finite: check the sensors (noise, bias, resolution) or the controller's inputs; the last finite state: "
+        "q = [0.8, 0.6], q̇ = [0.0, 0.0], θ = ["
+    )
+    with pytest.raises(vsa_pin.ClosedLoopError, match=re.escape(message)) as caught, np.errstate(over="ignore", invalid="ignore"):
+        _run(vsa_pin.Sensors(noise={"theta": 1e308}, seed=155))  # the first draws are 1.8 and −2.7: both θ read ±inf
+    assert caught.value.t == 0.0 and caught.value.joint == "shoulder"

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -176,3 +178,19 @@ def test_prismatic_joints_are_labelled_in_metres(tmp_path):
     for ax, kind in zip(fig.axes, kinds):
         assert ax.get_ylabel().endswith("[m]" if kind == "prismatic" else "[rad]")
     assert fig.axes[robot.nq].get_ylabel() == "torque [N m] / force [N]"
+
+
+def test_a_passive_joint_neither_warns_nor_counts_against_a_deflection_limit(tmp_path):
+    """The acrobot's spring-less elbow swings past 1 rad (its max_deflection) from its anchor: no warning, its limit is inf, the peak ratio is the shoulder's."""
+    robot = vsa_pin.load_robot("acrobot")
+    plant = vsa_pin.Plant(robot, 1 / 3330)
+    plant.reset([0.3, 1.3], theta=[0.3, 0.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", vsa_pin.DeflectionLimitWarning)
+        log = vsa_pin.simulate(plant, C.MotorPDController(robot, 50.0, 2.0, [0.0, 0.0]), 0.2, progress=False, log_qbar=False)
+    deflection = np.asarray(log.deflection_peak).max(axis=0)  # the largest |θ − q| of every cycle, thinned log or not
+    assert deflection[1] > robot.max_deflection[1] and log.meta["plant_events"] == []
+    log.save(tmp_path / "run.npz")
+    saved = SimLog.load(tmp_path / "run.npz")
+    assert saved.meta["max_deflection"] == [robot.max_deflection[0], np.inf]
+    assert vsa_pin.metrics.summary(saved)["peak_deflection_ratio"] == pytest.approx(deflection[0] / robot.max_deflection[0])

@@ -15,17 +15,21 @@ from .environment import ContactObject, Environment
 from .equilibrium import QbarResult, qbar_jacobian, solve_qbar
 from .events import GainChange, Impulse, SigmaChange, TargetChange
 from .exceptions import (
+    ClosedLoopError,
     ContactObjectError,
     ConvergenceError,
     DeflectionLimitError,
     DeflectionLimitWarning,
     InitialContactWarning,
+    LogFileError,
     NativeUnavailable,
     NonFiniteStateError,
     PurePythonWarning,
+    SampledDataWarning,
     ScenarioError,
     SimulationError,
     SpecError,
+    StepBudgetError,
     TrajectoryError,
     UnknownJointError,
     UnknownNameError,
@@ -55,6 +59,7 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module 'vsa_pin' has no attribute {name!r}")
 
 __all__ = [
+    "ClosedLoopError",
     "ConditionReport",
     "ContactObject",
     "ContactObjectError",
@@ -67,6 +72,7 @@ __all__ = [
     "InitialContactWarning",
     "JointCondition",
     "JointSpec",
+    "LogFileError",
     "NativeUnavailable",
     "NonFiniteStateError",
     "Payload",
@@ -74,6 +80,7 @@ __all__ = [
     "PlantEvent",
     "PurePythonWarning",
     "QbarResult",
+    "SampledDataWarning",
     "Scenario",
     "ScenarioError",
     "Sensors",
@@ -82,6 +89,7 @@ __all__ = [
     "SimulationError",
     "SpecError",
     "State",
+    "StepBudgetError",
     "TargetChange",
     "Trajectory",
     "TrajectoryError",

@@ -203,6 +203,10 @@ def not_converged(result: QbarResult, tol: float, rtol: float) -> ConvergenceErr
         f"{result.residual:.3g} N m > {result.threshold:.3g} N m"
     )
     scale = result.scale
+    theta = None if result.theta is None else np.asarray(result.theta, dtype=float)
+    if theta is not None and not np.all(np.isfinite(theta)):  # the input, not the springs
+        bad = ", ".join(str(int(i)) for i in np.flatnonzero(~np.isfinite(theta)))
+        return ConvergenceError(f"{head}: θ is not finite (at joint index {bad}); check where θ comes from, not the springs", result)
     if scale > 0 and result.residual <= 1e3 * np.finfo(float).eps * scale:  # round-off: the springs are too stiff for tol
         remedy = (
             f" (tol {tol:.3g} N m + rtol {rtol:.3g} × {scale:.3g} N m, the springs' torque scale); "

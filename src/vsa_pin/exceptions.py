@@ -11,18 +11,22 @@ from collections.abc import Iterable
 from pathlib import Path
 
 __all__ = [
+    "ClosedLoopError",
     "ContactObjectError",
     "ConvergenceError",
     "DeflectionLimitError",
     "DeflectionLimitWarning",
     "GainBelowBoundWarning",
     "InitialContactWarning",
+    "LogFileError",
     "NativeUnavailable",
     "NonFiniteStateError",
     "PurePythonWarning",
+    "SampledDataWarning",
     "ScenarioError",
     "SimulationError",
     "SpecError",
+    "StepBudgetError",
     "TrajectoryError",
     "UnknownJointError",
     "UnknownNameError",
@@ -180,6 +184,24 @@ class TrajectoryError(VsaPinError, ValueError):
     """A reference trajectory, or its file, breaks a rule (the message names the file, row or joint)."""
 
 
+class LogFileError(VsaPinError, ValueError):
+    """A saved :class:`~vsa_pin.SimLog` cannot be read, or a log (or its replay) cannot be written.
+
+    The message reads ``FILE: FIELD: RULE`` (``FIELD`` left out for the file as a whole).
+
+    Attributes:
+        path: The file.
+        field: The log's field the rule concerns (``q``, ``meta.format``), or None.
+        rule: The rule that is broken, in words.
+    """
+
+    def __init__(self, path: str | Path, rule: str, *, field: str | None = None) -> None:
+        self.path = str(path)
+        self.field = field
+        self.rule = rule
+        super().__init__(f"{self.path}: {field}: {rule}" if field else f"{self.path}: {rule}")
+
+
 class ConvergenceError(VsaPinError, RuntimeError):
     """An iterative solve (the equilibrium q̄ of (61)) did not converge.
 
@@ -206,6 +228,39 @@ class NonFiniteStateError(SimulationError):
     def __init__(self, message: str, t: float) -> None:
         self.t = t
         super().__init__(message)
+
+
+class StepBudgetError(SimulationError):
+    """An adaptive plant step used up its sub-steps (``Plant(max_substeps=...)``): the sub-step collapsed.
+
+    Attributes:
+        t: Simulated time [s] of the step's start (the plant's state stays there).
+        substeps: The sub-steps taken (accepted and rejected).
+        contact: The environment object the arm was deepest in, or None.
+    """
+
+    def __init__(self, message: str, t: float, substeps: int, contact: str | None) -> None:
+        self.t = t
+        self.substeps = substeps
+        self.contact = contact
+        super().__init__(message)
+
+
+class ClosedLoopError(SimulationError, ConvergenceError):
+    """The controller's q̄ solve failed inside a closed loop because the loop went unstable or a reading is not finite.
+
+    Attributes:
+        t: Simulated time [s] of the failing cycle.
+        joint: The joint the message names (the non-finite reading, or the largest deflection), or None.
+        state: The last finite true state (q, q̇, θ, θ̇) [rad, rad/s], or None.
+        result: The controller's unconverged q̄ result, if it kept one.
+    """
+
+    def __init__(self, message: str, t: float, joint: str | None, state: object = None, result: object = None) -> None:
+        self.t = t
+        self.joint = joint
+        self.state = state
+        ConvergenceError.__init__(self, message, result)
 
 
 class DeflectionLimitError(SimulationError):
@@ -242,6 +297,10 @@ class GainBelowBoundWarning(UserWarning):
 
 class InitialContactWarning(UserWarning):
     """A plant is reset with the arm already deep in an object of its environment (it will be thrown out)."""
+
+
+class SampledDataWarning(UserWarning):
+    """A controller's gain is past the stability limit its control period allows (a sampled-data limit)."""
 
 
 class PurePythonWarning(UserWarning):

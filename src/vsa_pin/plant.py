@@ -25,6 +25,7 @@ NumPy, or in the compiled kernel in one call per :meth:`Plant.step`, by the same
 from __future__ import annotations
 
 import math
+import numbers
 import warnings
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -42,11 +43,23 @@ from .exceptions import (
     DeflectionLimitWarning,
     InitialContactWarning,
     NonFiniteStateError,
+    StepBudgetError,
     VsaPinError,
 )
 from .robot import VectorLike, VSARobot
+from .springs import PassiveJoint
 
-__all__ = ["DeflectionLimitError", "DeflectionLimitWarning", "Plant", "PlantEvent", "State"]
+__all__ = [
+    "DeflectionLimitError",
+    "DeflectionLimitWarning",
+    "MAX_SUBSTEPS",
+    "Plant",
+    "PlantEvent",
+    "State",
+    "StepBudgetError",
+    "check_plant_options",
+    "spring_limits",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -54,6 +67,48 @@ ON_DEFLECTION = ("ignore", "raise", "record", "warn")
 INITIAL_DEPTH = 1e-3
 """[m] A reset with the arm deeper than this in an object warns (:class:`InitialContactWarning`)."""
 INTEGRATORS = ("adaptive", "fixed")
+MAX_SUBSTEPS = 1000
+"""The default sub-step budget of one adaptive step of ``dt`` (:class:`Plant`'s ``max_substeps``): 20 × the
+most that a Panda hitting a box takes (43 at 3.33 kHz), while an arm started deep in an object
+takes thousands per step (and seconds of wall time each)."""
+
+
+def spring_limits(robot: VSARobot) -> FloatArray:
+    """Per joint, the |θ − q| [rad] its spring may reach: ``max_deflection``, inf on a joint without a spring
+    (a passive joint has no deflection, so no limit to pass)."""
+    passive = np.array([isinstance(j.spring, PassiveJoint) for j in robot.joints], dtype=bool)
+    return np.where(passive, np.inf, np.asarray(robot.max_deflection, dtype=float))
+
+
+def _real(value: Any) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
+def check_plant_options(
+    integrator: str = "adaptive", substeps: Any = None, atol: Any = 1e-8, rtol: Any = 1e-8, max_substeps: Any = None
+) -> None:
+    """Refuse :class:`Plant` options its integrator cannot honour (a clear :class:`VsaPinError` naming the option)."""
+    if integrator not in INTEGRATORS:
+        raise VsaPinError(f"unknown integrator '{integrator}'; integrators are: {', '.join(INTEGRATORS)}")
+    if substeps is not None:
+        if not isinstance(substeps, (int, np.integer)) or isinstance(substeps, bool) or substeps < 1:
+            raise VsaPinError(f"substeps must be a whole number ≥ 1 or None (got {substeps!r})")
+        if integrator != "fixed":
+            raise VsaPinError(
+                f"substeps={substeps!r} sets the equal sub-steps of integrator='fixed'; the adaptive integrator sizes "
+                "its own by atol and rtol: pass integrator='fixed' with it, or leave substeps out"
+            )
+    if not (_real(atol) and math.isfinite(atol) and atol > 0):
+        raise VsaPinError(
+            f"atol must be a finite number > 0 [rad, rad/s] (got {atol!r}): the error test |err| ≤ atol + rtol |x| "
+            "needs an absolute floor where a state passes 0"
+        )
+    if not (_real(rtol) and math.isfinite(rtol) and rtol >= 0):
+        raise VsaPinError(f"rtol must be a finite number ≥ 0 (got {rtol!r})")
+    if max_substeps is not None and (
+        not isinstance(max_substeps, (int, np.integer)) or isinstance(max_substeps, bool) or max_substeps < 1
+    ):
+        raise VsaPinError(f"max_substeps must be a whole number ≥ 1 or None (got {max_substeps!r})")
 
 
 @dataclass(frozen=True)
@@ -102,12 +157,19 @@ class Plant:
         dt: Step of :meth:`step` [s] (the period inputs are held for).
         integrator: ``"adaptive"`` (error-controlled RK4 sub-steps) or ``"fixed"`` (equal
             sub-steps, no error control); see the module doc.
-        substeps: Sub-steps per step for ``"fixed"``; default from ω_max h ≤ 0.3.
-        atol: Absolute tolerance of the local error estimate [rad, rad/s].
-        rtol: Relative tolerance of the local error estimate.
+        substeps: Sub-steps per step for ``"fixed"``; default from ω_max h ≤ 0.3. The adaptive
+            integrator sizes its own sub-steps by ``atol`` and ``rtol`` and refuses it.
+        atol: Absolute tolerance of the local error estimate [rad, rad/s], finite and > 0: the
+            test |err| ≤ atol + rtol |x| needs an absolute floor where a state passes 0.
+        rtol: Relative tolerance of the local error estimate, finite and ≥ 0.
         on_deflection: What to do when |θ − q| passes ``max_deflection``: ``"warn"``
             (record the event and warn), ``"record"`` (only record), ``"raise"``
             (:class:`DeflectionLimitError`) or ``"ignore"``.
+        max_substeps: The most sub-steps (accepted and rejected) the adaptive integrator may
+            take in one step of ``dt``; past it the step ends with :class:`StepBudgetError`,
+            which names the environment object the arm is deepest in (the usual cause: a
+            start inside an object). Default :data:`MAX_SUBSTEPS`, or 100 × the sub-steps
+            the stiffest mode needs (dt ω_max / 0.3) where that is more.
 
     Attributes:
         events: The :class:`PlantEvent` s noticed so far.
@@ -123,6 +185,7 @@ class Plant:
         atol: float = 1e-8,
         rtol: float = 1e-8,
         on_deflection: str = "warn",
+        max_substeps: int | None = None,
     ) -> None:
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
             raise VsaPinError(f"dt must be a positive number of seconds (got {dt!r})")
@@ -133,19 +196,17 @@ class Plant:
         self.robot = robot
         self.dt = float(dt)
         self.on_deflection = on_deflection
-        if integrator not in INTEGRATORS:
-            raise VsaPinError(f"unknown integrator '{integrator}'; integrators are: {', '.join(INTEGRATORS)}")
-        if substeps is not None and (not isinstance(substeps, int) or substeps < 1):
-            raise VsaPinError(f"substeps must be a positive integer or None (got {substeps!r})")
+        check_plant_options(integrator, substeps, atol, rtol, max_substeps)
         self.atol = float(atol)
         self.rtol = float(rtol)
+        self.max_substeps = max_substeps
         self.integrator = integrator
         self._substeps_given = substeps
         self._fixed_substeps = 0
         n = robot.nq
         self.n = n
         self._inv_b = robot.inverse_motor_inertia  # 0 on an unactuated joint: no motor acceleration, no input
-        self._limit = np.asarray(robot.max_deflection)
+        self._limit = spring_limits(robot)
         self._tau_max = np.asarray(robot.max_motor_torque)
         self._limited = bool(np.isfinite(self._tau_max).any())
         self._over = np.zeros(n, dtype=bool)
@@ -204,6 +265,7 @@ class Plant:
             self._fixed_substeps = self._substeps_given or max(1, math.ceil(self.dt / h - 1e-9))
             h = self.dt / self._fixed_substeps
         self._h = h
+        self._budget = self.max_substeps or max(MAX_SUBSTEPS, 100 * math.ceil(self.dt / h - 1e-9))
         self.substeps = 0
         self.rejected = 0
         return self.state
@@ -287,6 +349,8 @@ class Plant:
         """Advance by ``dt`` [s] (default ``plant.dt``) with τ_m [N m] and external link torque τ_ext [N m] held.
 
         ``substeps`` counts the sub-steps taken since :meth:`reset`, ``rejected`` those redone.
+        An adaptive step that needs more than :attr:`step_budget` of them raises
+        :class:`StepBudgetError` and leaves the state where the step began.
         """
         dt = self.dt if dt is None else float(dt)
         r = self.robot
@@ -328,10 +392,40 @@ class Plant:
         return self._integrator.fixed(x, tm_b, tau_ext, h, n)
 
     def _adaptive(self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None, dt: float) -> FloatArray:
-        x, self._h, accepted, rejected = self._integrator.adaptive(x, tm_b, tau_ext, dt, self._h, self.atol, self.rtol)
+        budget = self._budget if dt <= self.dt else math.ceil(self._budget * dt / self.dt)
+        x, self._h, accepted, rejected, left = self._integrator.adaptive(
+            x, tm_b, tau_ext, dt, self._h, self.atol, self.rtol, budget
+        )
         self.substeps += accepted
         self.rejected += rejected
+        if left > 0.0:  # the budget ran out: the state stays where the step began
+            self._integrator.forget()
+            raise self._budget_error(x, accepted + rejected, dt - left, dt)
         return x
+
+    def _budget_error(self, x: FloatArray, taken: int, reached: float, dt: float) -> StepBudgetError:
+        """The error for a step that ran out of sub-steps at x (where it got to), naming the object the arm is deepest in."""
+        n, name, why = self.n, None, "the dynamics are faster here than atol and rtol can follow (a torque too large?)"
+        contact = self._contact
+        if contact is not None and not contact.empty and np.all(np.isfinite(x)):
+            force, _, depth, _ = contact.per_object(self.robot.configuration(x[:n]), x[n : 2 * n])
+            if depth.size and float(np.max(depth)) > 0.0:
+                k = int(np.argmax(depth))
+                name = str(contact.names[k])
+                why = (
+                    f"the arm is {1e3 * depth[k]:.4g} mm inside environment object '{name}' (it pushes with "
+                    f"{np.linalg.norm(force[k]):.4g} N); check the start pose, the object's pose and size, and its stiffness"
+                )
+        return StepBudgetError(
+            f"t = {self.t:.6g} s: the adaptive step ran out of sub-steps (max_substeps = {taken}) {reached:.3g} s into "
+            f"its {dt:.3g} s, the sub-step down to {self._h:.3g} s: {why}",
+            self.t, taken, name,
+        )
+
+    @property
+    def step_budget(self) -> int:
+        """The most sub-steps (accepted and rejected) an adaptive step of ``dt`` may take (``max_substeps``, or its default)."""
+        return self._budget
 
     # ------------------------------------------------------------------ for a backend's fused loop
     @property

@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 from .exceptions import VsaPinError
 from .plant import State
 
-__all__ = ["SIGNALS", "SensorModel", "Sensors"]
+__all__ = ["MIN_RESOLUTION", "SIGNALS", "SensorModel", "Sensors"]
 
 FloatArray = NDArray[np.float64]
 
@@ -41,6 +41,11 @@ SIGNALS = ("q", "dq", "theta", "dtheta", "tau")
 """The signals a sensor model can corrupt."""
 
 VELOCITIES = ("difference", "exact")
+
+
+MIN_RESOLUTION = 1e-12
+"""The finest quantisation step accepted [rad, rad/s, N m]: finer than any sensor, and far from the
+steps (subnormal ones such as 1e-320) that turn round(x / step) into inf."""
 
 
 def _check_signals(value: Any, what: str) -> None:
@@ -51,14 +56,25 @@ def _check_signals(value: Any, what: str) -> None:
     for key, v in value.items():
         if key not in SIGNALS:
             raise VsaPinError(f"Sensors {what}: unknown signal '{key}'; signals are: {', '.join(SIGNALS)}")
-        if isinstance(v, Mapping):
-            values = list(v.values())
-        else:
-            values = list(np.atleast_1d(np.asarray(v, dtype=float)))
-        if not all(math.isfinite(float(x)) for x in values):
+        try:
+            if isinstance(v, Mapping):
+                values = [float(x) for x in v.values()]
+            else:
+                values = [float(x) for x in np.atleast_1d(np.asarray(v, dtype=float)).ravel()]
+        except (TypeError, ValueError):  # not numbers, or ragged
+            raise VsaPinError(
+                f"Sensors {what}['{key}'] must be a number, one per joint, or a {{joint: number}} mapping (got {v!r})"
+            ) from None
+        if not all(math.isfinite(x) for x in values):
             raise VsaPinError(f"Sensors {what}['{key}'] must be finite (got {v!r})")
-        if what != "bias" and any(float(x) < 0 for x in values):
+        if what == "noise" and any(x < 0 for x in values):
             raise VsaPinError(f"Sensors {what}['{key}'] must be ≥ 0 (got {v!r})")
+        if what == "resolution" and any(not x >= MIN_RESOLUTION for x in values):
+            raise VsaPinError(
+                f"Sensors {what}['{key}'] must be ≥ {MIN_RESOLUTION:g} (got {v!r}): a step is positive, and finer ones "
+                "are no sensor's (near the floating-point limit they turn readings into inf); leave the signal, or a "
+                "joint in a {joint: step} mapping, out for readings without a step"
+            )
 
 
 @dataclass(frozen=True)
@@ -67,7 +83,8 @@ class Sensors:
 
     Args:
         noise: Signal → standard deviation of white noise [rad, rad/s, N m], a scalar or per joint.
-        resolution: Signal → quantisation step, a scalar or per joint (e.g. 2π / 2¹⁷ for 17-bit encoders).
+        resolution: Signal → quantisation step, a scalar, per joint or a {joint: step} mapping (joints left
+            out read without a step), each ≥ :data:`MIN_RESOLUTION` (e.g. 2π / 2¹⁷ for 17-bit encoders).
         bias: Signal → constant offset, a scalar or per joint.
         delay: Whole control cycles between sampling and reading (≥ 0).
         velocity: ``"exact"`` (the true velocities, with their own noise, bias and step) or

@@ -37,9 +37,9 @@ from .events import (
     external_torque,
     sort_events,
 )
-from .exceptions import DeflectionLimitError, VsaPinError
+from .exceptions import ClosedLoopError, ConvergenceError, DeflectionLimitError, VsaPinError
 from .log import LOG_FORMAT, SimLog, expand_log, log_energies, sigma_groups
-from .plant import Plant
+from .plant import Plant, spring_limits
 from .recorder import Recorder
 from .sensors import SensorModel, Sensors
 from .trajectory import Trajectory
@@ -128,6 +128,10 @@ def simulate(
     else:
         feedback, inner = None, controller
     t0 = plant.t
+    controller.reset()  # a reused controller starts as a fresh one: no warm start kept from an earlier run
+    check_period = getattr(inner, "check_control_period", None)  # a controller with a sampled-data limit warns past it
+    if check_period is not None:
+        check_period(period, plant.state.q)
 
     samples = cycles + 1
     log_t: FloatArray = t0 + period * np.arange(samples, dtype=float)
@@ -179,7 +183,7 @@ def simulate(
                     plant, solver, setting, run, tau_ext, ratio, (log_x, log_u, log_tau_m, qbar_rows), r, reading
                 )
                 inner.track(log_t[i + done - 1] - t0)  # the controller aims where its last cycle did
-                stepped_last = status not in (LoopStatus.NON_FINITE, LoopStatus.DEFLECTION_LIMIT)
+                stepped_last = status not in (LoopStatus.NON_FINITE, LoopStatus.DEFLECTION_LIMIT, LoopStatus.STEP_BUDGET)
                 plant.t = log_t[i + done - (not stepped_last)]
                 if bar is not None:
                     bar.update(min(done, cycles - bar.n))
@@ -197,10 +201,13 @@ def simulate(
                 tau_read = plant.spring_torque() if feedback is not None or reading is not None else None  # the true spring
                 if reading is not None and tau_read is not None:
                     s, tau_read = reading.measure(i, r, t, log_x, tau_read)
-                if feedback is not None:
-                    log_u[r], tau_m = feedback.command(s, tau_read)
-                else:
-                    log_u[r] = tau_m = inner.compute(s)
+                try:
+                    if feedback is not None:
+                        log_u[r], tau_m = feedback.command(s, tau_read)
+                    else:
+                        log_u[r] = tau_m = inner.compute(s)
+                except ConvergenceError as e:  # q̄ failed: say so where the loop, not the springs, is the cause
+                    raise _loop_failure(e, plant, s, tau_read) from None
                 if limited:
                     tau_m = np.clip(tau_m, -limit, limit)
                 if log_tau_m is not log_u:
@@ -269,8 +276,9 @@ def simulate(
         "plant_events": [str(e) for e in plant.events],
         "stopped": stopped,
         "contact_objects": [] if contact is None else list(contact.names),
+        "environment": [] if contact is None else [o.to_dict() for o in contact.objects],  # the run's world, for its replay
         "base": [[float(v) + 0.0 for v in robot.base.translation], [float(v) + 0.0 for v in pin.rpy.matrixToRpy(robot.base.rotation)]],
-        "max_deflection": list(map(float, robot.max_deflection)),
+        "max_deflection": list(map(float, spring_limits(robot))),  # inf on a joint without a spring: it has no limit
         "saturated_cycles": saturated,
         "cycles": samples - 1,
         "log_stride": stride,
@@ -291,6 +299,66 @@ def simulate(
         reads = {f"{name}_meas": rows[:, k] for k, name in enumerate(("q", "dq", "theta", "dtheta", "tau"))}
         return SimLog(t=log_t, **log, kp=log_kp, kd=log_kd, H=H, V=V, V1=V1, meta=meta, **reads, **touched)
     return SimLog(t=log_t, **log, kp=log_kp, kd=log_kd, H=H, V=V, V1=V1, meta=meta, **touched)
+
+
+RUNAWAY_SPEED = 100.0
+"""[rad/s] A joint or motor faster than this (no arm's joint is) when q̄ fails past a spring's range: the loop went unstable."""
+
+
+def _loop_failure(error: ConvergenceError, plant: Plant, read: Any, tau_read: FloatArray | None) -> ConvergenceError:
+    """The error for a controller whose q̄ solve failed at a cycle (``read``: what it read, at ``read.t`` [s]).
+
+    A :class:`~vsa_pin.ClosedLoopError` where the cause is the loop: a reading that is not finite,
+    or a spring the loop drove past its ``max_deflection`` (outside the range where (7) is checked,
+    so q̄ (61) need not exist there); else ``error`` itself (the springs may not hold the arm).
+    Either way the message names the time, the joint and the last finite state.
+    """
+    robot, x = plant.robot, plant.state
+    names = robot.joint_names
+    t = float(getattr(read, "t", plant.t))
+    result = getattr(error, "result", None)
+    head = str(error).split(";")[0]
+
+    def rounded(v: Any) -> list[float]:
+        return [float(f"{float(a):.4g}") for a in np.asarray(v, dtype=float)]
+
+    last = f"the last finite state: q = {rounded(x.q)}, q̇ = {rounded(x.dq)}, θ = {rounded(x.theta)}, θ̇ = {rounded(x.dtheta)}"
+    signals = [("q", read.q), ("q̇", read.dq), ("θ", read.theta), ("θ̇", read.dtheta)]
+    if tau_read is not None:
+        signals.append(("τ", tau_read))
+    for label, values in signals:
+        bad = np.flatnonzero(~np.isfinite(np.asarray(values, dtype=float)))
+        if bad.size:
+            joint = names[int(bad[0])]
+            return ClosedLoopError(
+                f"t = {t:.6g} s: the controller read a non-finite {label} on joint '{joint}' ({float(np.asarray(values)[bad[0]])}), "
+                f"so its q̄ solve (61) failed; the plant's state is finite: check the sensors (noise, bias, resolution) "
+                f"or the controller's inputs; {last}",
+                t, joint, x, result,
+            )
+    off = np.abs(np.asarray(read.theta, dtype=float) - x.theta) / np.asarray(robot.max_deflection)
+    if float(np.max(off)) > 1.0:  # the sensors read θ beyond a spring's range from the truth
+        j = int(np.argmax(off))
+        return ClosedLoopError(
+            f"t = {t:.6g} s: the controller read θ = {float(read.theta[j]):.4g} rad on joint '{names[j]}', where the plant's "
+            f"is {float(x.theta[j]):.4g} rad, so its q̄ solve (61) failed: check the sensors (noise, bias, resolution) "
+            f"or the controller's inputs; {last}",
+            t, names[j], x, result,
+        )
+    phi = np.asarray(x.theta) - np.asarray(x.q)
+    over = np.abs(phi) / spring_limits(robot)
+    k = int(np.argmax(over))
+    if over[k] > 1.0:
+        speed = float(np.max(np.abs(np.concatenate([x.dq, x.dtheta]))))
+        what = "went unstable" if speed > RUNAWAY_SPEED else "drove a spring past its range"
+        return ClosedLoopError(
+            f"t = {t:.6g} s: the closed loop {what}: joint '{names[k]}' is deflected {phi[k]:+.4g} rad, past its "
+            f"max_deflection {robot.max_deflection[k]:.4g} rad, moving at up to {speed:.4g} rad/s, where q̄ (61) need not "
+            f"exist ({head}); lower the gains or the damping, or raise the control rate; {last}",
+            t, names[k], x, result,
+        )
+    error.args = (f"t = {t:.6g} s: {error}; {last}",)
+    return error
 
 
 def _thin_settings(settings: list[tuple[Any, ...]], keep: NDArray[np.intp]) -> list[tuple[Any, ...]]:

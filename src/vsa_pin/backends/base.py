@@ -25,6 +25,8 @@ class LoopStatus(IntEnum):
     """The last cycle's step would change which springs are past ``max_deflection`` (logged, not stepped)."""
     QBAR_FAILED = 3
     """The q̄ solve of the next cycle did not converge (its state is logged, nothing else)."""
+    STEP_BUDGET = 4
+    """The last cycle's adaptive step ran out of its sub-step budget (logged, not stepped)."""
 
 
 class QbarSolver(ABC):
@@ -94,12 +96,15 @@ class Integrator(ABC):
 
     @abstractmethod
     def adaptive(
-        self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None, dt: float, h: float, atol: float, rtol: float
-    ) -> tuple[FloatArray, float, int, int]:
-        """Error-controlled RK4 over dt [s] from sub-step size h [s]; (x, next h, accepted, rejected).
+        self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None, dt: float, h: float, atol: float, rtol: float,
+        budget: int,
+    ) -> tuple[FloatArray, float, int, int, float]:
+        """Error-controlled RK4 over dt [s] from sub-step size h [s]; (x, next h, accepted, rejected, left).
 
         The embedded 3rd-order estimate through the first-same-as-last stage, k₁ of the
-        next call reused when its inputs are the same.
+        next call reused when its inputs are the same. After ``budget`` sub-steps (accepted
+        and rejected; 0: no budget) it stops short: x is where it got to and ``left`` [s]
+        the part of dt not integrated (0 when the step is complete, or ended non-finite).
         """
 
     @abstractmethod
@@ -156,8 +161,8 @@ class Backend(ABC):
         a torque loop (56) around it (or None), ``logs`` the (x, u, τ_m, q̄) arrays written
         from ``row`` on; τ_ext [N m] is held over the whole stretch. With ``sensors`` (a
         :class:`~vsa_pin.sensors.SensorModel`) the controller reads them, not the plant. A cycle whose step would
-        change which springs are past ``max_deflection``, or end non-finite, is logged but
-        not stepped, and one whose q̄ solve fails is not logged past x: the caller redoes it
+        change which springs are past ``max_deflection``, end non-finite or run out of the
+        plant's sub-step budget (:attr:`~vsa_pin.Plant.step_budget`) is logged but not stepped, and one whose q̄ solve fails is not logged past x: the caller redoes it
         cycle by cycle, which reports it. The plant takes the state reached
         (:meth:`~vsa_pin.Plant.take_state`).
 

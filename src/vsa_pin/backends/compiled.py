@@ -64,9 +64,10 @@ class CompiledIntegrator(Integrator):
         return self.raw.fixed(x, tm_b, tau_ext, h, substeps)
 
     def adaptive(
-        self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None, dt: float, h: float, atol: float, rtol: float
-    ) -> tuple[FloatArray, float, int, int]:
-        return self.raw.adaptive(x, tm_b, tau_ext, dt, h, atol, rtol)
+        self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None, dt: float, h: float, atol: float, rtol: float,
+        budget: int,
+    ) -> tuple[FloatArray, float, int, int, float]:
+        return self.raw.adaptive(x, tm_b, tau_ext, dt, h, atol, rtol, budget)
 
     def forget(self) -> None:
         self.raw.forget()
@@ -92,6 +93,9 @@ class CompiledBackend(Backend):
         set_contacts(self.kernel, model)
 
     def contact_rows(self, model: Any, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        if model.empty:  # nothing can touch (an arm without collision shapes): the kernel holds no object, the rows still do
+            m, k = len(x), len(model.objects)
+            return np.zeros((m, k, 3)), np.full((m, k, 3), np.nan), np.zeros((m, k)), np.zeros(m)
         force, point, depth, energy = self.kernel.contact_rows(np.ascontiguousarray(x, dtype=float))
         rot, trans = np.asarray(model.base.rotation), np.asarray(model.base.translation)
         return force @ rot.T, point @ rot.T + trans, depth, energy  # base frame → world
@@ -118,11 +122,11 @@ class CompiledBackend(Backend):
         done, x, h, accepted, rejected, code = raw.run_link_side(
             solver=cast(CompiledQbarSolver, solver).raw, x0=plant.x, cycles=cycles, period=plant.dt, tau_ext=tau_ext, ratio=ratio,
             adaptive=plant.integrator == "adaptive", h=plant.substep, substeps=plant.fixed_substeps, atol=plant.atol,
-            rtol=plant.rtol, limit=plant.deflection_limits, over=plant.past_limit, x_log=x_log, u_log=u_log,
+            rtol=plant.rtol, budget=plant.step_budget, limit=plant.deflection_limits, over=plant.past_limit, x_log=x_log, u_log=u_log,
             tau_m_log=tm_log, qbar_log=qb_log, row=row,
             sensors=None if sensors is None else sensors.kernel_setting(row, cycles), **setting,
         )
         status = LoopStatus(code)
-        stepped = done - 1 if status in (LoopStatus.NON_FINITE, LoopStatus.DEFLECTION_LIMIT) else done
+        stepped = done - 1 if status in (LoopStatus.NON_FINITE, LoopStatus.DEFLECTION_LIMIT, LoopStatus.STEP_BUDGET) else done
         plant.take_state(x, h, accepted, rejected, stepped)
         return done, status

@@ -229,8 +229,9 @@ class PythonIntegrator(Integrator):
         return x
 
     def adaptive(
-        self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None, dt: float, h_ctl: float, atol: float, rtol: float
-    ) -> tuple[FloatArray, float, int, int]:
+        self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None, dt: float, h_ctl: float, atol: float, rtol: float,
+        budget: int,
+    ) -> tuple[FloatArray, float, int, int, float]:
         f = self._rhs()
         cached = self._k1
         if cached is not None and (
@@ -245,6 +246,9 @@ class PythonIntegrator(Integrator):
         accepted = rejected = 0
         left = dt
         while left > 0.0:
+            if accepted + rejected >= budget > 0:  # the sub-step collapsed: stop where it got to, the caller reports
+                self._k1 = None
+                return x, h_ctl, accepted, rejected, left
             m = math.ceil(left / h_ctl - 1e-9)
             h = left / m  # equal sub-steps over what is left of the step
             k2 = f(x + (0.5 * h) * k1, tm_b, tau_ext)
@@ -255,7 +259,7 @@ class PythonIntegrator(Integrator):
             err = float(np.max(np.abs(k4 - k5) / (atol + rtol * np.abs(x_new)))) * (h / 6.0)
             if not math.isfinite(err):
                 self._k1 = None
-                return x_new, h_ctl, accepted, rejected  # the caller reports the non-finite state
+                return x_new, h_ctl, accepted, rejected, 0.0  # the caller reports the non-finite state
             # 3rd-order estimate: error ∝ h⁴; aim at half the tolerance, change h by ≤ ×5
             h_ctl = h * min(5.0, max(0.2, 0.9 * (0.5 / max(err, 1e-12)) ** 0.25))
             if err <= 1.0:
@@ -267,7 +271,7 @@ class PythonIntegrator(Integrator):
             else:
                 rejected += 1
         self._k1 = (k1, tm_b, tau_ext)
-        return x, h_ctl, accepted, rejected
+        return x, h_ctl, accepted, rejected, 0.0
 
 
 class PythonBackend(Backend):

@@ -31,6 +31,16 @@ those of the inner controller, because η = θ there and the extra terms vanish 
 The argument holds for the model the controller is built on. Under model error, torque
 limits or sensor noise, the realisation θ = Θ(η, q, q̇) holds only approximately.
 
+**The sampled-data limit.** The law reads q̇ once a control period T and holds its command
+(zero-order hold), so the damper it adds acts on the link inertia M(q) (53) as a held force.
+Over one period, on the links alone, that is v_{k+1} = (I − T M⁻¹ D_L) v_k: stable only while
+every eigenvalue of T M⁻¹ D_L stays below 2, i.e. T λ_max(M⁻¹ D_L) < 2, or D_L < 2 m / T for a
+scalar D_L on the lightest link inertia m (the smallest eigenvalue of M). On ``vsa_arm2`` at
+Fig. 6's pose (m = 0.064 kg m²) at 1 kHz the bound is 129 N m s/rad: D_L = 100 settles after a
+push, 130 no longer does, 200 diverges. :func:`~vsa_pin.simulate` warns
+(:class:`~vsa_pin.SampledDataWarning`) where the start pose, or a pose sampled over the joint
+range, passes it (:meth:`LinkSideDamping.sampled_data_number`).
+
 The command is the motor torque τ_m itself, so do not wrap this controller in the torque
 loop (56). It is a Python-only controller (about 150 µs a cycle on a 2-joint arm:
 Pinocchio's ABA derivatives from Python).
@@ -38,16 +48,21 @@ Pinocchio's ABA derivatives from Python).
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
+from scipy.linalg import eigh
 
-from ..exceptions import ConvergenceError, VsaPinError
+from ..exceptions import ConvergenceError, SampledDataWarning, VsaPinError
 from .base import Controller, FloatArray, Gain, Measurements
 
-__all__ = ["LinkSideDamping"]
+__all__ = ["LinkSideDamping", "SAMPLED_DATA_LIMIT"]
+
+SAMPLED_DATA_LIMIT = 2.0
+"""T λ_max(M⁻¹ D_L) at and past which the held damping destabilises the links (module doc)."""
 
 
 class _Virtual:
@@ -123,6 +138,33 @@ class LinkSideDamping(Controller):
     @property
     def qbar(self) -> FloatArray | None:
         return self.inner.qbar
+
+    # ------------------------------------------------------------------ the sampled-data limit
+    def sampled_data_number(self, period: float, q: ArrayLike) -> float:
+        """T λ_max(M(q)⁻¹ D_L) at control period T [s] and pose q [rad]: the held damping is stable below
+        :data:`SAMPLED_DATA_LIMIT` (= 2; module doc, "The sampled-data limit")."""
+        r = self.robot
+        m = pin.crba(r.model, self.data, r.configuration(r.vector(q, "q")))
+        m = np.triu(m) + np.triu(m, 1).T
+        return float(period * eigh(self.damping.matrix, m, eigvals_only=True)[-1])
+
+    def check_control_period(self, period: float, q: ArrayLike) -> None:
+        """Warn (:class:`~vsa_pin.SampledDataWarning`) where T λ_max(M⁻¹ D_L) ≥ 2 at the start pose q [rad], or at
+        one of 32 poses sampled over the joint range, at control period T [s]."""
+        start = self.sampled_data_number(period, q)
+        poses = self.robot.sample_configurations(32, np.random.default_rng(0))
+        worst = max([start, *(self.sampled_data_number(period, p) for p in poses)])
+        if worst < SAMPLED_DATA_LIMIT:
+            return
+        where = "the start pose" if start >= SAMPLED_DATA_LIMIT else "poses of the joint range (not the start pose)"
+        number = start if start >= SAMPLED_DATA_LIMIT else worst
+        warnings.warn(
+            f"LinkSideDamping: T λ_max(M⁻¹ D_L) = {number:.3g} at {where}, past the sampled-data limit 2 at the control "
+            f"period T = {1e3 * period:.4g} ms (a scalar D_L must stay below 2 m / T, m the lightest link inertia): the "
+            f"damping, read once a period and held, destabilises the links; lower D_L by a factor {number / 2:.3g} or "
+            f"more, or raise the control rate above {number / (2 * period):.4g} Hz",
+            SampledDataWarning, stacklevel=3,
+        )
 
     # ------------------------------------------------------------------ the law
     def _inverse(self, bank: Any, target: FloatArray, start: FloatArray) -> FloatArray:

@@ -45,7 +45,7 @@ constexpr double FRICTION_VELOCITY = 0.01;  // [rad/s] motor friction f tanh(dth
 constexpr double SLIP_VELOCITY = 1e-3;      // [m/s] contact friction's v_s (contact.py)
 
 // why run_link_side stopped; exported as LOOP_STATUS, the names and values of backends.LoopStatus
-enum LoopStatus { DONE = 0, NON_FINITE = 1, DEFLECTION_LIMIT = 2, QBAR_FAILED = 3 };
+enum LoopStatus { DONE = 0, NON_FINITE = 1, DEFLECTION_LIMIT = 2, QBAR_FAILED = 3, STEP_BUDGET = 4 };
 
 enum SpringKind { LINEAR = 0, PROGRESSIVE = 1, ANTAGONISTIC = 2, PASSIVE = 3, TABLE = 4 };
 
@@ -611,19 +611,23 @@ class Integrator {
   }
 
   // Error-controlled RK4 over dt from sub-step size h; reuses k1 of the last call when the
-  // inputs are the same (first-same-as-last). Returns (x, h, accepted, rejected).
+  // inputs are the same (first-same-as-last). After `budget` sub-steps (accepted and rejected;
+  // 0: none) it stops short. Returns (x, h, accepted, rejected, the part of dt left undone).
   py::tuple adaptive(const Array &x_, const Array &tm_b, py::object tau_ext, double dt, double h_,
-                     double atol, double rtol) {
+                     double atol, double rtol, int budget) {
     Array ext_arr;
     bind(tm_b, tau_ext, ext_arr);
     x = Eigen::Map<const Vec>(in(x_, 4 * n, "x"), 4 * n);
     int accepted = 0, rejected = 0;
-    const double h_ctl = adaptive_core(dt, h_, atol, rtol, accepted, rejected);
-    return py::make_tuple(x_out(), h_ctl, accepted, rejected);
+    double left = 0.0;
+    const double h_ctl = adaptive_core(dt, h_, atol, rtol, accepted, rejected, budget, left);
+    return py::make_tuple(x_out(), h_ctl, accepted, rejected, left);
   }
 
-  // the sub-steps of `adaptive` on x, with the inputs bound; returns the next sub-step size
-  double adaptive_core(double dt, double h_ctl, double atol, double rtol, int &accepted, int &rejected) {
+  // the sub-steps of `adaptive` on x, with the inputs bound; returns the next sub-step size and,
+  // in left_out, the part of dt the budget left undone (0 when complete or non-finite)
+  double adaptive_core(double dt, double h_ctl, double atol, double rtol, int &accepted, int &rejected, int budget,
+                       double &left_out) {
     Eigen::Map<const Vec> tmv(tm, n);
     const bool reuse = cached && cached_version == r->version && (ext != nullptr) == cached_has_ext &&
                        (ext == nullptr || Eigen::Map<const Vec>(ext, n) == cached_ext);
@@ -634,7 +638,13 @@ class Integrator {
     }
     double left = dt;
     bool finite = true;
+    left_out = 0.0;
     while (left > 0.0) {
+      if (budget > 0 && accepted + rejected >= budget) {  // the sub-step collapsed: stop where it got to
+        left_out = left;
+        cached = false;
+        return h_ctl;
+      }
       const double m = std::ceil(left / h_ctl - 1e-9);
       const double h = left / m;
       xs = x + (0.5 * h) * k1;
@@ -687,7 +697,7 @@ class Integrator {
   // compute u (the torque loop (56) around it when `ratio` = B B_theta^-1 is given), log u,
   // tau_m and qbar, then integrate one period with tau_m held (fixed: `substeps` of h;
   // adaptive: from sub-step size h) and tau_ext held over the whole run. A cycle that would
-  // change which springs are past `limit`, end in a non-finite state or fail the qbar solve
+  // change which springs are past `limit`, end in a non-finite state, run out of the sub-step budget or fail the qbar solve
   // is left undone (its row is logged when it got as far as u) so that the caller redoes it
   // on its own path, which reports it. Returns (cycles done, x, h, accepted, rejected, the
   // LoopStatus it stopped with).
@@ -777,7 +787,7 @@ class Integrator {
   py::tuple run_link_side(QbarSolver &ctl, const Array &x0, int cycles, double period, py::object tau_ext,
                           const Array &q_des, const Array &kp, const Array &kd, double tol, double rtol_qbar, int max_iter,
                           py::object ratio_, bool adaptive_, double h, int substeps, double atol, double rtol,
-                          const Array &limit_, py::array_t<bool> over_, py::array_t<double> X, py::array_t<double> U,
+                          int budget, const Array &limit_, py::array_t<bool> over_, py::array_t<double> X, py::array_t<double> U,
                           py::array_t<double> TM, py::array_t<double> QB, py::ssize_t row0, py::object sensors) {
     // the controller's robot is its model (nominal), this one the plant (true): the same joints
     if (ctl.n != n) throw std::invalid_argument("the controller and the plant must have the same joints");
@@ -839,10 +849,15 @@ class Integrator {
       x_prev = x;
       const double h_prev = h;
       int acc = 0, rej = 0;
-      if (adaptive_) h = adaptive_core(period, h, atol, rtol, acc, rej);
+      double left = 0.0;
+      if (adaptive_) h = adaptive_core(period, h, atol, rtol, acc, rej, budget, left);
       else fixed_core(h, substeps);
       bool stop = !std::isfinite(x.squaredNorm());
       if (stop) status = NON_FINITE;
+      if (!stop && left > 0.0) {
+        stop = true;
+        status = STEP_BUDGET;
+      }
       for (int j = 0; j < n && !stop; ++j) {
         if ((std::abs(x[2 * n + j] - x[j]) > limit[j]) != over[j]) {
           stop = true;
@@ -873,6 +888,7 @@ PYBIND11_MODULE(_kernel, m) {
   status["NON_FINITE"] = static_cast<int>(NON_FINITE);
   status["DEFLECTION_LIMIT"] = static_cast<int>(DEFLECTION_LIMIT);
   status["QBAR_FAILED"] = static_cast<int>(QBAR_FAILED);
+  status["STEP_BUDGET"] = static_cast<int>(STEP_BUDGET);
   m.attr("LOOP_STATUS") = status;
   py::class_<Robot, std::shared_ptr<Robot>>(m, "Robot")
       .def(py::init<>())
@@ -917,6 +933,6 @@ PYBIND11_MODULE(_kernel, m) {
       .def("run_link_side", &Integrator::run_link_side, py::arg("solver"), py::arg("x0"), py::arg("cycles"),
            py::arg("period"), py::arg("tau_ext"), py::arg("q_des"), py::arg("kp"), py::arg("kd"), py::arg("tol"),
            py::arg("rtol_qbar"), py::arg("max_iter"), py::arg("ratio"), py::arg("adaptive"), py::arg("h"), py::arg("substeps"),
-           py::arg("atol"), py::arg("rtol"), py::arg("limit"), py::arg("over"), py::arg("x_log"), py::arg("u_log"),
+           py::arg("atol"), py::arg("rtol"), py::arg("budget"), py::arg("limit"), py::arg("over"), py::arg("x_log"), py::arg("u_log"),
            py::arg("tau_m_log"), py::arg("qbar_log"), py::arg("row"), py::arg("sensors") = py::none());
 }

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
 import sys
 import time
 import warnings
@@ -151,9 +152,10 @@ def _sensors(args: argparse.Namespace, robot: VSARobot) -> Any:
 
 def _metrics_lines(log: SimLog) -> list[str]:
     """The run's metrics summary (vsa_pin.metrics.summary), as printed."""
-    from .metrics import summary
+    from .metrics import objects_touched, summary
 
     m = summary(log)
+    touched = objects_touched(log)
     energy = {True: "yes", False: "NO", None: "n/a (no energy function)"}[m["energy_decreasing"]]
     settling = "never" if math.isnan(m["settling_time"]) else f"{m['settling_time']:.3g} s"
     return [
@@ -162,7 +164,8 @@ def _metrics_lines(log: SimLog) -> list[str]:
         f"  overshoot {m['overshoot']:.3g} rad; settling time {settling} after the last input",
         f"  peak deflection {100 * m['peak_deflection_ratio']:.1f} % of max_deflection; "
         f"motors at their torque limit {100 * m['saturation_fraction']:.1f} % of cycles; energy decreasing: {energy}",
-    ] + ([f"  peak contact force {m['peak_contact_force']:.3g} N ({', '.join(log.meta['contact_objects'])})"]
+    ] + ([f"  peak contact force {m['peak_contact_force']:.3g} N ("
+          + (", ".join(f"{name} {f:.3g} N" for name, f in touched.items()) or "nothing touched") + ")"]
          if log.meta.get("contact_objects") else [])
 
 
@@ -267,11 +270,18 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from .simulation import GainChange, Impulse
 
     out = Path(args.out)
+    spec = _spec_path(args.arm)
+    png, html = out / f"{spec.stem}.png", out / f"{spec.stem}.html"
     if out.exists() and not out.is_dir():
-        raise VsaPinError(f"--out {out}: exists and is not a folder; the demo writes demo.png and demo.html into a folder")
-    robot = load_robot(_spec_path(args.arm))
+        raise VsaPinError(f"--out {out}: exists and is not a folder; the demo writes {png.name} and {html.name} into a folder")
+    robot = load_robot(spec)
     q_des = robot.default_pose()
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise VsaPinError(f"--out {out}: cannot create the folder ({e.strerror or e})") from None
+    if not os.access(out, os.W_OK):
+        raise VsaPinError(f"--out {out}: the folder is not writable")
     rep = robot.check_conditions()
     print(f"{robot.spec.name or args.arm}: {robot.nq} elastic joints; conditions (7), (8) {'hold' if rep.ok else 'FAIL'}")
     print(f"backend: {_backend_line(robot)}")
@@ -282,7 +292,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     print(f"link-side controller (66): K_P = 200 N m/rad, then 20 at t = {0.5 * d:g} s; pushes at {0.2 * d:g} s and {0.7 * d:g} s")
     args.realtime = args.realtime or not (args.no_view or args.fast)  # a person is watching: real speed
     log = _run(args, robot, ctrl, q_des, events, d)
-    status = _outputs(log, robot, None, out / "demo.png", None if args.no_html else out / "demo.html")
+    status = _outputs(log, robot, None, png, None if args.no_html else html)
     steps = np.array(_control_step_us(robot, ctrl, log))
     print(
         f"summary: final |q - q_d| = {log.final_error():.2e} rad; last q̄: residual "
@@ -340,7 +350,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         print(f"warning: {w.message}", file=sys.stderr)
     if args.torque_feedback is not None:
         b_theta = _vector(robot, args.torque_feedback, "motor_inertia_scaled", None, option="--torque-feedback")
-        ctrl = C.TorqueFeedback(ctrl, b_theta)
+        try:
+            ctrl = C.TorqueFeedback(ctrl, b_theta)
+        except VsaPinError as error:  # name the option the user typed
+            raise VsaPinError(f"--torque-feedback: {error}") from None
     events = [_impulse(robot, text) for text in args.impulse or []]
     outputs = [_output_path(o, p, args.force) for o, p in (("--out", args.out), ("--plot", args.plot), ("--html", args.html))]
     if plant_robot is not robot:
@@ -382,18 +395,23 @@ def _stopped_code(log: SimLog, status: int) -> int:
 
 
 def _sweep_value(text: str) -> Any:
-    """A parameter value from the command line: a number where it reads as one, else the text."""
+    """A parameter value from the command line: a whole number where it reads as one (``3``), a number
+    where it reads as one (``2.5``, ``1e3``), else the text."""
+    text = text.strip()
+    if re.fullmatch(r"[-+]?\d+", text):
+        return int(text)
     try:
         value = float(text)
     except ValueError:
-        return text.strip()
+        return text
     if not math.isfinite(value):
         raise VsaPinError(f"sweep values must be finite (got {text!r})")
     return value
 
 
 def _sweep_param(text: str) -> tuple[str, list[Any]]:
-    """--param NAME=START:STOP:COUNT (an inclusive linear range) or NAME=a,b,c."""
+    """--param NAME=START:STOP:COUNT (an inclusive linear range; whole numbers where the ends and every
+    step are) or NAME=a,b,c."""
     name, eq, values = text.partition("=")
     name, values = name.strip(), values.strip()
     if not eq or not name or not values:
@@ -408,22 +426,39 @@ def _sweep_param(text: str) -> tuple[str, list[Any]]:
             raise VsaPinError(f"--param {name}: START:STOP:COUNT needs two numbers and a whole count (got {values!r})") from None
         if k < 1 or not (math.isfinite(lo) and math.isfinite(hi)):
             raise VsaPinError(f"--param {name}: COUNT must be ≥ 1 and the ends finite (got {values!r})")
-        return name, [float(v) for v in np.linspace(lo, hi, k)]
+        points = [float(v) for v in np.linspace(lo, hi, k)]
+        if all(isinstance(_sweep_value(end), int) for end in (start, stop)) and all(v == round(v) for v in points):
+            return name, [int(round(v)) for v in points]
+        return name, points
     return name, [_sweep_value(v) for v in values.split(",") if v.strip()]
+
+
+_SWEEP_OPTIONS = {"resume": "--resume", "overwrite": "--force"}
+"""How the sweep's messages name its options on the command line."""
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """`vsa-pin sweep`: one scenario over a grid of parameters, on every core or a Dask scheduler; a table and a map."""
     from .scenario import Scenario
-    from .sweeps import sweep
+    from .sweeps import _check_out, sweep
 
     fixed: dict[str, Any] = {}
     for text in args.set or []:
         name, eq, value = text.partition("=")
-        if not eq or not name.strip():
+        name = name.strip()
+        if not eq or not name:
             raise VsaPinError(f"--set: expected NAME=VALUE, e.g. perturbation.payload_frame=panda_link8 (got {text!r})")
-        fixed[name.strip()] = [_sweep_value(v) for v in value.split(",")] if "," in value else _sweep_value(value)
-    params = dict(_sweep_param(text) for text in args.param or [])
+        if name in fixed:
+            raise VsaPinError(f"--set {name} is given twice; give it once")
+        fixed[name] = [_sweep_value(v) for v in value.split(",")] if "," in value else _sweep_value(value)
+    params: dict[str, list[Any]] = {}
+    for text in args.param or []:
+        name, values = _sweep_param(text)
+        if name in params:
+            raise VsaPinError(f"--param {name} is given twice; give all its values in one: --param {name}=a,b,c or {name}=START:STOP:COUNT")
+        if name in fixed:
+            raise VsaPinError(f"{name} is both swept (--param) and fixed (--set); give one")
+        params[name] = values
     if not params:
         raise VsaPinError("vsa-pin sweep needs at least one --param NAME=START:STOP:COUNT")
     spec = str(_spec_path(args.spec))
@@ -439,11 +474,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise VsaPinError(f"--out {out}: the folder {out.parent} does not exist")
     if args.resume and out is None:
         raise VsaPinError("--resume finishes the sweep of --out: give --out")
-    if out is not None and not (args.resume or args.force):
-        from .sweeps import journal_path
-
-        if out.exists() or journal_path(out).exists():
-            raise VsaPinError(f"--out {out}: exists; not overwritten (use --resume to finish it, or --force)")
+    if out is not None:
+        _check_out(out, args.resume, args.force, _SWEEP_OPTIONS)  # before any run: a table or unfinished journal there
     plot = _output_path("--plot", args.plot, args.force or args.resume)
     if plot is not None:
         numeric = ("steady_state_error", "rms_error", "overshoot", "settling_time", "peak_deflection_ratio", "saturation_fraction",
@@ -457,8 +489,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     where = f"the Dask scheduler {executor}" if executor else f"{args.workers or os.cpu_count()} local process(es)"
     name = scenario.controller if isinstance(scenario.controller, str) else getattr(scenario.controller, "__name__", "a controller")
     print(f"sweep: {runs} runs of {name} on {args.spec} ({scenario.duration:g} s each) on {where}")
-    df = sweep(scenario, params, executor=executor, out=out, resume=args.resume, overwrite=args.force,
-               workers=args.workers, progress=None)
+    try:
+        df = sweep(scenario, params, executor=executor, out=out, resume=args.resume, overwrite=args.force,
+                   workers=args.workers, progress=None, option_names=_SWEEP_OPTIONS)
+    except KeyboardInterrupt as e:  # its message: the rows kept, and how to resume
+        print(f"vsa-pin: {e or 'sweep interrupted'}", file=sys.stderr)
+        return 130
     counts = df["status"].value_counts().to_dict()
     verdicts = df["verdict"].fillna("n/a").value_counts().to_dict() if "verdict" in df else {}
     print("status: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
@@ -486,6 +522,7 @@ def cmd_check(args: argparse.Namespace) -> int:
 
     check_samples(args.samples)
     robot = load_robot(_spec_path(args.spec))
+    q_des = _vector(robot, args.q_des, "--q-des", robot.default_pose(), option="--q-des")
     print(f"{args.spec}: {robot.nq} elastic joints ({', '.join(robot.joint_names)})")
     for name, lo, hi in zip(robot.joint_names, robot.lower_limit, robot.upper_limit):
         if hi <= lo:
@@ -494,8 +531,20 @@ def cmd_check(args: argparse.Namespace) -> int:
                 "the conditions were checked at that one position only", file=sys.stderr,
             )
     rep = robot.check_conditions(samples=args.samples)
-    print(rep)
+    print(rep.format(local_bound=(q_des, _gain_bound_at(robot, q_des))))
     return 0 if rep.ok else 1
+
+
+def _gain_bound_at(robot: VSARobot, q_des: Any) -> float | str:
+    """``MotorPDController.minimum_gain()`` at ``q_des`` [N m/rad], or why (65) has no bound there."""
+    from . import controllers as C
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", C.GainBelowBoundWarning)
+            return C.MotorPDController(robot, 1.0, 1.0, q_des).minimum_gain()
+    except VsaPinError as e:
+        return f"none ({e})"
 
 
 def cmd_init(args: argparse.Namespace) -> int:
@@ -573,7 +622,9 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Run the link-side controller (66) on a shipped arm through a gain switch (K_P 200 -> 20 N m/rad) and two pushes; open the live view, write a PNG plot and an offline HTML replay.")
     p.add_argument("arm", nargs="?", default="panda", help="shipped arm (a spec in robots/, default panda) or a spec file")
     p.add_argument("--duration", type=_positive("s"), default=4.0, metavar="S", help="simulated time [s] (default 4)")
-    p.add_argument("--out", default="vsa-pin-demo", metavar="DIR", help="folder for demo.png and demo.html (default ./vsa-pin-demo)")
+    p.add_argument("--out", default="vsa-pin-demo", metavar="DIR",
+                   help="folder for ARM.png and ARM.html, named by the arm (or the spec file's stem); a rerun of the same arm "
+                        "replaces its own two files, another arm's are kept (default ./vsa-pin-demo)")
     p.add_argument("--no-html", action="store_true", help="do not write the HTML replay")
     _common_run_options(p)
     p.add_argument("--fast", action="store_true", help="with the live view, run as fast as possible instead of at wall-clock speed")
@@ -632,10 +683,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="overwrite an existing --out (and its journal) and --plot")
     p.set_defaults(func=cmd_sweep)
 
-    p = sub.add_parser("check", help="validate a spec and report conditions (7), (8) and the gain bound of footnote 6",
-                       description="Validate a spec and print the condition report (stiffness in N m/rad). Exit status 0 only when the conditions hold.")
+    p = sub.add_parser("check", help="validate a spec and report conditions (7), (8) and the gain bounds of footnote 6",
+                       description="Validate a spec and print the condition report (stiffness in N m/rad) with both gain bounds "
+                                   "of the motor PD (65): the global, conservative one of footnote 6 over the whole range, and "
+                                   "the one at q_d (MotorPDController.minimum_gain()). Exit status 0 only when the conditions hold.")
     p.add_argument("spec", help="spec file (YAML) or shipped arm name")
     p.add_argument("--samples", type=int, default=400, help="configurations sampled over the joint range (default 400, at least 32)")
+    p.add_argument("--q-des", metavar="RAD", help="the target q_d [rad] of the motor PD (65)'s gain bound at q_d "
+                   "(default: the pose `simulate` targets); 'x', 'a,b,c' or 'joint=x,...'")
     p.set_defaults(func=cmd_check)
 
     p = sub.add_parser("init", help="write a commented starting spec for a URDF",

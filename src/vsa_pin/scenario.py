@@ -5,13 +5,17 @@ model error of the plant and the sensors, and :meth:`Scenario.run` builds and si
 Overrides name a field (``kp=50``) or a key inside a dict field with a dot
 (``**{"perturbation.mass_scale": 1.2}``): what :func:`vsa_pin.sweep` varies. Each process
 and thread builds a robot once per spec and model error and keeps it
-(:func:`cached_robot`), so a worker running many scenarios pays for the model once.
+(:func:`cached_robot`), so a worker running many scenarios pays for the model once; the
+robots are keyed on the files' content (:func:`spec_digest`), so an edited spec, URDF or mesh
+is built anew.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
+import re
 import threading
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -22,9 +26,9 @@ import numpy as np
 
 from .exceptions import ScenarioError, VsaPinError
 
-__all__ = ["DICT_FIELDS", "PERTURBATION_KEYS", "PLANT_KEYS", "SENSOR_KEYS", "Scenario", "cached_robot"]
+__all__ = ["DICT_FIELDS", "PERTURBATION_KEYS", "PLANT_KEYS", "SENSOR_KEYS", "Scenario", "cached_robot", "spec_digest"]
 
-PLANT_KEYS = ("atol", "dt", "integrator", "on_deflection", "rtol", "substeps")
+PLANT_KEYS = ("atol", "dt", "integrator", "max_substeps", "on_deflection", "rtol", "substeps")
 """Keys of ``Scenario.plant``: the :class:`~vsa_pin.Plant` options (``dt`` [s] defaults to the control period)."""
 
 PERTURBATION_KEYS = (
@@ -42,21 +46,127 @@ DICT_FIELDS = {"plant": PLANT_KEYS, "perturbation": PERTURBATION_KEYS, "sensors"
 """The dict fields, and the keys each takes."""
 
 _local = threading.local()
+_MESH_REF = re.compile(r"""filename\s*=\s*["']([^"']+)["']""")
+_mesh_digests: dict[str, tuple[tuple[int, int, int], str]] = {}
+_spec_layout: dict[str, tuple[Path | None, tuple[Path, ...], tuple[Path, ...]]] = {}
+_urdf_meshes: dict[tuple[str, tuple[Path, ...]], tuple[tuple[str, Path | None], ...]] = {}
+_digest_lock = threading.Lock()
+
+
+def _sha256_file(path: Path) -> str:
+    """A file's SHA-256 (hex), read in chunks."""
+    h = hashlib.sha256()
+    with path.open("rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _mesh_sha256(path: Path) -> str:
+    """A mesh file's SHA-256, hashed again only when its size, time or inode change (meshes are large and seldom edited)."""
+    try:
+        st = path.stat()
+    except OSError:
+        return "missing"
+    stamp = (st.st_mtime_ns, st.st_size, st.st_ino)
+    with _digest_lock:
+        got = _mesh_digests.get(str(path))
+    if got is not None and got[0] == stamp:
+        return got[1]
+    digest = _sha256_file(path)
+    with _digest_lock:
+        _mesh_digests[str(path)] = (stamp, digest)
+    return digest
+
+
+def _layout(file: Path, text: str) -> tuple[Path | None, tuple[Path, ...], tuple[Path, ...]]:
+    """(the URDF, its package folders, the spec's environment meshes) of a spec's text (None: it does not load)."""
+    key = hashlib.sha256(f"{file}\0{text}".encode()).hexdigest()
+    with _digest_lock:
+        got = _spec_layout.get(key)
+    if got is None:
+        from .spec import load_spec
+        from .urdf import resolve_urdf
+
+        try:
+            spec = load_spec(file)
+            description = resolve_urdf(spec.urdf, spec.base_dir, file=spec.file, package_dirs=spec.package_dirs)
+            got = (description.urdf_path, tuple(description.package_dirs),
+                   tuple(Path(o.file) for o in spec.environment if o.file is not None))
+        except VsaPinError:  # the robot's own load says what is wrong
+            got = (None, (), ())
+        with _digest_lock:
+            _spec_layout[key] = got
+    return got
+
+
+def _mesh_files(urdf: Path, urdf_text: str, package_dirs: tuple[Path, ...]) -> tuple[tuple[str, Path | None], ...]:
+    """Every mesh a URDF names (visual and collision), with the file it resolves to (None: not found)."""
+    key = (hashlib.sha256(f"{urdf}\0{urdf_text}".encode()).hexdigest(), package_dirs)
+    with _digest_lock:
+        got = _urdf_meshes.get(key)
+    if got is None:
+        found: list[tuple[str, Path | None]] = []
+        for ref in sorted(set(_MESH_REF.findall(urdf_text))):
+            if ref.startswith("package://"):
+                name, _, rest = ref[len("package://"):].partition("/")
+                candidates = [d / name / rest for d in package_dirs]
+            else:
+                plain = Path(ref[len("file://"):] if ref.startswith("file://") else ref)
+                candidates = [plain if plain.is_absolute() else urdf.parent / plain]
+            found.append((ref, next((c for c in candidates if c.is_file()), None)))
+        got = tuple(found)
+        with _digest_lock:
+            _urdf_meshes[key] = got
+    return got
+
+
+def spec_digest(spec: str | Path) -> str:
+    """SHA-256 (hex) of what a robot is built from: the spec's text, its URDF's text and every mesh
+    file they name. Two specs with one digest build the same robot; an edit to any of the files changes it.
+
+    A spec that cannot be read has the digest of its path (loading it says what is wrong).
+    """
+    from .robots import resolve
+
+    try:
+        file = Path(resolve(str(spec)) if not isinstance(spec, Path) else spec).resolve()
+        text = file.read_text(encoding="utf-8")
+    except (VsaPinError, OSError, UnicodeDecodeError):
+        return hashlib.sha256(f"unreadable\0{spec}".encode()).hexdigest()
+    h = hashlib.sha256(b"spec\0" + text.encode("utf-8"))
+    urdf, package_dirs, env_meshes = _layout(file, text)
+    if urdf is not None:
+        try:
+            urdf_text = urdf.read_bytes()
+        except OSError:
+            urdf_text = b""
+        h.update(b"\0urdf\0" + urdf_text)
+        for ref, path in _mesh_files(urdf, urdf_text.decode("utf-8", errors="replace"), package_dirs):
+            h.update(f"\0mesh\0{ref}\0{_mesh_sha256(path) if path is not None else 'missing'}".encode())
+    for path in env_meshes:
+        h.update(f"\0object mesh\0{path.name}\0{_mesh_sha256(path)}".encode())
+    return h.hexdigest()
 
 
 def cached_robot(spec: str | Path, perturbation: Mapping[str, Any] | None = None) -> Any:
-    """The robot of ``spec`` with ``perturbation`` applied, built once per process and thread."""
+    """The robot of ``spec`` with ``perturbation`` applied, built once per process and thread and
+    content (:func:`spec_digest`): a spec, URDF or mesh edited since is built anew."""
     from .robot import load_robot
     from .robots import resolve
 
     cache: dict[Any, Any] = _local.__dict__.setdefault("robots", {})
     path = resolve(str(spec)) if not isinstance(spec, Path) else spec
-    key = (str(Path(path).resolve()), _freeze(perturbation or {}))
+    where = str(Path(path).resolve())
+    content = spec_digest(path)
+    key = (where, content, _freeze(perturbation or {}))
     if key not in cache:
+        for k in [k for k in cache if k[0] == where and k[1] != content]:  # built from files since edited
+            del cache[k]
         if len(cache) > 64:  # a sweep over many model errors: keep the nominal robots, forget the rest
-            for k in [k for k in cache if k[1]]:
+            for k in [k for k in cache if k[2]]:
                 del cache[k]
-        nominal_key = (key[0], ())
+        nominal_key = (where, content, ())
         if nominal_key not in cache:
             cache[nominal_key] = load_robot(path)
         robot = cache[nominal_key]
@@ -102,6 +212,11 @@ def _numbers(value: Any) -> bool:
         return bool(np.all(np.isfinite(np.asarray(value, dtype=float))))
     except (TypeError, ValueError):
         return False
+
+
+def _number(value: Any) -> bool:
+    """Whether ``value`` is one finite number (not a bool, not text)."""
+    return not isinstance(value, bool) and isinstance(value, (int, float, np.integer, np.floating)) and math.isfinite(float(value))
 
 
 def _positive(name: str, value: Any, allow_none: bool = False) -> None:
@@ -229,8 +344,7 @@ class Scenario:
         for key in ("mass_scale", "stiffness_scale", "motor_inertia_scale"):
             value = self.perturbation.get(key)
             if value is not None and not isinstance(value, Mapping):
-                arr = np.asarray(value, dtype=float)
-                if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+                if isinstance(value, (str, bytes)) or not _numbers(value) or np.any(np.asarray(value, dtype=float) <= 0):
                     raise ScenarioError(f"Scenario perturbation.{key} must be finite and > 0 (got {value!r})")
         mass = self.perturbation.get("payload_mass")
         if mass is not None and (isinstance(mass, bool) or not isinstance(mass, (int, float, np.integer, np.floating)) or not (math.isfinite(mass) and mass >= 0)):
@@ -241,15 +355,26 @@ class Scenario:
             raise
         except VsaPinError as e:
             raise ScenarioError(f"Scenario perturbation: {e}") from None
-        from .plant import ON_DEFLECTION
+        from .plant import ON_DEFLECTION, check_plant_options
 
         opts = self.plant
         if "dt" in opts:
             _positive("plant.dt", opts["dt"])
+        if "atol" in opts:
+            _positive("plant.atol", opts["atol"])  # a pure relative tolerance ends steps early on a state near 0
+        if "rtol" in opts and not (_number(opts["rtol"]) and float(opts["rtol"]) >= 0):
+            raise ScenarioError(f"Scenario plant.rtol must be a finite number ≥ 0 (got {opts['rtol']!r})")
+        substeps = opts.get("substeps")
+        if substeps is not None and (isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1):
+            raise ScenarioError(f"Scenario plant.substeps must be a whole number ≥ 1 or None (got {substeps!r})")
         if "integrator" in opts and opts["integrator"] not in ("adaptive", "fixed"):
             raise ScenarioError(f"Scenario plant.integrator '{opts['integrator']}' is unknown; choices are: adaptive, fixed")
         if "on_deflection" in opts and opts["on_deflection"] not in ON_DEFLECTION:
             raise ScenarioError(f"Scenario plant.on_deflection '{opts['on_deflection']}' is unknown; choices are: {', '.join(ON_DEFLECTION)}")
+        try:  # what the options mean together (substeps belong to the fixed integrator), as the plant will judge them
+            check_plant_options(**{k: opts[k] for k in ("integrator", "substeps", "atol", "rtol", "max_substeps") if k in opts})
+        except VsaPinError as e:
+            raise ScenarioError(f"Scenario plant: {e}") from None
 
     # ------------------------------------------------------------------ overrides
     @staticmethod

@@ -1,10 +1,11 @@
 """The Cartesian impedance controller holds the Panda's tool while a person pushes it: soft in x, stiff in z.
 
 ``CartesianImpedanceController`` puts a spring at the tool (panda_hand_tcp) of 100 N/m along
-the world x axis, 5000 N/m along y and z and 100 N m/rad in rotation, with a null-space
-spring of 10 N m/rad on the posture, on the link-side equivalent pose x̄ = FK(q̄). A force
+the world x axis, 5000 N/m along y and z and 100 N m/rad in rotation, with a joint-space
+posture spring of 10 N m/rad (``posture_stiffness``), on the link-side equivalent pose x̄ = FK(q̄). A force
 of 10 N pushes the tool along x from 1 s to 9 s, then the same force along z from 11 s to
-19 s. The tool gives way twice as much in x as in z (the null-space spring stiffens x too). Along z the joint springs in series, not the
+19 s. The tool gives way twice as much in x as in z (the posture spring acts on every joint, so it stiffens x too;
+``nullspace_stiffness`` instead would leave x at 100 N/m). Along z the joint springs in series, not the
 controller, set the stiffness: that is how stiff the arm's VSAs make it. Each deflection is
 what the statics predict (``Controller.rest_pose`` under the wrench), and after each push the
 tool returns to x_d. Writes cartesian_push.png (next to this script
@@ -15,7 +16,6 @@ Run:  python examples/cartesian_push.py [--duration 22] [--out docs/]
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
@@ -32,7 +32,7 @@ STIFFNESS = np.diag([100.0, 5000.0, 5000.0, 100.0, 100.0, 100.0])  # [N/m, N m/r
 FORCE = 10.0  # [N]
 PUSHES = {"x": (1.0, 9.0, np.array([FORCE, 0.0, 0.0])), "z": (11.0, 19.0, np.array([0.0, 0.0, FORCE]))}
 KD = 40.0  # [N m s/rad] on θ̇
-NULLSPACE = 10.0  # [N m/rad] toward the posture
+POSTURE = 10.0  # [N m/rad] a joint-space spring toward the posture
 
 
 def tool_jacobian(robot: vsa_pin.VSARobot, q: np.ndarray) -> np.ndarray:
@@ -49,15 +49,12 @@ def setup() -> tuple[vsa_pin.VSARobot, controllers.CartesianImpedanceController,
     robot = vsa_pin.load_robot(ROOT / "robots" / "panda.yaml")
     q0 = robot.default_pose()
     probe = controllers.CartesianImpedanceController(robot, TOOL, STIFFNESS, KD, np.eye(4))
-    ctrl = controllers.CartesianImpedanceController(robot, TOOL, STIFFNESS, KD, probe.pose(q0), nullspace_stiffness=NULLSPACE, q_nullspace=q0)
+    ctrl = controllers.CartesianImpedanceController(robot, TOOL, STIFFNESS, KD, probe.pose(q0), posture_stiffness=POSTURE, q_nullspace=q0)
     return robot, ctrl, q0
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--duration", type=float, default=22.0, help="simulated time [s] (default 22)")
-    ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parent, help="folder for the PNG")
-    args = ap.parse_args(argv)
+    args = _cli.parse(__doc__, 22.0, argv, outputs=["cartesian_push.png"])
     robot, ctrl, q0 = setup()
     q_rest, theta_rest = ctrl.rest_pose(q0=q0)
     x_rest = ctrl.pose(q_rest).translation

@@ -1,16 +1,18 @@
 """The Panda presses onto a table: the steady force is the controller, the joint springs and the table in series.
 
 A frictionless table (a box, contact stiffness 2·10⁴ N/m) sits 5 mm under the fingertips. Two
-controllers aim 2 cm below its top (the commanded depth d of the lowest fingertip):
+controllers aim 1 cm below its top (the commanded depth d of the lowest fingertip):
 
 * (66), the link-side controller, with a low K_P = 30 N m/rad on every joint, its target the
   posture that puts the fingertips there;
 * the Cartesian impedance controller on q̄ at 300 N/m (30 N m/rad in rotation) at the tool,
-  with a null-space spring of 10 N m/rad.
+  with a joint-space posture spring of 10 N m/rad (``posture_stiffness``: it stiffens every joint,
+  so the press settles within 3 s; with ``nullspace_stiffness`` alone the arm is softer and
+  creeps for seconds toward the same statics).
 
 Statics predict the force: F = d / (1/k_contact + nᵀ J_p (K_q⁻¹ + (∂g/∂q + K_s)⁻¹) J_pᵀ n),
-with K_q the controller's joint stiffness (K_P for (66); J_eᵀ K_x J_e plus the null-space spring
-for the Cartesian one), K_s the joint springs' stiffness, J_p the Jacobian of the touching
+with K_q the controller's joint stiffness (K_P for (66); J_eᵀ K_x J_e plus the posture spring,
+``joint_stiffness``, for the Cartesian one), K_s the joint springs' stiffness, J_p the Jacobian of the touching
 fingertip point and n the table's normal, all at the pose the controller holds in free space.
 The script prints both and their difference (the claim: within 2 %), and plots the contact
 force. Writes contact_press.png (next to this script unless --out is given).
@@ -37,7 +39,7 @@ GAP = 0.005  # [m] the table top under the fingertips at the start
 K_TABLE = 2e4  # [N/m]
 KP = 30.0  # [N m/rad] (66)
 CARTESIAN = (300.0, 30.0)  # [N/m], [N m/rad]
-NULLSPACE = 10.0  # [N m/rad]
+POSTURE = 10.0  # [N m/rad] a joint-space spring toward the posture
 KD = 8.0  # [N m s/rad] on θ̇, both controllers
 
 
@@ -84,7 +86,7 @@ def predicted_force(robot: vsa_pin.VSARobot, q: np.ndarray, theta: np.ndarray, k
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _cli.parse(__doc__, duration=3.0, argv=argv)
+    args = _cli.parse(__doc__, duration=3.0, argv=argv, outputs=["contact_press.png"])
     robot = vsa_pin.load_robot(ROOT / "robots" / "panda.yaml")
     q0 = robot.default_pose()
     top = lowest_point(robot, q0) - GAP
@@ -99,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     runs = {
         "(66), K_P 30 N m/rad": controllers.LinkSideController(robot, kp=KP, kd=KD, q_des=q_free),
         "Cartesian, 300 N/m": controllers.CartesianImpedanceController(
-            robot, TOOL, CARTESIAN, KD, x_des, nullspace_stiffness=NULLSPACE, q_nullspace=q_free),
+            robot, TOOL, CARTESIAN, KD, x_des, posture_stiffness=POSTURE, q_nullspace=q_free),
     }
     plt = _cli.pyplot()
     fig, ax = plt.subplots(figsize=(8, 4))
@@ -107,12 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     for label, ctrl in runs.items():
         q_rest, theta_rest = ctrl.rest_pose(q0=q_free)  # where it would hold the arm without the table
         if isinstance(ctrl, controllers.CartesianImpedanceController):
-            rel = ctrl.x_des.inverse() * ctrl.pose(q_rest)
-            data = robot.model.createData()
-            pin.computeJointJacobians(robot.model, data, robot.configuration(q_rest))
-            pin.framesForwardKinematics(robot.model, data, robot.configuration(q_rest))
-            j_e = pin.Jlog6(rel) @ pin.getFrameJacobian(robot.model, data, robot.model.getFrameId(TOOL), pin.ReferenceFrame.LOCAL)
-            k_q = j_e.T @ ctrl.k_e @ j_e + ctrl.kp.matrix
+            k_q = ctrl.joint_stiffness(q_rest)  # J_eᵀ K_e J_e plus the posture spring
         else:
             k_q = ctrl.kp.matrix
         robot.environment.add(table)

@@ -36,8 +36,8 @@ def _jacobian(robot, q, frame, ref):  # type: ignore[no-untyped-def]
 
 @pytest.mark.parametrize("local", [False, True])
 def test_gradient_is_the_potentials_derivative(panda, rng, local):
-    """∇V_x (J_eᵀ K_e e with Jlog6, plus the null-space spring) equals central differences of V_x, world and tool stiffness alike."""
-    ctrl, q0 = _panda_controller(panda, stiffness=np.diag([900.0, 500.0, 700.0, 40.0, 60.0, 30.0]), local=local)
+    """∇V_x (J_eᵀ K_e e with Jlog6, plus the null-space and posture springs) equals central differences of V_x, world and tool stiffness alike."""
+    ctrl, q0 = _panda_controller(panda, stiffness=np.diag([900.0, 500.0, 700.0, 40.0, 60.0, 30.0]), local=local, posture_stiffness=2.0)
     for _ in range(3):
         q = q0 + rng.normal(scale=0.2, size=7)
         h = 1e-6
@@ -67,7 +67,8 @@ def test_static_deflection_is_the_series_stiffness(panda):
     moved = ctrl.pose(qf).translation - ctrl.pose(qs).translation
     rel = ctrl.x_des.inverse() * ctrl.pose(qs)
     j_e = pin.Jlog6(rel) @ _jacobian(panda, qs, TOOL, pin.ReferenceFrame.LOCAL)
-    k_q = j_e.T @ ctrl.k_e @ j_e + ctrl.kp.matrix  # the controller's joint stiffness at x_d
+    k_q = j_e.T @ ctrl.k_e @ j_e + ctrl.null_space @ ctrl.null_space.T @ ctrl.kp.matrix @ ctrl.null_space @ ctrl.null_space.T
+    assert np.allclose(ctrl.joint_stiffness(qs), k_q, rtol=1e-12, atol=1e-9)  # the controller's joint stiffness at x_d
     k_s = np.diag(panda.spring_bank().stiffness(ths - qs))
     tau = wrench(qs)
     dq = np.linalg.solve(k_q, tau) + np.linalg.solve(panda.gravity_jacobian(qs) + k_s, tau)
@@ -99,16 +100,27 @@ def test_energy_never_rises_on_the_vsa_arm():
     ({"stiffness": np.ones((3, 3))}, "stiffness must be a 6x6 matrix or a (translational, rotational) pair (got shape (3, 3))"),
     ({"x_des": np.diag([2.0, 1, 1, 1])}, "x_des is not a rigid transform: its rotation must be orthonormal with det +1"),
     ({"x_des": np.eye(3)}, "x_des must be a pin.SE3 or a finite 4x4 homogeneous matrix (got shape (3, 3))"),
+    ({"stiffness": ([1, 2], [1, 2, 3])}, "stiffness: the translational part must be a number or 3 numbers (got 2 values)"),
+    ({"stiffness": (800.0, "stiff")}, "stiffness: the rotational part must be a number or 3 numbers (got 'stiff')"),
+    ({"stiffness": "stiff"}, "stiffness must be a 6x6 matrix or a (translational [N/m], rotational [N m/rad]) pair, "
+                             "each a number or 3 numbers (got 'stiff')"),
+    ({"damping": -1.0}, "damping must be positive semi-definite"),
+    ({"damping": "x"}, "damping must be a number, 7 numbers (one per joint), a {joint: number} mapping or a 7x7 matrix (got 'x')"),
+    ({"nullspace_stiffness": -1.0}, "nullspace_stiffness must be positive semi-definite"),
+    ({"posture_stiffness": -1.0}, "posture_stiffness must be positive semi-definite"),
+    ({"q_nullspace": [0.0, 0.3]}, "q_nullspace needs 7 values, one per joint (panda_joint1, "),
+    ({"q_nullspace": "home"}, "q_nullspace must be 7 numbers [rad] (one per joint) or a {joint: number} mapping (got 'home')"),
+    ({"q_nullspace": [np.nan] + [0.0] * 6}, "q_nullspace must be finite; it is not for joints: panda_joint1"),
 ])
 def test_bad_cartesian_input_is_refused(panda, kwargs, message):
-    """An unknown frame lists the valid ones; a stiffness that is not SPD and an x_des that is not rigid say so."""
+    """Each bad argument is refused by a VsaPinError naming that argument (frame, stiffness, damping, nullspace_stiffness, q_nullspace, x_des)."""
     args = {"frame": TOOL, "stiffness": (800.0, 50.0), "damping": 10.0, "x_des": np.eye(4), **kwargs}
     with pytest.raises(vsa_pin.VsaPinError, match=re.escape(message)):
         C.CartesianImpedanceController(panda, **args)
 
 
 def test_unreachable_pose_keeps_the_posture_as_target():
-    """An x_des out of reach (the world origin) still builds: the logged target is the posture and u is finite."""
+    """An x_des out of reach (2 m from the base) still builds: the logged target is the posture and u is finite."""
     robot = vsa_pin.VSARobot.from_dict({
         "urdf": "example-robot-data:panda",
         "locked_joints": {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0},
@@ -116,7 +128,88 @@ def test_unreachable_pose_keeps_the_posture_as_target():
                      "spring": {"type": "progressive", "stiffness_min": 150.0, "stiffness_max": 800.0, "deflection_scale": 0.05}},
     })
     q0 = np.array([0.0, 0.3, 0.0, -1.5, 0.0, 1.8, 0.8])
-    ctrl = C.CartesianImpedanceController(robot, "panda_link8", (500.0, 30.0), 2.0, pin.SE3.Identity(), q_nullspace=q0)
+    ctrl = C.CartesianImpedanceController(robot, "panda_link8", (500.0, 30.0), 2.0, pin.SE3(np.eye(3), np.array([2.0, 0.0, 0.5])), q_nullspace=q0)
     assert np.array_equal(ctrl.q_des, q0)
     u = ctrl.compute(vsa_pin.State(0.0, q0, np.zeros(7), robot.motor_position_for(q0), np.zeros(7)))
     assert u.shape == (7,) and np.all(np.isfinite(u))
+
+
+def _shifted_target(panda, kn=0.0, **kw):  # type: ignore[no-untyped-def]
+    """A controller whose x_d is 5 cm along x from where the default pose puts the tool, posture the default pose."""
+    q0 = panda.default_pose()
+    x = C.CartesianImpedanceController(panda, TOOL, (800.0, 50.0), 10.0, np.eye(4)).pose(q0)
+    x.translation = x.translation + np.array([0.05, 0.0, 0.0])
+    return C.CartesianImpedanceController(panda, TOOL, (800.0, 50.0), 10.0, x, nullspace_stiffness=kn, q_nullspace=q0, **kw), q0
+
+
+def test_nullspace_stiffness_leaves_the_tool_at_the_desired_pose(panda):
+    """With K_n = 10 on the redundant Panda the rest holds the tool at x_d to 1e-9 m (posture closest to q_n); the joint-space posture spring does not."""
+    ctrl, q0 = _shifted_target(panda, 10.0)
+    z = ctrl.null_space
+    assert z.shape == (7, 1) and np.allclose(z.T @ z, np.eye(1))
+    assert np.max(np.abs(z.T @ (ctrl.q_des - q0))) < 1e-12  # the self-motion's pose closest to the posture
+    q, theta = ctrl.rest_pose(q0=q0 + 0.05)  # the statics from elsewhere
+    assert np.linalg.norm(ctrl.error(q)[:3]) < 1e-9 and np.max(np.abs(ctrl.error(q))) < 1e-9
+    assert np.max(np.abs(q - ctrl.q_des)) < 1e-8
+    plant = vsa_pin.Plant(panda, 1 / 1000)
+    plant.reset(q, theta=theta)
+    log = vsa_pin.simulate(plant, ctrl, 0.1, 1000.0, progress=False)
+    assert np.max(np.abs(log.q - q)) < 1e-9  # and it stays there
+    joint, _ = _shifted_target(panda, posture_stiffness=10.0)  # a plain joint spring pulls the tool off x_d
+    qj, _ = joint.rest_pose(q0=q0)
+    assert np.max(np.abs(qj - joint.q_des)) < 1e-8 and np.linalg.norm(joint.error(qj)[:3]) > 1e-3
+
+
+def test_energy_never_rises_with_the_nullspace_spring(panda):
+    """With K_n = 10 on the Panda, V = H − U(θ, q̄) + V_x(q̄) (its null-space spring a potential) never rises from an offset start."""
+    ctrl, q0 = _shifted_target(panda, 10.0)
+    plant = vsa_pin.Plant(panda, 1 / 1000)
+    plant.reset(q0)
+    log = vsa_pin.simulate(plant, ctrl, 0.5, 1000.0, progress=False)
+    assert log.meta["energy"] == "V"
+    assert np.all(np.diff(log.V) <= 1e-9 * log.V[0]) and log.V[-1] < 0.5 * log.V[0]
+    assert vsa_pin.metrics.summary(log)["energy_decreasing"] is True
+
+
+def test_reused_controller_keeps_its_posture(panda):
+    """Three runs of one controller from one start, σ assigned again between them and by a SigmaChange, end bit for bit alike; the posture stays."""
+    ctrl, q0 = _shifted_target(panda, 5.0)
+    target = ctrl.q_des.copy()
+    sigma = panda.sigma.copy()
+    ends = []
+    with panda.at_sigma(sigma):
+        for _ in range(3):
+            panda.sigma = sigma.copy()  # the same values, a new array
+            plant = vsa_pin.Plant(panda, 1 / 1000)
+            plant.reset(q0)
+            log = vsa_pin.simulate(plant, ctrl, 0.2, 1000.0, events=[vsa_pin.SigmaChange(0.1, sigma.copy())], progress=False)
+            ends.append(log.q[-1])
+            assert np.array_equal(ctrl.q_nullspace, q0) and np.array_equal(ctrl.q_des, target)
+    assert all(np.array_equal(e, ends[0]) for e in ends)
+
+
+def test_sigma_change_keeps_the_holding_pose():
+    """A σ of other values leaves the posture and the holding pose as they are (they are kinematic); the rest there holds the tool at x_d."""
+    robot = vsa_pin.load_robot(ROBOTS / "vsa_arm2.yaml")
+    qd = np.array([2.0, -0.5])
+    x = C.CartesianImpedanceController(robot, "forearm", (500.0, 20.0), 3.0, np.eye(4)).pose(qd)
+    ctrl = C.CartesianImpedanceController(robot, "forearm", (500.0, 20.0), 3.0, x, posture_stiffness=1.0)
+    posture, target = ctrl.q_nullspace.copy(), ctrl.q_des.copy()
+    assert ctrl.null_space.shape == (2, 0)  # no redundancy for a 6-D task: K_n has nothing to act on
+    assert 1e-3 < np.max(np.abs(target - qd)) < 0.1  # a posture spring of 1 N m/rad moves the rest a little
+    robot.sigma = [0.175, 0.0]
+    ctrl.follow_model()
+    assert np.array_equal(ctrl.q_nullspace, posture) and np.array_equal(ctrl.q_des, target)
+    q, _ = ctrl.rest_pose(q0=qd + 0.1)
+    assert np.max(np.abs(q - target)) < 1e-8
+
+
+def test_gain_change_rebuilds_the_nullspace_spring(panda):
+    """set_gains(kp=…) is K_n: it moves neither the posture nor the holding pose, and the rest still holds the tool at x_d."""
+    ctrl, q0 = _shifted_target(panda, 10.0)
+    target = ctrl.q_des.copy()
+    ctrl.set_gains(kp=30.0)
+    assert np.array_equal(ctrl.q_des, target) and np.allclose(ctrl.joint_stiffness(target) - ctrl.joint_stiffness(target).T, 0)
+    assert np.allclose(ctrl.null_space.T @ ctrl.joint_stiffness(target) @ ctrl.null_space, 30.0 * np.eye(1))
+    with pytest.raises(vsa_pin.VsaPinError, match=re.escape("nullspace_stiffness must be positive semi-definite")):
+        ctrl.set_gains(kp=-1.0)

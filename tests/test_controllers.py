@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import warnings
 
 import numpy as np
@@ -206,3 +207,49 @@ def test_motor_pd_follows_sigma_set_directly():
     robot.sigma = [0.0, 0.0]
     with pytest.raises(vsa_pin.VsaPinError, match="q_des must be finite; it is not for joints: shoulder"):
         C.MotorPDController(robot, kp=3000.0, kd=30.0, q_des=[np.nan, 0.6])
+
+
+def test_bad_gains_and_targets_name_the_argument(panda):
+    """Gains and targets that are not numbers, or a torque loop with B_θ ≤ 0, are refused by a VsaPinError naming the argument."""
+    q_des = np.array([0.0, 0.3, 0.0, -1.5, 0.0, 1.8, 0.8])
+    cases = [
+        (lambda: C.LinkSideController(panda, "stiff", 2.0, q_des),
+         "kp must be a number, 7 numbers (one per joint), a {joint: number} mapping or a 7x7 matrix (got 'stiff')"),
+        (lambda: C.LinkSideController(panda, 30.0, [[1.0, 2.0], [3.0]], q_des), "kd must be a number, 7 numbers"),
+        (lambda: C.LinkSideController(panda, {"panda_joint1": "x"}, 2.0, q_des), "kp must be a number, 7 numbers"),
+        (lambda: C.LinkSideController(panda, 30.0, 2.0, "home"),
+         "q_des must be 7 numbers [rad] (one per joint) or a {joint: number} mapping (got 'home')"),
+        (lambda: C.TorqueFeedback(C.LinkSideController(panda, 30.0, 2.0, q_des), 0.0),
+         "motor_inertia_scaled (B_θ) must be finite and > 0 kg m^2 on every joint; it is not for: panda_joint1 = 0, "),
+        (lambda: C.TorqueFeedback(C.LinkSideController(panda, 30.0, 2.0, q_des), [np.inf] + [0.1] * 6),
+         "motor_inertia_scaled (B_θ) must be finite and > 0 kg m^2 on every joint; it is not for: panda_joint1 = inf"),
+        (lambda: C.TorqueFeedback(C.LinkSideController(panda, 30.0, 2.0, q_des), "light"),
+         "motor_inertia_scaled (B_θ) must be a number [kg m^2], 7 numbers or a {joint: number} mapping (got 'light')"),
+    ]
+    for build, message in cases:
+        with pytest.raises(vsa_pin.VsaPinError, match=re.escape(message)):
+            build()
+
+
+def test_torque_feedback_zero_on_the_command_line_names_the_option(capsys):
+    """`vsa-pin simulate … --torque-feedback 0` exits 1 with one line naming --torque-feedback and B_θ."""
+    from vsa_pin.cli import main
+
+    assert main(["simulate", "vsa_arm2", "--controller", "link-side", "--torque-feedback", "0", "--duration", "0.01", "--no-view"]) == 1
+    err = capsys.readouterr().err
+    assert err == ("vsa-pin: error: --torque-feedback: motor_inertia_scaled (B_θ) must be finite and > 0 kg m^2 on every joint; "
+                   "it is not for: shoulder = 0, elbow = 0\n")
+
+
+def test_sigma_assigned_again_with_the_same_values_changes_nothing():
+    """robot.sigma = its own values (a new array) leaves (65)'s θ_d untouched (σ is compared by value); other values recompute it."""
+    robot = vsa_pin.load_robot("vsa_arm2")
+    robot.sigma = [0.0, 0.0]
+    ctrl = C.MotorPDController(robot, kp=3000.0, kd=30.0, q_des=[0.8, 0.6])
+    before = ctrl.theta_des
+    robot.sigma = [0.0, 0.0]
+    ctrl.follow_model()
+    assert ctrl.theta_des is before
+    robot.sigma = [0.175, 0.175]
+    ctrl.follow_model()
+    assert ctrl.theta_des is not before and np.allclose(ctrl.theta_des, robot.motor_position_for([0.8, 0.6]), atol=1e-12)

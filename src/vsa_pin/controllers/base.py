@@ -54,16 +54,25 @@ class Gain:
     """
 
     def __init__(self, robot: VSARobot, value: ArrayLike | Mapping[str, float], name: str) -> None:
-        if isinstance(value, Mapping) or np.ndim(value) <= 1:
-            diag = robot.vector(value, name).copy()  # the caller's array may change later
-            self.matrix = np.diag(diag)
-            self.diagonal: FloatArray | None = diag
-        else:
-            m = np.asarray(value, dtype=float)
-            if m.shape != (robot.nq, robot.nq):
-                raise VsaPinError(f"{name} must be a scalar, {robot.nq} values or a {robot.nq}x{robot.nq} matrix (got shape {m.shape})")
-            self.matrix = m
-            self.diagonal = np.diagonal(m).copy() if np.count_nonzero(m - np.diag(np.diagonal(m))) == 0 else None
+        n = robot.nq
+        try:
+            if isinstance(value, Mapping) or np.ndim(value) <= 1:
+                diag = robot.vector(value, name).copy()  # the caller's array may change later
+                self.matrix = np.diag(diag)
+                self.diagonal: FloatArray | None = diag
+            else:
+                m = np.asarray(value, dtype=float)
+                if m.shape != (n, n):
+                    raise VsaPinError(f"{name} must be a scalar, {n} values or a {n}x{n} matrix (got shape {m.shape})")
+                self.matrix = m
+                self.diagonal = np.diagonal(m).copy() if np.count_nonzero(m - np.diag(np.diagonal(m))) == 0 else None
+        except VsaPinError:
+            raise
+        except (TypeError, ValueError):  # not numbers, or ragged
+            raise VsaPinError(
+                f"{name} must be a number, {n} numbers (one per joint), a {{joint: number}} mapping or a {n}x{n} matrix "
+                f"(got {value!r})"
+            ) from None
         if not np.all(np.isfinite(self.matrix)):
             raise VsaPinError(f"{name} must be finite")
         sym = 0.5 * (self.matrix + self.matrix.T)
@@ -98,13 +107,16 @@ class Controller(ABC):
     reads: ClassVar[tuple[str, ...]] = ("theta", "dtheta")
     """The measurements :meth:`compute` reads."""
 
+    names: ClassVar[tuple[str, str, str]] = ("kp", "kd", "q_des")
+    """What errors call K_P, K_D and q_d: the names of the constructor's arguments."""
+
     equation: ClassVar[str] = ""
     """The paper's equation number."""
 
     def __init__(self, robot: VSARobot, kp: ArrayLike, kd: ArrayLike, q_des: Target) -> None:
         self.robot = robot
-        self.kp = Gain(robot, kp, "kp")
-        self.kd = Gain(robot, kd, "kd")
+        self.kp = Gain(robot, kp, self.names[0])
+        self.kd = Gain(robot, kd, self.names[1])
         self._sigma_at = robot.sigma  # the σ what the controller derived from the model holds for
         self.reference: Callable[[float], Any] | None = None
         self.set_target(q_des)
@@ -112,9 +124,9 @@ class Controller(ABC):
     def set_gains(self, kp: ArrayLike | None = None, kd: ArrayLike | None = None) -> None:
         """Change K_P [N m/rad] and/or K_D [N m s/rad] at run time."""
         if kp is not None:
-            self.kp = Gain(self.robot, kp, "kp")
+            self.kp = Gain(self.robot, kp, self.names[0])
         if kd is not None:
-            self.kd = Gain(self.robot, kd, "kd")
+            self.kd = Gain(self.robot, kd, self.names[1])
         self._gains_changed()
 
     def set_target(self, q_des: Target) -> None:
@@ -145,10 +157,18 @@ class Controller(ABC):
             self._reference_moved()
 
     def _target(self, q_des: VectorLike) -> FloatArray:
-        q = self.robot.vector(q_des, "q_des").copy()
+        name = self.names[2]
+        try:
+            q = self.robot.vector(q_des, name).copy()
+        except VsaPinError:
+            raise
+        except (TypeError, ValueError):  # not numbers, or ragged
+            raise VsaPinError(
+                f"{name} must be {self.robot.nq} numbers [rad] (one per joint) or a {{joint: number}} mapping (got {q_des!r})"
+            ) from None
         if not np.all(np.isfinite(q)):  # one reduction per call: references call this every cycle
             bad = [n for n, v in zip(self.robot.joint_names, q) if not np.isfinite(v)]
-            raise VsaPinError(f"q_des must be finite; it is not for joints: {', '.join(bad)}")
+            raise VsaPinError(f"{name} must be finite; it is not for joints: {', '.join(bad)}")
         return q
 
     def follow_model(self) -> None:
@@ -157,9 +177,12 @@ class Controller(ABC):
         :meth:`compute` calls it first, so a ``SigmaChange`` or ``robot.sigma = …`` between
         cycles never leaves a target computed at the old σ.
         """
-        if self.robot.sigma is not self._sigma_at:
-            self._sigma_at = self.robot.sigma
-            self._target_changed()
+        sigma = self.robot.sigma
+        if sigma is not self._sigma_at:  # the same σ object: unchanged (cheap, every cycle)
+            same = np.array_equal(sigma, self._sigma_at)  # σ assigned again with the same values: nothing to redo
+            self._sigma_at = sigma
+            if not same:
+                self._model_changed()
 
     def reset(self) -> None:
         """Forget what was kept between cycles (warm starts), and follow the model (σ)."""
@@ -170,6 +193,10 @@ class Controller(ABC):
 
     def _target_changed(self) -> None:
         """Hook: the target was set."""
+
+    def _model_changed(self) -> None:
+        """Hook: σ changed (by value); by default as for a new target."""
+        self._target_changed()
 
     def _reference_moved(self) -> None:
         """Hook: a reference moved the target (every cycle); by default as for a new target."""

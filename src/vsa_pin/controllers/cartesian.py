@@ -3,23 +3,39 @@
 The tool pose is read on the link-side equivalent position, x̄ = FK(q̄(θ)), so that the
 controller needs only θ and θ̇, as (66) does. The spring is a potential of q̄:
 
-    V_x(q̄) = ½ eᵀ K_e e + ½ (q̄ − q_n)ᵀ K_n (q̄ − q_n),   e = log₆(x_d⁻¹ x̄(q̄))  [m, rad]
+    V_x(q̄) = ½ eᵀ K_e e + ½ (q̄ − q_n)ᵀ (Z Zᵀ K_n Z Zᵀ + K_q) (q̄ − q_n),   e = log₆(x_d⁻¹ x̄(q̄))  [m, rad]
 
 with e the SE(3) error as a twist in the desired frame (translation first), K_e the
-stiffness, and K_n the null-space stiffness toward the posture q_n. Its gradient is exact:
-∇V_x = J_eᵀ K_e e + K_n (q̄ − q_n), J_e = Jlog₆(x_d⁻¹ x̄) J_tool(q̄) with J_tool the
-tool frame's Jacobian in its own (local) frame. The command is (66) with ∇V_x in place of
-K_P (q̄ − q_d):
+stiffness, q_n the posture, K_n the null-space stiffness and K_q the posture stiffness.
+Z is an orthonormal basis of the null space of the task Jacobian J_e at the holding pose q*
+(fixed while x_d, q_n and the gains are), so the null-space term is a spring on the
+coordinates h(q̄) = Zᵀ (q̄ − q_n), complementary to the task: [J_e; Zᵀ] is nonsingular at q*.
+
+Its gradient is exact: ∇V_x = J_eᵀ K_e e + (Z Zᵀ K_n Z Zᵀ + K_q)(q̄ − q_n), J_e =
+Jlog₆(x_d⁻¹ x̄) J_tool(q̄) with J_tool the tool frame's Jacobian in its own (local) frame.
+The command is (66) with ∇V_x in place of K_P (q̄ − q_d):
 
     u = g(q̄) − J_q̄ᵀ ∇V_x(q̄) − K_D θ̇,   J_q̄ᵀ w = K (∂g/∂q + K)⁻¹ w  (25)
 
-Its energy function is V = H − U(θ, q̄) + V_x(q̄), as (28)–(29) with V_x for the joint
-spring, and V̇ = −θ̇ᵀ K_D θ̇ − q̇ᵀ D_q q̇ − θ̇ᵀ D_θ θ̇ ≤ 0 by the argument of Proposition 1.
-V is positive definite about the pose when V_x is, that is with ``nullspace_stiffness`` > 0.
-On a redundant arm with K_n = 0, V_x is flat along the self-motion through x_d: every rest
-holds the tool at x_d (the gradient vanishes there, and only there if the arm is away from
-singularities), the energy still never rises, but the posture may drift along that
-self-motion.
+**Rests.** A rest of the controller's own model has q = q̄ and ∇V_x(q̄) = 0 (37)–(38), a
+condition on the kinematics alone (σ does not enter). Near q*, J_eᵀ K_e e lies in the row
+space of J_e and the null-space term in the span of Z, two complementary spaces there, so
+both vanish: e = 0 (the tool at x_d) and Zᵀ (q̄ − q_n) = 0. The holding pose q* is the pose with the tool at x_d closest to q_n
+(least squares over the self-motion), found by Gauss–Newton on e with the step toward q_n
+projected on the null space. ``posture_stiffness`` K_q is a plain joint-space spring toward
+q_n: it also pulls on the task, so with K_q > 0 the tool rests off x_d.
+
+**Energy.** V_x is a potential, so V = H − U(θ, q̄) + V_x(q̄) is (28)–(29) with V_x for the
+joint spring and V̇ = −θ̇ᵀ K_D θ̇ − q̇ᵀ D_q q̇ − θ̇ᵀ D_θ θ̇ ≤ 0 (41), by the argument of
+Proposition 1, for every K_n, K_q ⪰ 0: ``simulate`` logs it as ``V`` and it never rises,
+and :class:`~vsa_pin.controllers.LinkSideDamping` keeps its passivity. V is positive
+definite about q* when K_e ≻ 0 and Zᵀ K_n Z ≻ 0 (or K_q ≻ 0). With K_n = K_q = 0 on a
+redundant arm, V_x is flat along the self-motion through x_d: every rest holds the tool at x_d
+but the posture may drift. The null-space term acts exactly in the task's null space at q*
+and only approximately away from it: in a transient far along the self-motion it also
+pushes on the task, and there (as near singularities of J_e) rests other than x_d can exist.
+On an arm without redundancy for the task (no more joints than task rows, J_e of full rank),
+Z is empty and K_n has no effect.
 
 A Python-only controller: the q̄ solve and J_q̄ run in the robot's backend, the forward
 kinematics and Jlog₆ in Pinocchio from Python (about 60 µs a cycle on the Panda, so a closed
@@ -48,6 +64,15 @@ from .base import Controller, FloatArray, Gain, Measurements
 
 __all__ = ["CartesianImpedanceController", "as_pose", "as_stiffness"]
 
+REACH_TOL = 1e-10
+"""|e| [m, rad] within which the holding pose counts as reaching x_d."""
+
+RANK_RCOND = 1e-9
+"""Singular values of the weighted task Jacobian below this fraction of the largest count as zero."""
+
+_REACH_ITER = 200  # Gauss–Newton steps at most for the holding pose
+_MAX_STEP = 0.5  # [rad] largest joint step of one Gauss–Newton iteration
+
 
 def as_pose(value: Any, what: str = "x_des") -> pin.SE3:
     """A rigid transform from a ``pin.SE3`` or a 4×4 homogeneous matrix (rotation orthonormal, det +1)."""
@@ -67,11 +92,25 @@ def as_pose(value: Any, what: str = "x_des") -> pin.SE3:
 
 def as_stiffness(value: Any, what: str = "stiffness") -> FloatArray:
     """A 6×6 symmetric positive-definite stiffness from a matrix or a (translational [N/m], rotational [N m/rad]) pair."""
-    if isinstance(value, (tuple, list)) and len(value) == 2 and all(np.ndim(v) <= 1 for v in value):
-        t, r = (np.broadcast_to(np.asarray(v, dtype=float), (3,)) for v in value)
-        k = np.diag(np.concatenate([t, r]))
+    form = "a 6x6 matrix or a (translational [N/m], rotational [N m/rad]) pair, each a number or 3 numbers"
+    if isinstance(value, str):
+        raise VsaPinError(f"{what} must be {form} (got {value!r})")
+    if isinstance(value, (tuple, list)) and len(value) == 2:  # a 6x6 matrix has 6 rows
+        parts = []
+        for label, v in zip(("translational", "rotational"), value):
+            try:
+                part = np.asarray(v, dtype=float)
+            except (TypeError, ValueError):
+                raise VsaPinError(f"{what}: the {label} part must be a number or 3 numbers (got {v!r})") from None
+            if part.ndim > 1 or part.size not in (1, 3):
+                raise VsaPinError(f"{what}: the {label} part must be a number or 3 numbers (got {part.size} values)")
+            parts.append(np.broadcast_to(part.reshape(-1), (3,)))
+        k = np.diag(np.concatenate(parts))
     else:
-        k = np.asarray(value, dtype=float)
+        try:
+            k = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise VsaPinError(f"{what} must be {form} (got {value!r})") from None
         if k.shape != (6, 6):
             raise VsaPinError(f"{what} must be a 6x6 matrix or a (translational, rotational) pair (got shape {k.shape})")
     if not np.all(np.isfinite(k)) or np.max(np.abs(k - k.T)) > 1e-9 * max(1.0, float(np.max(np.abs(k)))):
@@ -83,7 +122,7 @@ def as_stiffness(value: Any, what: str = "stiffness") -> FloatArray:
 
 
 class CartesianImpedanceController(Controller):
-    """u = g(q̄) − J_q̄ᵀ (J_eᵀ K_e e + K_n (q̄ − q_n)) − K_D θ̇, a tool-space spring on x̄ = FK(q̄) (module doc).
+    """u = g(q̄) − J_q̄ᵀ (J_eᵀ K_e e + (Z Zᵀ K_n Z Zᵀ + K_q)(q̄ − q_n)) − K_D θ̇, a tool-space spring on x̄ = FK(q̄) (module doc).
 
     Args:
         robot: The robot (its model: the nominal one under model error).
@@ -93,48 +132,59 @@ class CartesianImpedanceController(Controller):
             the tool's own (``local=True``).
         damping: K_D on θ̇ [N m s/rad], as in (66): a scalar, per joint, or a matrix.
         x_des: The desired tool pose, a ``pin.SE3`` or a 4×4 homogeneous matrix [m].
-        nullspace_stiffness: K_n [N m/rad] toward ``q_nullspace``: a scalar, per joint, or a matrix.
+        nullspace_stiffness: K_n [N m/rad] toward ``q_nullspace`` in the task's null space
+            (it leaves the tool at x_d at rest): a scalar, per joint, or a matrix.
         q_nullspace: The posture q_n [rad] (default: the robot's default pose).
+        posture_stiffness: K_q [N m/rad], a joint-space spring toward q_n that also pulls on
+            the task (the tool then rests off x_d): a scalar, per joint, or a matrix.
         local: Whether ``stiffness`` is in the tool frame.
 
     World-frame stiffness is expressed in the desired frame, K_e = Adᵀ K_x Ad with Ad the
     rotation of x_d, so that V_x depends on x̄ alone and its gradient stays exact.
 
     ``q_des`` (what the log keeps as the target, and what the metrics score) is the joint
-    pose at which this controller holds its own model at rest (:meth:`rest_pose`, found from
-    the posture): q there puts the tool at x_d. Where none is found (an x_d out of reach) it
-    is the posture. ``set_target`` sets the posture ``q_nullspace``; ``kp`` is the null-space
-    stiffness.
+    pose at which this controller holds its own model at rest: the holding pose q* (the tool
+    at x_d, closest to the posture), or with K_q > 0 the rest of V_x near it. Where x_d is out
+    of reach it is the posture. ``set_target`` sets the posture ``q_nullspace``; ``kp`` is the
+    null-space stiffness K_n and ``kd`` the damping. All of them depend on x_d, q_n and the
+    gains only, never on σ or on earlier runs.
+
+    Attributes:
+        null_space: Z, an orthonormal basis (n × r) of the task Jacobian's null space at q*.
+        holding_pose: q* [rad].
     """
 
     equation = "Cartesian impedance on q̄"
+    names = ("nullspace_stiffness", "damping", "q_nullspace")
 
     def __init__(
         self, robot: VSARobot, frame: str, stiffness: Any, damping: ArrayLike, x_des: Any,
-        nullspace_stiffness: ArrayLike = 0.0, q_nullspace: Any = None, *, local: bool = False,
-        tol: float = 1e-10, rtol: float = RTOL,
+        nullspace_stiffness: ArrayLike = 0.0, q_nullspace: Any = None, *, posture_stiffness: ArrayLike = 0.0,
+        local: bool = False, tol: float = 1e-10, rtol: float = RTOL,
     ) -> None:
         check_tolerances(tol, rtol, None)
         names = [f.name for f in robot.model.frames]
-        if frame not in names:
-            raise VsaPinError(f"unknown frame '{frame}'; frames are: {', '.join(names)}")
+        if not isinstance(frame, str) or frame not in names:
+            raise VsaPinError(f"unknown frame {frame!r}; frames are: {', '.join(names)}")
         self.frame = frame
         self.frame_id = robot.model.getFrameId(frame)
         self.local = bool(local)
         self.stiffness = as_stiffness(stiffness)
+        self.posture_stiffness = Gain(robot, posture_stiffness, "posture_stiffness")
         self.tol, self.rtol = tol, rtol
         self.solver = robot.engine.qbar_solver()
         self._zero_gain = Gain(robot, 0.0, "kp")  # (66) with K_P = 0 gives g(q̄) − K_D θ̇
         self.data = robot.model.createData()
-        self.x_des = as_pose(x_des)
         self.q_nullspace = np.asarray(robot.default_pose(), dtype=float)
-        self._posed = False
+        self.null_space = np.zeros((robot.nq, 0))
+        self._posture = np.zeros((robot.nq, robot.nq))
+        self._built = False
         self.set_pose(x_des)
         super().__init__(robot, nullspace_stiffness, damping, robot.default_pose() if q_nullspace is None else q_nullspace)
 
     # ------------------------------------------------------------------ targets
     def set_pose(self, x_des: Any) -> None:
-        """A new desired tool pose (``pin.SE3`` or 4×4 matrix)."""
+        """A new desired tool pose (``pin.SE3`` or 4×4 matrix); the holding pose follows from the posture."""
         self.x_des = as_pose(x_des)
         rot = self.x_des.rotation
         if self.local:
@@ -143,23 +193,75 @@ class CartesianImpedanceController(Controller):
             ad = np.zeros((6, 6))
             ad[:3, :3] = ad[3:, 3:] = rot
             self.k_e = ad.T @ self.stiffness @ ad
+        self._weight = np.linalg.cholesky(self.k_e).T  # eᵀ K_e e = |W e|²
         self._x_inv = self.x_des.inverse()
-        if self._posed:  # built: find the joint pose that holds the new x_d
-            self.q_des = self._holding_pose()
+        if self._built:
+            self._hold()
 
     def _target_changed(self) -> None:
-        """A new posture (``set_target``): keep it, and find the joint pose that holds x_d from it."""
+        """A new posture (``set_target``): keep it, and find the holding pose from it."""
         self.q_nullspace = np.asarray(self.q_des, dtype=float).copy()
-        self._posed = True
-        self.q_des = self._holding_pose()
+        self._built = True
+        self._hold()
 
-    def _holding_pose(self) -> FloatArray:
-        """q at which this controller holds its model at rest (the tool at x_d), from the posture; the posture if none."""
-        try:
-            q, _ = self.rest_pose(q0=self.q_nullspace)
-        except (ConvergenceError, VsaPinError, ValueError, FloatingPointError):  # x_d out of reach
-            return self.q_nullspace.copy()
-        return q
+    def _gains_changed(self) -> None:
+        """New K_n (``kp``) or K_D: the null-space spring, and the rest with K_q > 0, follow."""
+        self._hold()
+
+    def _model_changed(self) -> None:
+        """σ changed: nothing to do, the holding pose is kinematic (module doc)."""
+
+    def _hold(self) -> None:
+        """The holding pose q*, the null space Z at q*, the posture matrix and q_des, from x_d, q_n and the gains."""
+        q, reached = self._closest_reach(self.q_nullspace)
+        self.holding_pose = q
+        _, j_e = self._task(q)
+        _, s, vt = np.linalg.svd(self._weight @ j_e)
+        rank = int(np.count_nonzero(s > RANK_RCOND * s[0])) if s.size and s[0] > 0 else 0
+        z = vt[rank:].T
+        self.null_space = z
+        k_n = z @ (z.T @ self.kp.matrix @ z) @ z.T
+        posture = k_n + self.posture_stiffness.matrix
+        self._posture = 0.5 * (posture + posture.T)
+        if not reached:  # x_d out of reach: score against the posture
+            self.q_des = self.q_nullspace.copy()
+        elif np.any(self.posture_stiffness.matrix):
+            self.q_des = self._gradient_root(q)
+        else:
+            self.q_des = q
+
+    def _closest_reach(self, q_n: FloatArray) -> tuple[FloatArray, bool]:
+        """(q, reached): Gauss–Newton on W e from q_n, each step's move toward q_n projected on null(J_e).
+
+        Its fixed points have J_eᵀ K_e e = 0 and (q − q_n) in the row space of J_e: with the tool
+        at x_d, the pose closest to q_n on the self-motion.
+        """
+        q = q_n.copy()
+        n = q.size
+        for _ in range(_REACH_ITER):
+            e, j_e = self._task(q)
+            a = self._weight @ j_e
+            a_pinv = np.linalg.pinv(a, rcond=RANK_RCOND)
+            step = -a_pinv @ (self._weight @ e) + (np.eye(n) - a_pinv @ a) @ (q_n - q)
+            size = float(np.max(np.abs(step)))
+            if size > _MAX_STEP:
+                step *= _MAX_STEP / size
+            q = q + step
+            if not np.all(np.isfinite(q)):
+                return q_n.copy(), False
+            if size <= 1e-13 * (1.0 + float(np.max(np.abs(q)))):
+                break
+        e, _ = self._task(q)
+        return q, bool(np.max(np.abs(e)) <= REACH_TOL)
+
+    def _gradient_root(self, q0: FloatArray) -> FloatArray:
+        """The q near q0 with ∇V_x(q) = 0 (the rest with K_q > 0); q0 if none is found."""
+        from scipy.optimize import root
+
+        sol = root(self.gradient, q0, method="hybr", options={"xtol": 1e-14})
+        if not np.all(np.isfinite(sol.x)) or np.max(np.abs(self.gradient(sol.x))) > 1e-9 * (1.0 + np.max(np.abs(self.k_e))):
+            return q0
+        return np.asarray(sol.x, dtype=float)
 
     def reset(self) -> None:
         super().reset()
@@ -176,25 +278,36 @@ class CartesianImpedanceController(Controller):
         """e = log₆(x_d⁻¹ FK(q)) [m, rad], translation first, in the desired frame."""
         return np.asarray(pin.log6(self._x_inv * self.pose(q)).vector)
 
-    def potential(self, q: ArrayLike) -> float:
-        """V_x(q) [J]: the tool spring and the null-space spring."""
-        e = self.error(q)
-        dn = np.asarray(q, dtype=float) - self.q_nullspace
-        return float(0.5 * e @ self.k_e @ e + 0.5 * dn @ self.kp.matrix @ dn)
-
-    def gradient(self, q: ArrayLike) -> FloatArray:
-        """∇V_x(q) [N m] = J_eᵀ K_e e + K_n (q − q_n), J_e = Jlog₆(x_d⁻¹ x) J_tool (local frame)."""
+    def _task(self, q: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """(e [m, rad], J_e = Jlog₆(x_d⁻¹ x) J_tool, 6 × n) at q."""
         r = self.robot
-        q = np.asarray(q, dtype=float)
-        config = r.configuration(q)
+        config = r.configuration(np.asarray(q, dtype=float))
         pin.computeJointJacobians(r.model, self.data, config)
         pin.framesForwardKinematics(r.model, self.data, config)
-        x = self.data.oMf[self.frame_id]
-        rel = self._x_inv * x
-        e = np.asarray(pin.log6(rel).vector)
+        rel = self._x_inv * self.data.oMf[self.frame_id]
         jac = pin.getFrameJacobian(r.model, self.data, self.frame_id, pin.ReferenceFrame.LOCAL)
-        j_e = pin.Jlog6(rel) @ jac  # the model's velocity is the elastic joints' q̇: one column each
-        return np.asarray(j_e.T @ (self.k_e @ e) + self.kp @ (q - self.q_nullspace))
+        return np.asarray(pin.log6(rel).vector), np.asarray(pin.Jlog6(rel) @ jac)  # one column per elastic joint
+
+    def potential(self, q: ArrayLike) -> float:
+        """V_x(q) [J]: the tool spring, the null-space spring and the posture spring."""
+        e = self.error(q)
+        dn = np.asarray(q, dtype=float) - self.q_nullspace
+        return float(0.5 * e @ self.k_e @ e + 0.5 * dn @ self._posture @ dn)
+
+    def gradient(self, q: ArrayLike) -> FloatArray:
+        """∇V_x(q) [N m] = J_eᵀ K_e e + (Z Zᵀ K_n Z Zᵀ + K_q)(q − q_n), J_e = Jlog₆(x_d⁻¹ x) J_tool (local frame)."""
+        q = np.asarray(q, dtype=float)
+        e, j_e = self._task(q)
+        return np.asarray(j_e.T @ (self.k_e @ e) + self._posture @ (q - self.q_nullspace))
+
+    def joint_stiffness(self, q: ArrayLike) -> FloatArray:
+        """J_eᵀ K_e J_e + Z Zᵀ K_n Z Zᵀ + K_q [N m/rad] at q: the Hessian of V_x where the tool is at x_d (e = 0).
+
+        The controller's joint stiffness, in series with the joint springs; with K_q = 0 and the
+        tool at x_d its tool-space compliance J_e K⁻¹ J_eᵀ is K_e⁻¹ on a redundant arm.
+        """
+        _, j_e = self._task(q)
+        return np.asarray(j_e.T @ self.k_e @ j_e + self._posture)
 
     # ------------------------------------------------------------------ the cycle
     def compute(self, state: Measurements) -> FloatArray:
@@ -218,7 +331,7 @@ class CartesianImpedanceController(Controller):
         return self.solver.q if self.solver.solved else None
 
     def shaping(self, theta: FloatArray, qbar: FloatArray) -> FloatArray:
-        """V_C = −U(θ, q̄) + V_x(q̄) [J] per row: the log's V = H + V_C."""
+        """V_C = −U(θ, q̄) + V_x(q̄) [J] per row: the log's V = H + V_C (28)–(29)."""
         from ..energy import potential_energy
 
         theta, qbar = np.atleast_2d(theta), np.atleast_2d(qbar)
@@ -227,4 +340,7 @@ class CartesianImpedanceController(Controller):
 
     def __repr__(self) -> str:
         t = self.x_des.translation
-        return f"CartesianImpedanceController(frame={self.frame!r}, x_des at {np.round(t, 4).tolist()} m, K_x diag {np.diag(self.stiffness).tolist()})"
+        return (
+            f"CartesianImpedanceController(frame={self.frame!r}, x_des at {np.round(t, 4).tolist()} m, "
+            f"K_x diag {np.diag(self.stiffness).tolist()}, K_n diag {np.diag(self.kp.matrix).tolist()})"
+        )

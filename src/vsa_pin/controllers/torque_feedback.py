@@ -33,9 +33,18 @@ class TorqueFeedback:
     def __init__(self, inner: Controller, motor_inertia_scaled: ArrayLike | Mapping[str, float]) -> None:
         self.inner = inner
         robot = inner.robot
-        b_theta = robot.vector(motor_inertia_scaled, "motor_inertia_scaled")
-        if not np.all(b_theta > 0):
-            raise VsaPinError(f"motor_inertia_scaled must be > 0 kg m^2 (got {b_theta})")
+        try:
+            b_theta = robot.vector(motor_inertia_scaled, "motor_inertia_scaled")
+        except VsaPinError:
+            raise
+        except (TypeError, ValueError):
+            raise VsaPinError(
+                f"motor_inertia_scaled (B_θ) must be a number [kg m^2], {robot.nq} numbers or a {{joint: number}} mapping "
+                f"(got {motor_inertia_scaled!r})"
+            ) from None
+        bad = [f"{n} = {v:g}" for n, v in zip(robot.joint_names, b_theta) if not (np.isfinite(v) and v > 0)]
+        if bad:
+            raise VsaPinError(f"motor_inertia_scaled (B_θ) must be finite and > 0 kg m^2 on every joint; it is not for: {', '.join(bad)}")
         self.motor_inertia_scaled = b_theta
         self.ratio = np.asarray(robot.motor_inertia) / b_theta  # B B_θ⁻¹
         self.reads = tuple(sorted(set(inner.reads) | {"q", "theta"}))

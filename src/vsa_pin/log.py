@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator, Sequence
+import os
+import tempfile
+import zipfile
+import zlib
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -12,7 +16,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .energy import link_side_shaping, motor_pd_shaping, plant_energy, unique_rows
-from .exceptions import ConvergenceError, VsaPinError
+from .environment import Environment
+from .exceptions import ConvergenceError, LogFileError, VsaPinError
 from .plant import State
 
 __all__ = ["CONTACT_ARRAYS", "ENERGY_ARRAYS", "LOG_ARRAYS", "LOG_FORMAT", "MEASURED_ARRAYS", "PEAK_ARRAYS", "PIECEWISE_ARRAYS", "Piecewise", "SimLog", "TARGET_ARRAYS", "expand_log", "log_energies", "sigma_groups"]
@@ -33,7 +38,7 @@ CONTACT_ARRAYS = ("contact_force", "contact_point", "contact_depth", "contact_pe
 force-weighted contact point [m] (samples, objects, 3), world frame; the deepest penetration [m] and
 the largest force magnitude of the cycles the sample stands for [N] (samples, objects)."""
 
-LOG_FORMAT = 5
+LOG_FORMAT = 6
 """Version of the saved-log format this vsa_pin writes; it reads every version up to it.
 
 1: the arrays and ``meta`` (no format key); 2: ``meta`` adds ``format``, ``vsa_pin_version``,
@@ -41,7 +46,8 @@ LOG_FORMAT = 5
 signals (older logs read them as the true ones); 4: ``deflection_peak``, thinned logs
 (``meta["log_stride"]``, ``meta["cycles"]``), and σ, K_P, K_D (and a fixed q_d) stored once
 per change; 5: the contact arrays (:data:`CONTACT_ARRAYS`; older logs read as without objects)
-and ``meta["contact_objects"]``, ``meta["base"]``.
+and ``meta["contact_objects"]``, ``meta["base"]``; 6: ``meta["environment"]``, the run's objects as
+spec mappings (:attr:`SimLog.environment`; older logs replay the world of their robot).
 """
 
 
@@ -156,8 +162,10 @@ class SimLog:
     largest |force| over the cycles a sample stands for (a thinned log keeps the peaks).
 
     ``meta`` keeps the events as given (``events``), what the plant noticed, why the run
-    stopped early (``stopped``) and the provenance: ``vsa_pin_version``, ``backend``,
-    ``spec_text`` and ``spec_sha256``, ``seeds`` and the log ``format`` (:data:`LOG_FORMAT`).
+    stopped early (``stopped``), the world (``environment``: the objects the arm could touch,
+    as spec mappings; :attr:`environment` makes them again) and the provenance:
+    ``vsa_pin_version``, ``backend``, ``spec_text`` and ``spec_sha256``, ``seeds`` and the log
+    ``format`` (:data:`LOG_FORMAT`).
     """
 
     t: FloatArray
@@ -222,19 +230,44 @@ class SimLog:
             f"{self.meta.get('controller_name', '?')}" + (f", stopped: {stopped}" if stopped else "") + ")"
         )
 
+    def _repr_html_(self) -> str:
+        """A short summary in a notebook (:func:`vsa_pin.plotting.log_summary`)."""
+        from .plotting import log_summary
+
+        return log_summary(self)._repr_html_()
+
     @property
     def joint_names(self) -> tuple[str, ...]:
         """The joints, in the order of the columns."""
         return tuple(self.meta.get("joint_names", ()))
 
+    @property
+    def environment(self) -> Environment | None:
+        """The objects the run's arm could touch, as an :class:`~vsa_pin.Environment` made anew from
+        ``meta["environment"]`` (their spec mappings, in the order of ``contact_objects``); None for a
+        log of format 5 or older, which did not keep them.
+
+        Raises:
+            ContactObjectError: An object cannot be made again here (a mesh file no longer found).
+        """
+        world = self.meta.get("environment")
+        return None if world is None else Environment(world)
+
     def save(self, path: str | Path) -> Path:
         """Write the log as a compressed ``.npz`` (arrays by name, ``meta`` as JSON); returns the file written.
 
-        A path without the ``.npz`` suffix gets it (``run`` writes ``run.npz``).
+        A path without the ``.npz`` suffix gets it (``run`` writes ``run.npz``). The file is
+        written beside its final name and then renamed, so an existing log is never left half
+        overwritten.
+
+        Raises:
+            LogFileError: The folder does not exist, the file cannot be written, or a ``meta``
+                value is not JSON.
         """
         path = Path(path)
         if path.suffix.lower() != ".npz":
             path = path.with_name(path.name + ".npz")
+        _check_writable(path, "the log")
         arrays: dict[str, Any] = {}
         for name in LOG_ARRAYS + ENERGY_ARRAYS + MEASURED_ARRAYS + PEAK_ARRAYS + CONTACT_ARRAYS:
             value = getattr(self, name)
@@ -243,33 +276,70 @@ class SimLog:
             else:
                 arrays[name] = value
         meta = {**self.meta, "format": self.meta.get("format", LOG_FORMAT)}
-        np.savez_compressed(path, meta=np.array(json.dumps(meta)), **arrays)
+        for key, value in meta.items():
+            try:
+                json.dumps(value)
+            except (TypeError, ValueError) as e:
+                raise LogFileError(path, f"cannot be saved as JSON ({e})", field=f"meta.{key}") from None
+        tmp = None
+        try:
+            with tempfile.NamedTemporaryFile(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp", delete=False) as f:
+                tmp = f.name
+                np.savez_compressed(f, meta=np.array(json.dumps(meta)), **arrays)
+            os.replace(tmp, path)
+        except OSError as e:
+            if tmp is not None and os.path.exists(tmp):
+                os.unlink(tmp)
+            raise LogFileError(path, f"cannot write the log ({e.strerror or e})") from None
         return path
 
     @classmethod
     def load(cls, path: str | Path) -> SimLog:
-        """Read a log written by :meth:`save` (``run`` finds ``run.npz``), of any format up to :data:`LOG_FORMAT`."""
+        """Read a log written by :meth:`save` (``run`` finds ``run.npz``), of any format up to :data:`LOG_FORMAT`.
+
+        The file is checked as it is read: every array a log needs is there, holds numbers,
+        and has one row per sample of ``t`` and the widths ``meta`` gives (its joints, its
+        contact objects); ``meta`` is a JSON mapping with a whole-number ``format``.
+
+        Raises:
+            LogFileError: The file is missing, is not a vsa_pin log or is damaged, or breaks
+                one of these rules (the message names the field).
+        """
         path = Path(path)
         if not path.exists() and path.with_name(path.name + ".npz").exists():
             path = path.with_name(path.name + ".npz")
+        if not path.exists():
+            raise LogFileError(path, "log file not found")
+        if path.is_dir():
+            raise LogFileError(path, "is a folder, not a log file")
+        if not zipfile.is_zipfile(path):
+            raise LogFileError(path, "not a vsa_pin log (not an .npz archive, or one cut short)")
+        arrays: dict[str, Any] = {}
         try:
             with np.load(path, allow_pickle=False) as data:
-                arrays: dict[str, Any] = {}
+                files = set(data.files)
+                if "meta" not in files:
+                    raise LogFileError(path, "missing: a vsa_pin log keeps its meta as JSON", field="meta")
+                try:
+                    meta = json.loads(str(data["meta"]))
+                except ValueError as e:
+                    raise LogFileError(path, f"is not JSON ({e})", field="meta") from None
+                if not isinstance(meta, dict):
+                    raise LogFileError(path, f"must be a mapping (got {type(meta).__name__})", field="meta")
+                fmt = _log_format(path, meta)
                 for name in LOG_ARRAYS + ENERGY_ARRAYS:  # format 4: some by change; before: per sample
-                    if f"{name}_starts" in data.files:
-                        arrays[name] = Piecewise(data[f"{name}_starts"], data[f"{name}_values"], len(data["t"]))
-                    else:
+                    if f"{name}_starts" in files and f"{name}_values" in files:
+                        arrays[name] = (data[f"{name}_starts"], data[f"{name}_values"])
+                    elif name in files:
                         arrays[name] = data[name]
-                arrays.update({name: data[name] for name in MEASURED_ARRAYS + PEAK_ARRAYS + CONTACT_ARRAYS if name in data.files})
-                meta = json.loads(str(data["meta"]))
-        except (OSError, KeyError, ValueError) as e:
-            raise VsaPinError(f"{path}: not a vsa_pin log ({e})") from None
-        fmt = meta.get("format", 1)
-        if not isinstance(fmt, int) or fmt > LOG_FORMAT:
-            raise VsaPinError(
-                f"{path}: log format {fmt} was written by vsa_pin {meta.get('vsa_pin_version', '?')}; this vsa_pin "
-                f"reads formats 1 to {LOG_FORMAT}: upgrade vsa_pin to read it"
-            )
+                    else:
+                        raise LogFileError(path, "missing from the file: every log has it", field=name)
+                arrays.update({name: data[name] for name in MEASURED_ARRAYS + PEAK_ARRAYS + CONTACT_ARRAYS if name in files})
+        except LogFileError:
+            raise
+        except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile, zlib.error) as e:
+            raise LogFileError(path, f"not a vsa_pin log, or a damaged one ({type(e).__name__}: {e})") from None
+        _check_log(path, arrays, meta, fmt)
         return cls(**arrays, meta=meta)
 
     def plot(self, path: str | Path | None = None, **options: Any) -> Any:
@@ -281,30 +351,167 @@ class SimLog:
     def to_html(self, path: str | Path, robot: Any = None, fps: float = 30.0) -> Path:
         """Write a self-contained HTML replay of the run (meshcat animation; no server, no network).
 
-        ``robot`` defaults to the one loaded from the spec file the run used.
+        ``robot`` defaults to the one of the run's spec: its file (``meta["spec_file"]``), or,
+        where that file was edited since, the text the run used (``meta["spec_text"]``, its
+        paths relative to the file's folder). The objects drawn are the run's own
+        (:attr:`environment`: those added in Python, a ``Scenario``'s world), whichever robot
+        is given; a log of format 5 or older, which did not keep them, shows the robot's.
+
+        Raises:
+            LogFileError: The folder of ``path`` does not exist, or the page cannot be written.
         """
-        from .viewer import Viewer
+        from .viewer import ReplayFile, Viewer
 
+        path = Path(path)
+        _check_writable(path, "the replay")
         if robot is None:
-            spec = self.meta.get("spec_file")
-            if not spec or not Path(spec).is_file():
-                raise VsaPinError("to_html needs the robot: pass robot=..., the run's spec file is not known")
-            from .robot import load_robot
-
-            robot = load_robot(spec)
+            robot = self._run_robot()
         logged = self.joint_names
         if logged and tuple(robot.joint_names) != logged:
             raise VsaPinError(
                 f"to_html: the robot's joints ({', '.join(robot.joint_names)}) are not the log's "
                 f"({', '.join(logged)}): pass the robot the run used"
             )
-        with Viewer(robot, quiet=True) as viewer:
-            viewer.record(self, path, fps=fps)
-        return Path(path)
+        world = self.environment
+        own = robot.environment
+        if world is not None:  # the viewer draws robot.environment: the run's world while it draws
+            robot.environment = world
+        try:
+            with Viewer(robot, quiet=True) as viewer:
+                html = viewer.record(self, None, fps=fps)
+        finally:
+            robot.environment = own
+        try:
+            path.write_text(html, encoding="utf-8")
+        except OSError as e:
+            raise LogFileError(path, f"cannot write the replay ({e.strerror or e})") from None
+        return ReplayFile(path)  # a Path that a notebook shows inline
+
+    def _run_robot(self) -> Any:
+        """The robot of the run's spec (see :meth:`to_html`)."""
+        from .robot import VSARobot, load_robot
+
+        spec = self.meta.get("spec_file")
+        if not spec:
+            raise VsaPinError("to_html needs the robot: pass robot=..., the run's spec file is not known (a spec given as a mapping)")
+        if not Path(spec).is_file():
+            raise VsaPinError(f"to_html needs the robot: pass robot=..., the run's spec file {spec} is not found")
+        robot = load_robot(spec)
+        text, sha = self.meta.get("spec_text"), self.meta.get("spec_sha256")
+        if isinstance(text, str) and text and sha and robot.spec.sha256 != sha:  # the file was edited since the run
+            import yaml
+
+            from .spec import SpecLoader, VSASpec
+
+            data = yaml.load(text, Loader=SpecLoader)  # a yaml.SafeLoader: no Python objects are built
+            robot = VSARobot(VSASpec.from_dict(data, base_dir=Path(spec).resolve().parent, file=spec, text=text))
+        return robot
 
     def final_error(self) -> float:
         """max |q − q_d| [rad] at the last sample."""
         return float(np.max(np.abs(self.q[-1] - self.q_des[-1])))
+
+
+def _check_writable(path: Path, what: str) -> None:
+    """Refuse, before any work, to write ``what`` where its folder is missing or the path is a folder."""
+    folder = path.parent
+    if not folder.exists():
+        raise LogFileError(path, f"cannot write {what}: folder '{folder}' does not exist (create it first)")
+    if not folder.is_dir():
+        raise LogFileError(path, f"cannot write {what}: '{folder}' is not a folder")
+    if path.is_dir():
+        raise LogFileError(path, f"cannot write {what}: the path is a folder")
+
+
+def _log_format(path: Path, meta: Mapping[str, Any]) -> int:
+    """``meta["format"]`` (1 where absent), a whole number this vsa_pin reads."""
+    fmt = meta.get("format", 1)
+    if isinstance(fmt, bool) or not isinstance(fmt, int):
+        raise LogFileError(path, f"must be a whole number, the log's format (got {fmt!r})", field="meta.format")
+    if fmt < 1:
+        raise LogFileError(path, f"must be 1 or more (got {fmt})", field="meta.format")
+    if fmt > LOG_FORMAT:
+        raise LogFileError(
+            path, f"log format {fmt} was written by vsa_pin {meta.get('vsa_pin_version', '?')}; this vsa_pin "
+            f"reads formats 1 to {LOG_FORMAT}: upgrade vsa_pin to read it"
+        )
+    return fmt
+
+
+def _names(path: Path, meta: Mapping[str, Any], key: str, what: str) -> list[str] | None:
+    """``meta[key]``, a list of names, or None where absent."""
+    names = meta.get(key)
+    if names is None:
+        return None
+    if not isinstance(names, list) or not all(isinstance(x, str) for x in names):
+        raise LogFileError(path, f"must be a list of {what} names (got {names!r})", field=f"meta.{key}")
+    return names
+
+
+def _check_log(path: Path, arrays: dict[str, Any], meta: Mapping[str, Any], fmt: int) -> None:
+    """Check a log's arrays against ``t`` and ``meta`` as read from ``path`` (see :meth:`SimLog.load`); the
+    arrays kept by change, read as (starts, values), become :class:`Piecewise`."""
+
+    def numbers(field: str, value: Any) -> NDArray[Any]:
+        a = np.asarray(value)
+        if a.dtype.kind not in "fiu":
+            raise LogFileError(path, f"must hold numbers (got an array of {a.dtype})", field=field)
+        return a
+
+    t = numbers("t", arrays["t"])
+    if t.ndim != 1:
+        raise LogFileError(path, f"must be one time [s] per sample, a 1-D array (got shape {t.shape})", field="t")
+    if len(t) == 0:
+        raise LogFileError(path, "is empty: a log has at least one sample", field="t")
+    if not np.all(np.isfinite(t)):
+        raise LogFileError(path, "must be finite times [s]", field="t")
+    steps = np.flatnonzero(np.diff(t) <= 0)
+    if len(steps):
+        i = int(steps[0])
+        raise LogFileError(path, f"must increase (sample {i + 1} at {t[i + 1]:g} s follows {t[i]:g} s)", field="t")
+    m = len(t)
+    joints = _names(path, meta, "joint_names", "joint")
+    if joints is None:  # a hand-made log: q gives the joints
+        q = numbers("q", arrays["q"])
+        if q.ndim != 2:
+            raise LogFileError(path, f"must be (samples, joints) (got shape {q.shape})", field="q")
+        n, of_joints = q.shape[1], f"{q.shape[1]} joints"
+    else:
+        n, of_joints = len(joints), f"{len(joints)} joints ({', '.join(joints)})"
+    objects = _names(path, meta, "contact_objects", "contact object") or []
+    k = len(objects)
+    of_objects = f"{k} contact objects ({', '.join(objects)})" if k else "no contact object (meta.contact_objects)"
+    world = meta.get("environment")
+    if world is not None and (
+        not isinstance(world, list) or not all(isinstance(o, Mapping) for o in world) or [o.get("name") for o in world] != objects
+    ):
+        raise LogFileError(
+            path, f"must be the run's objects ({', '.join(objects) or 'none'}, as in meta.contact_objects) as mappings",
+            field="meta.environment",
+        )
+    widths: dict[str, tuple[tuple[int, ...], str]] = {name: ((n,), of_joints) for name in LOG_ARRAYS + MEASURED_ARRAYS + PEAK_ARRAYS}
+    widths.update({"kp": ((n, n), of_joints), "kd": ((n, n), of_joints), **{name: ((), "") for name in ENERGY_ARRAYS}})
+    widths.update({"contact_force": ((k, 3), of_objects), "contact_point": ((k, 3), of_objects)})
+    widths.update({"contact_depth": ((k,), of_objects), "contact_peak": ((k,), of_objects)})
+    for name, value in list(arrays.items()):
+        if name == "t":
+            continue
+        tail, of = widths[name]
+        needs = f"a log of {m} samples" + (f" and {of}" if of else "")
+        if isinstance(value, tuple):  # kept by change: the rows where each value starts, and the values
+            starts, values = numbers(f"{name}_starts", value[0]), numbers(f"{name}_values", value[1])
+            if starts.ndim != 1 or starts.dtype.kind not in "iu" or values.shape != (len(starts), *tail):
+                raise LogFileError(
+                    path, f"is kept by change as starts {starts.shape} and values {values.shape}; {needs} needs whole-number "
+                    f"starts (changes,) and values (changes, {', '.join(map(str, tail))})", field=name,
+                )
+            if len(starts) == 0 or starts[0] != 0 or np.any(np.diff(starts) <= 0) or starts[-1] >= m:
+                raise LogFileError(path, f"is kept by change: its starts must increase from row 0 and stay below {m} (the samples)", field=name)
+            arrays[name] = Piecewise(starts, values, m)
+            continue
+        a = numbers(name, value)
+        if a.shape != (m, *tail):
+            raise LogFileError(path, f"has shape {a.shape}; {needs} needs {(m, *tail)}", field=name)
 
 
 def expand_log(

@@ -460,3 +460,137 @@ def test_bad_environment_in_a_spec_names_the_file(tmp_path):
         env.add(GOOD)
     with pytest.raises(vsa_pin.UnknownNameError, match="^unknown environment object 'chair'; environment objects are: table$"):
         env.remove("chair")
+
+
+@pytest.mark.parametrize(("given", "unit"), [
+    ([1e200, 0.0, 0.0], (1.0, 0.0, 0.0)),
+    ([1e300, 1e300, 0.0], (math.sqrt(0.5), math.sqrt(0.5), 0.0)),
+    ([5e-324, 0.0, 0.0], (1.0, 0.0, 0.0)),
+    ([0.0, 3e-200, 4e-200], (0.0, 0.6, 0.8)),
+], ids=["1e200", "1e300-pair", "subnormal", "tiny"])
+def test_plane_normals_of_any_size_keep_their_direction(given, unit):
+    """A normal whose norm overflows or underflows is the unit vector along it; such a wall pushes the bob as [1, 0, 0] does."""
+    wall = ContactObject.from_dict({**WALL, "normal": given, "stiffness": 1e4})
+    assert wall.normal == pytest.approx(unit, rel=1e-15, abs=0.0)
+    if unit == (1.0, 0.0, 0.0):
+        forces = []
+        for normal in (given, [1.0, 0.0, 0.0]):
+            robot = pendulum(10.0)
+            robot.environment.add(**{**WALL, "normal": normal}, stiffness=1e4)
+            forces.append(robot.contact_model().per_object(robot.configuration([math.asin(0.31)]), np.zeros(1))[0][0])
+        assert forces[0][0] == pytest.approx(1e4 * 0.005, rel=1e-6) and np.array_equal(forces[0], forces[1])
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    ({"shape": "plane", "size": None, "normal": [0, 0, 0], "offset": 0.0}, "normal: must not be zero (got [0, 0, 0])"),
+    ({"shape": "plane", "size": None, "normal": [math.inf, 0, 0], "offset": 0.0}, "normal: must be finite (got inf)"),
+    ({"shape": "plane", "size": None, "normal": [0, 0, 1], "offset": -1e9}, "offset: must be within ±1e6 m (got -1e+09)"),
+    ({"size": [1e300] * 3}, "size: must be within [1e-6, 1e6] m (got 1e+300)"),
+    ({"size": [1.0, 1e-7, 1.0]}, "size: must be within [1e-6, 1e6] m (got 1e-07)"),
+    ({"xyz": [0.0, 0.0, 1e7]}, "xyz: must be within ±1e6 m (got 1e+07)"),
+    ({"shape": "sphere", "size": None, "radius": 2e6}, "radius: must be within [1e-6, 1e6] m (got 2e+06)"),
+    ({"shape": "capsule", "size": None, "radius": 0.1, "length": 1e80}, "length: must be within [1e-6, 1e6] m (got 1e+80)"),
+], ids=["zero-normal", "inf-normal", "far-plane", "huge-box", "thin-box", "far-box", "huge-sphere", "long-capsule"])
+def test_absurd_geometry_is_refused(change, message):
+    """Zero or non-finite normals, and sizes, positions and offsets beyond SIZE_RANGE: a ContactObjectError naming the object, the field and the limit."""
+    data = {k: v for k, v in {**GOOD, **change}.items() if v is not None}
+    with pytest.raises(vsa_pin.ContactObjectError, match="^" + re.escape(f"environment object 'table': {message}") + "$"):
+        Environment([data])
+
+
+def test_a_box_at_the_size_limit_still_works():
+    """A box of 1e6 m edges (the largest allowed) under the bob 2 mm deep pushes k δ = 20 N up, and its spring stores ½ k δ²."""
+    robot = pendulum(10.0)
+    robot.environment.add(name="ground", shape="box", size=[1e6] * 3, xyz=[0.0, 0.0, -5e5 - 0.55 + 0.002], stiffness=1e4)
+    force, _, depth, energy = robot.contact_model().per_object(robot.configuration([0.0]), np.zeros(1))
+    assert force[0] == pytest.approx([0.0, 0.0, 20.0], abs=1e-6) and energy == pytest.approx(0.5 * 1e4 * depth[0] ** 2, rel=1e-9)
+
+
+def test_absurd_mesh_scales_are_refused_not_crashed_on(tmp_path, backend):
+    """Meshes scaled past 1e6 m (1e80 crashed the process building the hull), in the environment or the URDF, are refused in a child process that then runs a mesh at the limit."""
+    import subprocess
+    import sys
+
+    import trimesh
+
+    trimesh.creation.icosphere(subdivisions=1, radius=0.05).export(tmp_path / "rock.stl")
+    trimesh.creation.icosphere(subdivisions=1, radius=1e30).export(tmp_path / "planet.stl")  # STL: float32
+    urdf = (ROBOTS / "pendulum.urdf").read_text()
+    start, end = urdf.index("<collision>"), urdf.index("</collision>") + len("</collision>")
+    huge = f'<collision><geometry><mesh filename="{tmp_path / "rock.stl"}" scale="1e80 1e80 1e80"/></geometry></collision>'
+    (tmp_path / "huge.urdf").write_text(urdf[:start] + huge + urdf[end:])
+    code = f"""
+import vsa_pin
+from vsa_pin.backends import set_default_backend
+set_default_backend({backend!r})
+robot = vsa_pin.VSARobot.from_dict({{"urdf": "pendulum.urdf", "defaults": {{"motor_inertia": 0.05, "spring": {{"type": "linear", "stiffness": 10.0}}}}}},
+                                   base_dir={str(ROBOTS)!r})
+for file, scale in (("rock.stl", 1e80), ("planet.stl", 1.0)):
+    try:
+        robot.environment = vsa_pin.Environment([{{"name": "rock", "shape": "mesh", "file": file, "scale": scale, "stiffness": 1e4}}],
+                                                base_dir={str(tmp_path)!r})
+        robot.contact_model()
+    except vsa_pin.ContactObjectError as e:
+        print(e)
+robot.environment = vsa_pin.Environment([{{"name": "rock", "shape": "mesh", "file": "rock.stl", "scale": 1e6, "xyz": [0, 0, -5e4], "stiffness": 1e4}}],
+                                        base_dir={str(tmp_path)!r})
+print(robot.contact_model().names, robot.backend)
+arm = vsa_pin.VSARobot.from_dict({{"urdf": "huge.urdf", "defaults": {{"motor_inertia": 0.05, "spring": {{"type": "linear", "stiffness": 10.0}}}}}},
+                                 base_dir={str(tmp_path)!r})
+arm.environment.add(name="floor", shape="plane", normal=[0, 0, 1], offset=-2.0, stiffness=1e4)
+try:
+    arm.contact_model()
+except vsa_pin.VsaPinError as e:
+    print(e)
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert lines[0] == "environment object 'rock': scale: must be factors within [1e-6, 1e6] (got [1e+80, 1e+80, 1e+80])"
+    assert lines[1] == (f"environment object 'rock': scale: mesh file '{tmp_path / 'planet.stl'}' scaled by [1.0, 1.0, 1.0] reaches 1e+30 m "
+                        "from its origin; a mesh must lie within 1e6 m of it")
+    assert lines[2] == f"('rock',) {backend}"
+    assert lines[3] == ("collision geometry 'rod_0' of the arm reaches 5e+78 m from its frame; a link's collision shapes must lie within "
+                        "1e6 m of it (a mesh scale or unit mistake in the URDF?)")
+
+
+def test_the_environment_refuses_what_it_cannot_hold():
+    """An index past the objects, a None or a single mapping for robot.environment: a ContactObjectError saying what would do."""
+    robot = pendulum(10.0)
+    robot.environment = Environment([GOOD, {**WALL, "stiffness": 1e4}])
+    assert robot.environment[1].name == "wall" and robot.environment[-2].name == "table"
+    with pytest.raises(vsa_pin.ContactObjectError, match="^" + re.escape(
+        "no environment object at index 5; the environment holds 2 (table, wall): indices -2 to 1"
+    ) + "$"):
+        robot.environment[5]
+    with pytest.raises(vsa_pin.ContactObjectError, match="^" + re.escape(
+        "robot.environment must be an Environment or a list of objects (got None); "
+        "for no objects assign Environment() or call robot.environment.clear()"
+    ) + "$"):
+        robot.environment = None  # type: ignore[assignment]
+    with pytest.raises(vsa_pin.ContactObjectError, match="^" + re.escape(
+        "an environment is a list of objects (ContactObjects or their mappings) (got dict); for no objects give an empty list"
+    ) + "$"):
+        robot.environment = GOOD  # type: ignore[assignment]
+    assert robot.environment.names == ("table", "wall")  # a refused assignment leaves the world as it was
+
+
+def test_the_simulate_report_names_only_objects_that_touched(tmp_path, capsys, backend):
+    """`vsa-pin simulate` on a pendulum that presses a wall, with a floor 2 m below it: the contact line names the wall with its peak, not the floor."""
+    from vsa_pin.cli import main
+
+    spec = tmp_path / "arm.yaml"
+    spec.write_text(
+        f"urdf: {ROBOTS / 'pendulum.urdf'}\n"
+        "defaults: {motor_inertia: 0.05, link_damping: 0.2, spring: {type: linear, stiffness: 10.0}}\n"
+        "environment:\n"
+        "  - {name: wall, shape: plane, normal: [1, 0, 0], offset: -0.2, stiffness: 1.0e4, damping: 20}\n"
+        "  - {name: floor, shape: plane, normal: [0, 0, 1], offset: -2.0, stiffness: 1.0e4}\n",
+        encoding="utf-8",
+    )
+    args = ["--no-view", "--duration", "0.2", "--q0", "0.29", "--q-des", "0.5", "--kp", "20", "--control-rate", "500"]
+    assert main(["simulate", str(spec), *args]) == 0
+    line = [x for x in capsys.readouterr().out.splitlines() if "peak contact force" in x]
+    assert len(line) == 1 and "floor" not in line[0]
+    total, wall = (float(v) for v in re.fullmatch(r"  peak contact force (\S+) N \(wall (\S+) N\)", line[0]).groups())  # type: ignore[union-attr]
+    assert total == wall > 1.0

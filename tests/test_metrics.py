@@ -128,3 +128,76 @@ def test_piecewise_reads_like_an_array():
     log = hand_log(T, 1.0 - np.exp(-T), q_des=1.0)
     assert isinstance(log.q_des, vsa_pin.log.Piecewise)
     assert log.q_des.max(0).tolist() == [1.0] and log.q_des.T.shape == (1, len(T)) and log.kp.copy().shape == (len(T), 1, 1)
+
+
+def _after_a_reference(end: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """t, q_d, q of a run whose reference ramps 0 → 0.4 rad until 2.5 s; after it q swings about 0.4 with a 1 s period, dying slowly."""
+    t = np.linspace(0.0, end, int(round(end * 500)) + 1)
+    qd = 0.4 * np.clip(t / 2.5, 0.0, 1.0)
+    s = np.clip(t - 2.5, 0.0, None)
+    q = np.where(t < 2.5, qd - 0.01 * np.sin(2 * np.pi * t), 0.4 - 0.012 * np.exp(-0.3 * s) * np.sin(2 * np.pi * s))
+    return t, qd, q
+
+
+def test_too_little_time_after_the_last_input_is_too_short_to_tell():
+    """0.5 s after the reference stops a 1 s swing is 'too short to tell', 5.5 s after it is 'oscillating'; a push to the end leaves no time."""
+    for end, verdict in ((3.0, "too short to tell"), (8.0, "oscillating")):
+        t, qd, q = _after_a_reference(end)
+        assert metrics.summary(hand_log(t, q, q_des=qd))["verdict"] == verdict, end
+    pushed = metrics.summary(hand_log(T, 0.01 * np.sin(3.0 * T), tau_ext=np.where(T > 9.0, 1.0, 0.0)))
+    assert pushed["verdict"] == "too short to tell" and "too short to tell" in metrics.VERDICTS
+
+
+def test_a_creeping_press_is_creeping_not_oscillating():
+    """A press that lands (a 30 rad/s swing dying in 0.1 s), then creeps 1 mrad per 0.5 s: 'creeping'; a swing of that size is 'oscillating'."""
+    t = np.linspace(0.0, 5.0, 2501)
+    press = 0.05 + 0.01 * np.exp(-t / 0.1) * np.cos(30.0 * t) + 0.002 * t
+    assert metrics.summary(hand_log(t, press, q_des=0.05))["verdict"] == "creeping"
+    ripple = 0.05 + 0.002 * t + 1e-4 * np.sin(40.0 * t)  # ripples under a quarter of the drift between turns do not make a swing
+    assert metrics.summary(hand_log(t, ripple, q_des=0.05))["verdict"] == "creeping"
+    swing = 0.05 + 0.005 * np.sin(2.0 * np.pi * t / 1.5)
+    assert metrics.summary(hand_log(t, swing, q_des=0.05))["verdict"] == "oscillating"
+
+
+def test_growth_is_only_claimed_over_three_slowest_swings():
+    """Joints trading a 1 s swing for 2.5 s oscillate (not diverge); e^0.6t over 3.3 swings and e^t diverge; half a slow swing or t³ is too short to tell."""
+    t = np.linspace(0.0, 2.5, 1251)
+    e = np.stack([0.012 * np.exp(-0.2 * t) * np.cos(2 * np.pi * t), 0.004 * np.sin(np.pi * t / 5.0) * np.sin(2 * np.pi * t)], axis=1)
+    z = np.zeros_like(e)
+    n = len(t)
+    traded = vsa_pin.SimLog(
+        t=t, q=e, dq=z, theta=e, dtheta=z, u=z, tau_m=z, tau=z, tau_ext=z, qbar=e, q_des=z.copy(), sigma=z, kp=np.ones((n, 2, 2)),
+        kd=np.ones((n, 2, 2)), H=np.zeros(n), V=np.zeros(n), V1=np.full(n, np.nan),
+        meta={"joint_names": ["a", "b"], "events": [], "max_deflection": [0.2, 0.2]},
+    )
+    assert metrics.summary(traded)["verdict"] == "oscillating"
+    t = np.linspace(0.0, 5.0, 501)
+    assert metrics.summary(hand_log(t, 0.01 * np.exp(0.6 * t) * np.sin(2 * np.pi * t / 1.5)))["verdict"] == "diverged"
+    assert metrics.summary(hand_log(t, 0.001 * np.exp(t)))["verdict"] == "diverged"
+    for start in (0.1 * np.cos(np.pi * t / 5.0), 1e-3 * t**3):  # half a slow swing; a start from rest, speeding up by a falling factor
+        assert metrics.summary(hand_log(t, start))["verdict"] == "too short to tell"
+
+
+def test_objects_touched_names_only_those_that_touched():
+    """Of a table pushing up to 148 N and a floor never touched, objects_touched keeps the table with its peak."""
+    log = hand_log(T, np.zeros_like(T))
+    log.meta["contact_objects"] = ["table", "floor"]
+    peak = np.zeros((len(T), 2))
+    peak[500, 0] = 148.0
+    log.contact_peak = peak
+    assert metrics.objects_touched(log) == {"table": 148.0}
+    log.contact_peak = np.zeros((len(T), 2))
+    assert metrics.objects_touched(log) == {} and metrics.objects_touched(hand_log(T, np.zeros_like(T))) == {}
+
+
+def test_the_command_line_panda_after_its_trajectory(tmp_path, capsys):
+    """`vsa-pin simulate panda --kp 200 --kd 5 --trajectory traj.csv --duration 3`, the trajectory ending at 2.5 s: 'too short to tell'."""
+    from vsa_pin.cli import main
+
+    q0 = np.array([0.0, 0.3, 0.0, -1.5, 0.0, 1.8, 0.8])
+    q1 = q0 + np.array([0.4, -0.2, 0.3, 0.3, 0.0, -0.3, 0.2])
+    names = ",".join(f"panda_joint{i}" for i in range(1, 8))
+    traj = tmp_path / "traj.csv"
+    traj.write_text(f"t,{names}\n0,{','.join(map(str, q0))}\n2.5,{','.join(map(str, q1))}\n")
+    assert main(["simulate", "panda", "--kp", "200", "--kd", "5", "--trajectory", str(traj), "--duration", "3", "--no-view"]) == 0
+    assert "metrics: verdict too short to tell\n" in capsys.readouterr().out

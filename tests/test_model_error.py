@@ -136,3 +136,31 @@ def test_rest_pose_predicts_the_offset_on_a_vsa_arm():
     plant.reset(q_des)
     log = vsa_pin.simulate(plant, ctrl, 8.0, progress=False)
     assert np.max(np.abs(log.q[-1] - q)) < 1e-3 < np.max(np.abs(log.q[-1] - q_des))
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    ({"mass_scale": [1, 2]}, "mass_scale must be one finite factor > 0 for every link, or a {link: factor} mapping (got [1, 2])"),
+    ({"mass_scale": "abc"}, "mass_scale must be one finite factor > 0 for every link, or a {link: factor} mapping (got 'abc')"),
+    ({"mass_scale": {"upper_arm": "x"}}, "mass_scale of link 'upper_arm' must be a finite number > 0 (got 'x')"),
+    ({"stiffness_scale": "abc"}, "stiffness_scale needs a number, one number per joint or a {joint: value} mapping (got 'abc')"),
+    ({"damping_scale": {"link": "x"}}, "damping_scale needs a number, one number per joint or a {joint: value} mapping (got 'x')"),
+    ({"payload": 3}, "payload must be a Payload or a mapping with frame, mass, com, inertia (got 3)"),
+    ({"payload": {"frame": "forearm", "mass": 1.0, "colour": "red"}}, "payload: unknown key 'colour'; keys are: com, frame, inertia, mass"),
+    ({"payload": {"frame": "forearm", "mass": 1.0, "inertia": "abc"}},
+     "payload at 'forearm': inertia must be a symmetric positive semi-definite 3x3 matrix [kg m^2] (got 'abc')"),
+    ({"payload": {"frame": "forearm", "mass": 1.0, "com": [0.1, "y", 0.0]}},
+     "payload at 'forearm': com must be 3 finite numbers [m] (got [0.1, 'y', 0.0])"),
+])
+def test_bad_model_error_is_refused(change, message):
+    """A vector where one factor goes, text where numbers go, a payload that is not one: a VsaPinError naming the field, not a TypeError."""
+    arm = vsa_pin.load_robot("vsa_arm2")
+    with pytest.raises(vsa_pin.VsaPinError, match="^" + re.escape(message) + "$"):
+        arm.perturbed(**change)
+
+
+def test_payload_refuses_text_for_its_inertia():
+    """Payload(..., inertia="abc") and a ragged inertia are VsaPinErrors; a diagonal inertia as a nested list is accepted."""
+    for inertia in ("abc", [[1.0, 0.0], [0.0, 1.0, 2.0]]):
+        with pytest.raises(vsa_pin.VsaPinError, match=re.escape("payload at 'forearm': inertia must be a symmetric positive semi-definite")):
+            vsa_pin.Payload("forearm", 1.0, inertia=inertia)
+    assert vsa_pin.Payload("forearm", 1.0, inertia=[[0.1, 0, 0], [0, 0.1, 0], [0, 0, 0.1]]).spatial_inertia().mass == 1.0

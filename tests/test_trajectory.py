@@ -46,6 +46,19 @@ def test_passes_interior_waypoints_without_stopping():
 
 
 @pytest.mark.parametrize(("times", "positions", "message"), [
+    (["a", "b"], [[0.0], [1.0]], "trajectory times must be numbers [s] (got ['a', 'b'])"),
+    ([0.0, 1.0], [[0.0, 1.0], [1.0]], "trajectory waypoint 1 has 1 position, waypoint 0 has 2: every waypoint needs one per joint"),
+    ([0.0, 1.0], [[0.0], ["x"]],
+     "trajectory positions must be numbers [rad or m], one row per waypoint and one column per joint (got [[0.0], ['x']])"),
+    ([0.0, 1.0], None, "trajectory positions must be numbers [rad or m], one row per waypoint and one column per joint (got None)"),
+], ids=["text-times", "ragged", "text-position", "none"])
+def test_trajectories_of_anything_but_numbers_are_refused(times, positions, message):
+    """Text for times or positions, ragged rows, None: a TrajectoryError stating the rule, never a raw ValueError."""
+    with pytest.raises(vsa_pin.TrajectoryError, match="^" + re.escape(message) + "$"):
+        vsa_pin.Trajectory(times, positions)
+
+
+@pytest.mark.parametrize(("times", "positions", "message"), [
     ([0.0, np.nan], [[0.0], [1.0]], "trajectory times must be finite"),
     ([0.0, 1.0, 1.0], [[0.0], [1.0], [2.0]], "trajectory times must increase: t[2] = 1 s is not after t[1] = 1 s"),
     ([0.0], [[0.0]], "a trajectory needs at least two waypoints (got 1)"),
@@ -143,3 +156,17 @@ def test_uneven_waypoints_never_overshoot():
     t = np.linspace(0.0, 10.0, 20001)
     p = tr.position(t)[:, 0]
     assert p.min() >= -1e-12 and p.max() <= 1.1 + 1e-12 and np.all(np.diff(p) >= -1e-12)
+
+
+def test_a_file_that_is_not_utf8_is_named(tmp_path, panda, capsys):
+    """A Latin-1 CSV: Trajectory.load and `vsa-pin simulate --trajectory` say which line holds which byte, one line and no traceback."""
+    from vsa_pin.cli import main
+
+    f = tmp_path / "latin.csv"
+    f.write_bytes("t,panda_joint1\n0,0\n# réglé\n".encode("latin-1"))
+    message = f"{f}: line 3: not UTF-8 text (byte 0xe9 at offset 22); save the file as UTF-8"
+    with pytest.raises(vsa_pin.TrajectoryError, match="^" + re.escape(message) + "$"):
+        vsa_pin.Trajectory.load(f, panda.joint_names)
+    assert main(["simulate", "panda", "--trajectory", str(f), "--no-view", "--duration", "0.01"]) == 1
+    out, err = capsys.readouterr()
+    assert err == f"vsa-pin: error: {message}\n"

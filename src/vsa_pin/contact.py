@@ -45,7 +45,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from .environment import ContactObject
+from .environment import SIZE_RANGE, ContactObject
+from .exceptions import VsaPinError
 
 __all__ = ["Contact", "ContactModel", "LinkShape", "SHAPE_CODES", "SLIP_VELOCITY", "link_shapes"]
 
@@ -141,6 +142,16 @@ def _bounds(kind: str, params: Sequence[float], points: FloatArray | None) -> tu
     raise ValueError(kind)
 
 
+def _check_size(name: str, numbers: FloatArray) -> None:
+    """Refuse a link shape whose coordinates or sizes [m] are not finite or pass SIZE_RANGE (its hull would crash coal)."""
+    reach = float(np.max(np.abs(numbers))) if numbers.size else 0.0
+    if not math.isfinite(reach) or reach > SIZE_RANGE[1]:
+        raise VsaPinError(
+            f"collision geometry '{name}' of the arm reaches {reach:.3g} m from its frame; a link's collision shapes must lie "
+            f"within 1e{round(math.log10(SIZE_RANGE[1]))} m of it (a mesh scale or unit mistake in the URDF?)"
+        )
+
+
 def link_shapes(model: pin.Model, geometry: pin.GeometryModel) -> tuple[LinkShape, ...]:
     """The arm's collision shapes that move (not those of the fixed base): meshes as convex hulls, primitives as
     they are; other geometry is left out."""
@@ -151,19 +162,18 @@ def link_shapes(model: pin.Model, geometry: pin.GeometryModel) -> tuple[LinkShap
         geo = obj.geometry
         points: FloatArray | None
         params: tuple[float, ...] = ()
-        if isinstance(geo, coal.BVHModelBase):
-            points = np.array(geo.vertices(), dtype=float)
+        if isinstance(geo, (coal.BVHModelBase, coal.ConvexBase)):
+            points = np.array(geo.vertices() if isinstance(geo, coal.BVHModelBase) else geo.points(), dtype=float).reshape(-1, 3)
             if len(points) < 4:
                 continue
-            shape, kind = _hull(points), "convex"
-        elif isinstance(geo, coal.ConvexBase):
-            points = np.array(geo.points(), dtype=float)
+            _check_size(obj.name, points)
             shape, kind = _hull(points), "convex"
         else:
             try:
                 kind, params, points = _primitive(geo)
             except TypeError:
                 continue
+            _check_size(obj.name, np.asarray(params))
             shape = geo
         c, r = _bounds(kind, params, points)
         placement = pin.SE3(obj.placement)

@@ -14,6 +14,8 @@ and ``cylinder`` (``radius``, ``length`` [m] of the axis, along the object's z),
 a pose ``xyz`` [m], ``rpy`` [rad] in the world frame. ``stiffness`` k [N/m] > 0, ``damping``
 d [N s/m] ≥ 0 and ``friction`` μ ≥ 0 set the contact law (:mod:`vsa_pin.contact`);
 ``law: hunt_crossley`` with an ``exponent`` e makes it k δᵉ + d δᵉ δ̇ (k in N/mᵉ).
+Sizes and mesh scales lie within :data:`SIZE_RANGE` ([1e-6, 1e6] m), positions and plane
+offsets within ±1e6 m; a plane's normal may have any length (it is normalised here).
 
 ``base:`` (``xyz``, ``rpy``) places the robot's root link in the world; gravity stays the
 world's. Objects are values (frozen, validated when made); an :class:`Environment` holds
@@ -34,7 +36,7 @@ from numpy.typing import NDArray
 
 from .exceptions import ContactObjectError, UnknownNameError
 
-__all__ = ["ContactObject", "Environment", "OBJECT_KEYS", "Pose", "SHAPES", "parse_environment"]
+__all__ = ["ContactObject", "Environment", "OBJECT_KEYS", "Pose", "SHAPES", "SIZE_RANGE", "parse_environment"]
 
 SHAPES = ("box", "capsule", "cylinder", "mesh", "plane", "sphere")
 """The shapes an environment object may have."""
@@ -68,6 +70,27 @@ def _number(value: object, key: str, name: str | None) -> float:
     return v
 
 
+SIZE_RANGE = (1e-6, 1e6)
+"""Sizes [m] (box edges, radii, lengths) and mesh scale factors lie within these; positions and plane offsets
+within ±the upper one [m], and a scaled mesh within it of its origin: beyond, a world is a typing mistake, and
+squares of its numbers overflow in the contact model."""
+
+
+def _power(x: float) -> str:
+    """A power of ten as written in the docs: ``1e-6``, ``1e6``."""
+    return f"1e{round(math.log10(x))}"
+
+
+def _within(value: float, key: str, name: str | None, signed: bool = False) -> float:
+    """``value`` if it is within :data:`SIZE_RANGE` (``signed``: within ±its upper bound [m]), else an error naming the field."""
+    lo, hi = SIZE_RANGE
+    if signed and abs(value) > hi:
+        raise ContactObjectError(f"must be within ±{_power(hi)} m (got {value:g})", name=name, key=key)
+    if not signed and not lo <= value <= hi:
+        raise ContactObjectError(f"must be within [{_power(lo)}, {_power(hi)}] m (got {value:g})", name=name, key=key)
+    return value
+
+
 def _vector(value: object, size: int, key: str, name: str | None, unit: str) -> tuple[float, ...]:
     if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)) or len(value) != size:
         raise ContactObjectError(f"must be a list of {size} numbers{' ' + unit if unit else ''} (got {value!r})", name=name, key=key)
@@ -82,9 +105,19 @@ def _mesh_vertices(path: Path, scale: Sequence[float], name: str) -> FloatArray:
         mesh = trimesh.load(str(path), force="mesh", process=False)
     except Exception as e:  # trimesh raises many kinds for files it cannot read
         raise ContactObjectError(f"cannot read mesh file '{path}' ({e})", name=name, key="file") from None
-    points = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))), dtype=float).reshape(-1, 3) * np.asarray(scale)
+    points = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))), dtype=float).reshape(-1, 3)
     if len(points) == 0:
         raise ContactObjectError(f"cannot read mesh file '{path}' as a mesh (no vertices in it)", name=name, key="file")
+    if not np.all(np.isfinite(points)):
+        raise ContactObjectError(f"mesh file '{path}' has vertices that are not finite", name=name, key="file")
+    reach = float(np.max(np.abs(points) * np.asarray(scale)))  # scaled, without squaring: no overflow on the way
+    if reach > SIZE_RANGE[1]:
+        raise ContactObjectError(
+            f"mesh file '{path}' scaled by {list(scale)} reaches {reach:.3g} m from its origin; "
+            f"a mesh must lie within {_power(SIZE_RANGE[1])} m of it",
+            name=name, key="scale",
+        )
+    points = points * np.asarray(scale)
     if len(points) < 4 or np.linalg.matrix_rank(points - points.mean(axis=0), tol=1e-9) < 3:
         raise ContactObjectError(f"mesh file '{path}' has no volume (needs 4 points not in a plane)", name=name, key="file")
     points.flags.writeable = False
@@ -99,7 +132,7 @@ class Pose:
     rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "xyz", _vector(self.xyz, 3, "xyz", None, "[m]"))
+        object.__setattr__(self, "xyz", tuple(_within(v, "xyz", None, signed=True) for v in _vector(self.xyz, 3, "xyz", None, "[m]")))
         object.__setattr__(self, "rpy", _vector(self.rpy, 3, "rpy", None, "[rad]"))
 
     @property
@@ -209,11 +242,12 @@ class ContactObject:
                 raise ContactObjectError(f"a {shape} needs '{key}'", name=name, key=key)
         if shape == "plane":
             n = np.array(_vector(self.normal, 3, "normal", name, ""))
-            norm = float(np.linalg.norm(n))
-            if norm < 1e-12:
-                raise ContactObjectError("must not be zero", name=name, key="normal")
-            put("normal", tuple(float(v) for v in n / norm))
-            put("offset", _number(self.offset, "offset", name))
+            largest = float(np.max(np.abs(n)))
+            if largest == 0.0:
+                raise ContactObjectError(f"must not be zero (got {list(self.normal or ())})", name=name, key="normal")
+            n = n / largest  # first to the largest component, so the norm neither overflows nor underflows
+            put("normal", tuple(float(v) for v in n / float(np.linalg.norm(n))))
+            put("offset", _within(_number(self.offset, "offset", name), "offset", name, signed=True))
             if any(self.xyz) or any(self.rpy):
                 raise ContactObjectError(
                     "a plane has no pose: its 'normal' and 'offset' place it", name=name, key="xyz" if any(self.xyz) else "rpy"
@@ -222,13 +256,13 @@ class ContactObject:
             size = _vector(self.size, 3, "size", name, "[m]")
             if min(size) <= 0:
                 raise ContactObjectError(f"must be positive edge lengths [m] (got {list(size)})", name=name, key="size")
-            put("size", size)
+            put("size", tuple(_within(v, "size", name) for v in size))
         for key in ("radius", "length"):
             if key in SHAPE_KEYS[shape]:
                 v = _number(getattr(self, key), key, name)
                 if v <= 0:
                     raise ContactObjectError(f"must be positive [m] (got {v:g})", name=name, key=key)
-                put(key, v)
+                put(key, _within(v, key, name))
         if shape == "mesh":
             if not isinstance(self.file, (str, Path)) or not str(self.file).strip():
                 raise ContactObjectError(f"must be a mesh file's path (got {self.file!r})", name=name, key="file")
@@ -244,9 +278,15 @@ class ContactObject:
             factors = _vector(scale, 3, "scale", name, "")
             if min(factors) <= 0:
                 raise ContactObjectError(f"must be positive (got {list(factors)})", name=name, key="scale")
+            for f in factors:
+                if not SIZE_RANGE[0] <= f <= SIZE_RANGE[1]:
+                    raise ContactObjectError(
+                        f"must be factors within [{_power(SIZE_RANGE[0])}, {_power(SIZE_RANGE[1])}] (got {list(factors)})",
+                        name=name, key="scale",
+                    )
             put("scale", factors)
             put("_vertices", _mesh_vertices(path, factors, name))
-        put("xyz", _vector(self.xyz, 3, "xyz", name, "[m]"))
+        put("xyz", tuple(_within(v, "xyz", name, signed=True) for v in _vector(self.xyz, 3, "xyz", name, "[m]")))
         put("rpy", _vector(self.rpy, 3, "rpy", name, "[rad]"))
         if self.color is not None:
             if isinstance(self.color, (str, bytes)) or not isinstance(self.color, (Sequence, np.ndarray)) or len(self.color) not in (3, 4):
@@ -318,6 +358,11 @@ class Environment:
     """
 
     def __init__(self, objects: Iterable[ContactObject | Mapping[str, Any]] = (), base_dir: str | Path | None = None) -> None:
+        if isinstance(objects, (str, bytes, Mapping, ContactObject)) or not isinstance(objects, Iterable):
+            raise ContactObjectError(
+                f"an environment is a list of objects (ContactObjects or their mappings) (got {type(objects).__name__}); "
+                "for no objects give an empty list"
+            )
         self._objects: dict[str, ContactObject] = {}
         self.version = 0
         self._base_dir = base_dir
@@ -357,9 +402,15 @@ class Environment:
         return tuple(self._objects)
 
     def __getitem__(self, key: str | int) -> ContactObject:
-        if isinstance(key, int):
-            return tuple(self._objects.values())[key]
-        if key not in self._objects:
+        """The object named ``key``, or the ``key``-th one in the order they were added (negative: from the end)."""
+        if isinstance(key, (int, np.integer)) and not isinstance(key, bool):
+            objects = tuple(self._objects.values())
+            if not -len(objects) <= int(key) < len(objects):
+                held = (f"holds {len(objects)} ({', '.join(self.names)}): indices {-len(objects)} to {len(objects) - 1}"
+                        if objects else "is empty")
+                raise ContactObjectError(f"no environment object at index {int(key)}; the environment {held}")
+            return objects[int(key)]
+        if not isinstance(key, str) or key not in self._objects:
             raise UnknownNameError(str(key), self.names, what="environment object")
         return self._objects[key]
 

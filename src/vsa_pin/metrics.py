@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["BAND", "BAND_FLOOR", "TOLERANCE", "VERDICTS", "summary"]
+__all__ = ["BAND", "BAND_FLOOR", "TOLERANCE", "VERDICTS", "objects_touched", "summary"]
 
 FloatArray = NDArray[np.float64]
 
@@ -28,7 +28,7 @@ BAND = 0.02
 BAND_FLOOR = 1e-4
 """… and never narrower than this [rad], so a joint that hardly moves settles at once."""
 
-VERDICTS = ("converged", "offset", "oscillating", "diverged", "stopped")
+VERDICTS = ("converged", "offset", "oscillating", "creeping", "too short to tell", "diverged", "stopped")
 """The values of ``summary(log)["verdict"]``."""
 
 _TIMES = re.compile(r"\b(t|t1)=([-+0-9.eE]+)")
@@ -110,15 +110,22 @@ def summary(log: Any, tolerance: float = TOLERANCE) -> dict[str, Any]:
             over every cycle (``contact_peak``; 0 without objects or contact).
         energy_decreasing: whether V (66), or V₁ (65) above its gain bound, never rose between
             inputs while q_d stood still; None for controllers without an energy function.
-        verdict: by these rules, in order: ``"stopped"`` if the run ended early
-            (``meta["stopped"]``); ``"diverged"`` if the state is not finite, or, splitting the time
-            after the last input in quarters, the error's swing (its peak-to-peak about its
-            straight-line trend, so a slow drift toward an offset is not a swing) grows from
-            each quarter to the next, ending more than twice the first quarter's and wider
-            than twice the band (a run shorter than the swing's period cannot show growth:
-            it is ``"oscillating"``); ``"converged"`` if q settled (in the band over
-            the last 10 % of the run) within ``tolerance`` [rad] of q_d; ``"offset"`` if it
-            settled farther from q_d; ``"oscillating"`` if it did not settle.
+        verdict: by these rules, in order (:data:`VERDICTS`): ``"stopped"`` if the run ended early
+            (``meta["stopped"]``); ``"diverged"`` if the state is not finite; ``"converged"`` if q
+            settled (in the band over the last 10 % of the run) within ``tolerance`` [rad] of q_d, and
+            ``"offset"`` if it settled farther from q_d. Otherwise the joints that left their band in
+            the last 10 % decide, by their error after the last input: ``"diverged"`` if one moves
+            away by a constant growth factor, as a growing exponential does (each quarter of that
+            time farther than the one before by the same factor, within 25 %, of at least 1.26;
+            a start from rest, as t² or t³, speeds up by a falling factor and is not one), or
+            if one swings wider from part to part over at least three parts each as long as the
+            slowest swing, ending more than twice as wide as the first part and wider than twice
+            the band; ``"creeping"`` if every one drifts one way at a steady rate (no quarter of the
+            drift more than twice another) since its last turn, for at least half the time after
+            the last input; ``"too short to tell"`` if the time after the last input is shorter
+            than the slowest swing (twice the longest stretch between the turns of a joint, so a
+            swing not seen through once counts as slower than the time there was); else
+            ``"oscillating"`` (still swinging at the end, not growing).
     """
     t = np.asarray(log.t, dtype=float)
     e = np.asarray(log.q, dtype=float) - np.asarray(log.q_des, dtype=float)
@@ -152,7 +159,8 @@ def summary(log: Any, tolerance: float = TOLERANCE) -> dict[str, Any]:
         peak = float(np.max(np.asarray(deflection) / np.asarray(limit, dtype=float)))
     saturated = log.meta.get("saturated_cycles")
     saturation = 0.0 if saturated is None else float(saturated) / max(1, int(log.meta.get("cycles", n - 1)))
-    verdict = _verdict(log, finite, e[start:], band, bool(np.all(np.abs(q[tail] - final) <= band)), steady, tolerance)
+    restless = np.any(np.abs(q[tail] - final) > band, axis=0)  # the joints that leave their band in the last 10 %
+    verdict = _verdict(log, finite, e[start:], band, restless, steady, tolerance)
     return {
         "steady_state_error": steady,
         "rms_error": rms,
@@ -172,6 +180,17 @@ def _peak_contact(log: Any) -> float:
     return float(np.max(peak)) if peak is not None and np.size(peak) else 0.0
 
 
+def objects_touched(log: Any) -> dict[str, float]:
+    """The environment objects that touched the arm during the run, each with the largest force [N] it exerted
+    (``contact_peak``), in the log's order (``meta["contact_objects"]``); objects that never touched are left out."""
+    names = list(log.meta.get("contact_objects", ()))
+    peak = getattr(log, "contact_peak", None)
+    if not names or peak is None or not np.size(peak):
+        return {}
+    largest = np.max(np.asarray(peak, dtype=float), axis=0)
+    return {name: float(f) for name, f in zip(names, largest) if f > 0.0}
+
+
 def _swing(e: FloatArray) -> FloatArray:
     """Per joint, the peak-to-peak of e about its straight-line trend: how much it swings, not how far it drifts."""
     x = np.linspace(-1.0, 1.0, len(e))
@@ -179,18 +198,96 @@ def _swing(e: FloatArray) -> FloatArray:
     return np.ptp(e - e.mean(axis=0) - np.outer(x, slope), axis=0)
 
 
-def _verdict(log: Any, finite: bool, e: FloatArray, band: FloatArray, settled: bool, steady: float, tolerance: float) -> str:
+def _reversals(x: FloatArray) -> tuple[list[int], int]:
+    """Where x turns back, as sample indices: each extreme that x then retreats from by more than a quarter of the
+    leg that led to it (and by over 1e-3 of its whole range), so ripples on a drift are not turns while a swing
+    that grows, or one that decays by less than a factor 4 each half, is followed to its end; and the extreme of
+    the last leg (where x may be turning, not yet known)."""
+    if len(x) < 3:
+        return [], len(x) - 1
+    slope = np.sign(np.diff(x))
+    moving = np.flatnonzero(slope != 0)
+    candidates = moving[np.flatnonzero(np.diff(slope[moving]) != 0) + 1] if moving.size else moving  # local extremes
+    floor = 1e-3 * float(np.ptp(x))
+    xs = x.tolist()  # plain floats: the loop below reads them one by one
+    out: list[int] = []
+    anchor, ext, direction = 0, 0, 0.0  # the last turn (or the start), the current leg's extreme and direction
+    for i in [*candidates.tolist(), len(xs) - 1]:
+        v = xs[i]
+        if direction == 0.0:  # the first leg: its direction once x has left the start
+            if abs(v - xs[0]) > floor:
+                direction, ext = (1.0 if v > xs[0] else -1.0), i
+            continue
+        if (v - xs[ext]) * direction > 0:
+            ext = i
+        elif abs(v - xs[ext]) > max(floor, 0.25 * abs(xs[ext] - xs[anchor])):
+            out.append(ext)
+            anchor, ext, direction = ext, i, -direction
+    return out, (ext if direction else len(xs) - 1)
+
+
+def _steady(x: FloatArray) -> bool:
+    """Whether x moves one way at a steady rate: every quarter moves it the same way, none more than twice another."""
+    if len(x) < 8:
+        return False
+    ends = np.linspace(0, len(x) - 1, 5).round().astype(int)
+    legs = np.diff(x[ends])
+    return bool(np.all(legs > 0) or np.all(legs < 0)) and float(np.max(np.abs(legs))) <= 2.0 * float(np.min(np.abs(legs)))
+
+
+def _runaway(x: FloatArray, band: float) -> bool:
+    """Whether x moves away by a constant growth factor, as a growing exponential does: each quarter moves it farther
+    than the one before by the same factor (within 25 %), at least 1.26 (so the last quarter over twice the first).
+    A motion starting from rest (t², t³, cosh) speeds up by a falling factor: it is not a runaway yet."""
+    if len(x) < 8:
+        return False
+    ends = np.linspace(0, len(x) - 1, 5).round().astype(int)
+    legs = np.diff(x[ends]) * np.sign(x[-1] - x[0])
+    if not np.all(legs > 0) or abs(x[-1] - x[0]) <= 2.0 * band:
+        return False
+    factors = legs[1:] / legs[:-1]
+    return bool(factors.min() >= 1.26 and factors.max() <= 1.25 * factors.min())
+
+
+def _motion(t: FloatArray, e: FloatArray) -> tuple[str, float]:
+    """How one joint moves after the last input: ``("creep", 0)`` if it drifts one way at a steady rate since its last
+    turn (for at least half the time), else ``("swing", P)`` with P the slowest swing it allows: twice the longest
+    stretch without a turn (a half swing never lasts longer than that), so P > the time means a swing not yet seen through."""
+    turns, reach = _reversals(e)
+    tail = turns[-1] if turns else 0
+    if t[-1] - t[tail] >= 0.5 * (t[-1] - t[0]) and _steady(e[tail:]):
+        return "creep", 0.0
+    marks = [0, *turns, max(reach, tail)]
+    return "swing", 2.0 * float(np.max(np.diff(t[marks])))
+
+
+def _verdict(log: Any, finite: bool, e: FloatArray, band: FloatArray, restless: NDArray[np.bool_], steady: float, tolerance: float) -> str:
+    """The verdict (``summary``'s rules) from the error ``e`` [rad] after the last input and the joints ``restless`` in the last 10 %."""
     if log.meta.get("stopped"):
         return "stopped"
     if not finite:
         return "diverged"
-    quarter = len(e) // 4
-    if quarter >= 3:
-        swings = np.stack([_swing(e[k * quarter : (k + 1) * quarter if k < 3 else len(e)]) for k in range(4)])
-        growing = np.all(np.diff(swings, axis=0) > 0, axis=0)  # every quarter swings wider than the one before
-        large = swings[3] >= 0.1 * np.max(swings[3])  # a joint that hardly moves does not decide
-        if np.any(growing & large & (swings[3] > 2.0 * swings[0]) & (swings[3] > 2.0 * band)):
-            return "diverged"
-    if settled:
+    if not restless.any():
         return "converged" if steady <= tolerance else "offset"
+    if len(e) < 8:  # the run ended at (or just after) its last input
+        return "too short to tell"
+    t = np.asarray(log.t, dtype=float)[len(log.t) - len(e):]
+    span = float(t[-1] - t[0])
+    joints = np.flatnonzero(restless)
+    if any(_runaway(e[:, j], float(band[j])) for j in joints):
+        return "diverged"
+    kinds = {int(j): _motion(t, e[:, j]) for j in joints}
+    swinging = [j for j, (kind, _) in kinds.items() if kind == "swing"]
+    if not swinging:
+        return "creeping"
+    period = max(kinds[j][1] for j in swinging)  # the slowest swing
+    if span < period:
+        return "too short to tell"
+    parts = min(4, int(span // period))  # as many parts as whole slowest swings, up to four
+    if parts >= 3:
+        cut = np.linspace(0, len(e), parts + 1).round().astype(int)
+        swings = np.stack([_swing(e[cut[k] : cut[k + 1]]) for k in range(parts)])[:, swinging]
+        growing = np.all(np.diff(swings, axis=0) > 0, axis=0)  # every part swings wider than the one before
+        if np.any(growing & (swings[-1] > 2.0 * swings[0]) & (swings[-1] > 2.0 * band[swinging])):
+            return "diverged"
     return "oscillating"

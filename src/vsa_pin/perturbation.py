@@ -35,20 +35,44 @@ class Payload:
     inertia: Any = None
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.mass, (int, float)) and math.isfinite(self.mass) and self.mass >= 0):
+        if not isinstance(self.frame, str) or not self.frame:
+            raise VsaPinError(f"payload: frame must be the name of a frame of the robot (got {self.frame!r})")
+        if not (_is_number(self.mass) and math.isfinite(self.mass) and self.mass >= 0):
             raise VsaPinError(f"payload at '{self.frame}': mass must be a finite number ≥ 0 kg (got {self.mass!r})")
-        com = np.asarray(self.com, dtype=float)
-        if com.shape != (3,) or not np.all(np.isfinite(com)):
+        com = _floats(self.com)
+        if com is None or com.shape != (3,) or not np.all(np.isfinite(com)):
             raise VsaPinError(f"payload at '{self.frame}': com must be 3 finite numbers [m] (got {self.com!r})")
         if self.inertia is not None:
-            inertia = np.asarray(self.inertia, dtype=float)
-            if inertia.shape != (3, 3) or not np.allclose(inertia, inertia.T) or np.linalg.eigvalsh(inertia)[0] < 0:
-                raise VsaPinError(f"payload at '{self.frame}': inertia must be a symmetric positive semi-definite 3x3 matrix [kg m^2]")
+            inertia = _floats(self.inertia)
+            if (inertia is None or inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)) or not np.allclose(inertia, inertia.T)
+                    or np.linalg.eigvalsh(inertia)[0] < 0):
+                raise VsaPinError(
+                    f"payload at '{self.frame}': inertia must be a symmetric positive semi-definite 3x3 matrix [kg m^2] "
+                    f"(got {self.inertia!r})"
+                )
 
     def spatial_inertia(self) -> pin.Inertia:
         """The payload's spatial inertia in its frame."""
         inertia = np.zeros((3, 3)) if self.inertia is None else np.asarray(self.inertia, dtype=float)
         return pin.Inertia(float(self.mass), np.asarray(self.com, dtype=float), inertia)
+
+
+def _is_number(value: Any) -> bool:
+    """Whether ``value`` is a real number (not a bool, not a string)."""
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+
+
+def _floats(value: Any) -> FloatArray | None:
+    """``value`` as a float array, or None when it is not numbers (a string, a ragged list, a bool)."""
+    if isinstance(value, (str, bytes)):
+        return None
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return None
+    if np.asarray(value).dtype.kind not in "iuf":  # bools, objects and strings that float() happens to read
+        return None
+    return arr
 
 
 def _per_joint(value: Any, names: Sequence[str], what: str) -> FloatArray:
@@ -59,9 +83,13 @@ def _per_joint(value: Any, names: Sequence[str], what: str) -> FloatArray:
         for key, v in value.items():
             if key not in names:
                 raise UnknownJointError(str(key), names, key=what)
+            if not _is_number(v):
+                raise VsaPinError(f"{what} of joint '{key}' must be a number (got {v!r})")
             out[list(names).index(key)] = float(v)
     else:
-        arr = np.asarray(value, dtype=float)
+        arr = _floats(value)
+        if arr is None:
+            raise VsaPinError(f"{what} needs a number, {n} numbers or a {{joint: value}} mapping (got {value!r})")
         out = np.full(n, float(arr)) if arr.ndim == 0 else arr
         if out.shape != (n,):
             raise VsaPinError(f"{what} needs a scalar, {n} values or a {{joint: value}} mapping (got shape {arr.shape})")
@@ -82,6 +110,33 @@ class Perturbation:
     motor_inertia_scale: Any = 1.0
     damping_scale: Any = 1.0
     sigma_offset: Any = 0.0
+
+    def __post_init__(self) -> None:
+        scale = self.mass_scale
+        if isinstance(scale, np.ndarray) and scale.ndim == 0:
+            scale = scale.item()
+            object.__setattr__(self, "mass_scale", scale)
+        if isinstance(scale, Mapping):
+            for link, s in scale.items():
+                if not (_is_number(s) and math.isfinite(s) and s > 0):
+                    raise VsaPinError(f"mass_scale of link '{link}' must be a finite number > 0 (got {s!r})")
+        elif not (_is_number(scale) and math.isfinite(scale) and scale > 0):
+            raise VsaPinError(
+                f"mass_scale must be one finite factor > 0 for every link, or a {{link: factor}} mapping (got {scale!r})"
+            )
+        if self.payload is not None and not isinstance(self.payload, Payload):
+            raise VsaPinError(f"payload must be a Payload or its fields as a mapping (got {self.payload!r})")
+        for name in ("stiffness_scale", "motor_inertia_scale", "damping_scale", "sigma_offset"):
+            value = getattr(self, name)
+            if name == "damping_scale" and isinstance(value, Mapping):
+                parts = [v for v in value.values()]
+            elif isinstance(value, Mapping):
+                continue  # {joint: value}: checked against the joints' names when applied
+            else:
+                parts = [value]
+            for part in parts:
+                if not isinstance(part, Mapping) and _floats(part) is None:
+                    raise VsaPinError(f"{name} needs a number, one number per joint or a {{joint: value}} mapping (got {part!r})")
 
     def describe(self) -> str:
         """The changes in words: ``mass x1.2, payload 1 kg at 'panda_link7'`` (``unchanged`` if none)."""
@@ -188,5 +243,13 @@ def as_payload(value: Payload | Mapping[str, Any] | None) -> Payload | None:
     """A :class:`Payload` from itself or from its fields as a mapping."""
     if value is None or isinstance(value, Payload):
         return value
+    keys = [f.name for f in dataclasses.fields(Payload)]
+    if not isinstance(value, Mapping):
+        raise VsaPinError(f"payload must be a Payload or a mapping with {', '.join(keys)} (got {value!r})")
+    extra = sorted(str(k) for k in value if k not in keys)
+    if extra:
+        raise VsaPinError(f"payload: unknown key '{extra[0]}'; keys are: {', '.join(sorted(keys))}")
+    if "frame" not in value or "mass" not in value:
+        raise VsaPinError(f"payload needs 'frame' and 'mass' [kg] (got {dict(value)!r})")
     return Payload(**dict(value))
 

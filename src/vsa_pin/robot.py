@@ -21,6 +21,7 @@ from .backends import Backend, select_backend
 from .contact import ContactModel, link_shapes
 from .environment import Environment
 from .exceptions import (
+    ContactObjectError,
     ConvergenceError,
     SpecError,
     UnknownJointError,
@@ -175,6 +176,11 @@ class VSARobot:
 
     @environment.setter
     def environment(self, value: Environment) -> None:
+        if value is None:
+            raise ContactObjectError(
+                "robot.environment must be an Environment or a list of objects (got None); "
+                "for no objects assign Environment() or call robot.environment.clear()"
+            )
         if not isinstance(value, Environment):
             value = Environment(value)
         self._environment = value

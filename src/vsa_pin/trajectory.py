@@ -42,8 +42,16 @@ class Trajectory:
     """
 
     def __init__(self, times: ArrayLike, positions: ArrayLike) -> None:
-        t = np.asarray(times, dtype=float).reshape(-1)
-        p = np.asarray(positions, dtype=float)
+        t = _array(times, "trajectory times must be numbers [s]").reshape(-1)
+        if isinstance(positions, (list, tuple)):
+            sizes = [len(row) if isinstance(row, (Sequence, np.ndarray)) and not isinstance(row, str) else 1 for row in positions]
+            if len(set(sizes)) > 1:
+                i = next(k for k, n in enumerate(sizes) if n != sizes[0])
+                raise TrajectoryError(
+                    f"trajectory waypoint {i} has {sizes[i]} position{'s' * (sizes[i] != 1)}, waypoint 0 has {sizes[0]}: "
+                    "every waypoint needs one per joint"
+                )
+        p = _array(positions, "trajectory positions must be numbers [rad or m], one row per waypoint and one column per joint")
         if p.ndim == 1:
             p = p.reshape(-1, 1)
         if t.size < 2:
@@ -83,7 +91,15 @@ class Trajectory:
         path = Path(path)
         if not path.is_file():
             raise TrajectoryError(f"{path}: no such trajectory file")
-        text = path.read_text(encoding="utf-8-sig")  # a spreadsheet's byte-order mark is not data
+        try:
+            text = path.read_text(encoding="utf-8-sig")  # a spreadsheet's byte-order mark is not data
+        except UnicodeDecodeError as e:
+            line = path.read_bytes()[: e.start].count(b"\n") + 1
+            raise TrajectoryError(
+                f"{path}: line {line}: not UTF-8 text (byte 0x{e.object[e.start]:02x} at offset {e.start}); save the file as UTF-8"
+            ) from None
+        except OSError as e:
+            raise TrajectoryError(f"{path}: cannot read it ({e.strerror or e})") from None
         suffix = path.suffix.lower()
         if suffix == ".csv":
             times, rows = _read_csv(path, text, list(joint_names))
@@ -145,6 +161,18 @@ class Trajectory:
 
     def __repr__(self) -> str:
         return f"Trajectory({len(self.times)} waypoints, {self.times[0]:g}–{self.times[-1]:g} s, {self.nq} joints)"
+
+
+def _array(values: ArrayLike, rule: str) -> FloatArray:
+    """``values`` as a float array, or a TrajectoryError stating ``rule`` (strings, ragged rows, bools, None)."""
+    try:
+        raw = np.asarray(values)
+        if raw.dtype.kind not in "iuf":
+            raise ValueError
+        return np.asarray(raw, dtype=float)
+    except (TypeError, ValueError):
+        shown = repr(values)
+        raise TrajectoryError(f"{rule} (got {shown if len(shown) <= 80 else shown[:77] + '...'})") from None
 
 
 def _numbers(path: Path, where: str, values: Sequence[Any]) -> list[float]:

@@ -17,7 +17,8 @@ What they show:
   the others' at 150): the springs leave their range.
 
 Writes sweep_maps.png (next to this script unless --out is given) and, with --table, the
-table. Run:  python examples/sweep_maps.py [--duration 12] [--workers N] [--table sweep.parquet]
+table. Run:  python examples/sweep_maps.py [--duration 12] [--kp 15,60,300] [--payload 0,1] [--workers N]
+[--table sweep.parquet] [--out DIR]
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from __future__ import annotations
 import argparse
 import sys
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 
 import _cli  # examples/_cli.py: the options every example shares
@@ -32,7 +34,7 @@ import numpy as np
 
 import vsa_pin
 from vsa_pin import controllers
-from vsa_pin.plotting import sweep_map
+from vsa_pin.plotting import UNSETTLED, sweep_map
 
 ROOT = Path(__file__).resolve().parents[1]
 KP = [float(k) for k in np.geomspace(15.0, 1000.0, 7)]  # [N m/rad]
@@ -45,7 +47,7 @@ def scenario(controller: str, duration: float) -> vsa_pin.Scenario:
     """One cell's run, without its K_P and payload mass (the sweep sets them)."""
     push = vsa_pin.Impulse(0.5, 0.55, [0.0, 5.0, 0.0, 5.0, 0.0, 0.0, 0.0])
     return vsa_pin.Scenario(str(ROOT / "robots" / "panda.yaml"), controller, kd=KD, duration=duration,
-                            perturbation={"payload_frame": "panda_link8"}, events=(push,))
+                            perturbation={"payload_frame": "panda_link8"}, events=(push,) if push.t1 <= duration else ())
 
 
 def run(duration: float, workers: int | None = None, kp=KP, payload=PAYLOAD):  # type: ignore[no-untyped-def]
@@ -54,14 +56,45 @@ def run(duration: float, workers: int | None = None, kp=KP, payload=PAYLOAD):  #
             for c in CONTROLLERS}
 
 
+def values(unit: str) -> Callable[[str], list[float]]:
+    """An argparse type: 'a,b,c', finite numbers ≥ 0 in ``unit``."""
+
+    def parse(text: str) -> list[float]:
+        try:
+            out = [float(v) for v in text.split(",") if v.strip()]
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected numbers a,b,c in {unit} (got {text!r})") from None
+        if not out or not all(np.isfinite(v) and v >= 0 for v in out):
+            raise argparse.ArgumentTypeError(f"expected finite numbers ≥ 0 in {unit}, a,b,c (got {text!r})")
+        return out
+
+    return parse
+
+
+def options(ap: argparse.ArgumentParser) -> None:
+    """This script's own options."""
+    ap.add_argument("--kp", type=values("N m/rad"), default=KP, metavar="A,B,...",
+                    help="the K_P axis [N m/rad] (default: 7 values from 15 to 1000, geometric)")
+    ap.add_argument("--payload", type=values("kg"), default=PAYLOAD, metavar="A,B,...",
+                    help=f"the unknown payload axis [kg] (default {','.join(f'{m:g}' for m in PAYLOAD)})")
+    ap.add_argument("--workers", type=int, metavar="N", help="processes (default: every core)")
+    ap.add_argument("--table", type=Path, metavar="FILE", help="also write the three tables into one .parquet or .csv file "
+                    "(its folder is created if missing; a rerun replaces it)")
+
+
+def check(ap: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Refuse bad --workers and --table before anything runs, and make the table's folder."""
+    if args.workers is not None and args.workers < 1:
+        ap.error(f"--workers {args.workers}: give at least 1 process")
+    if args.table is not None:
+        if args.table.suffix.lower() not in (".parquet", ".csv"):
+            ap.error(f"--table {args.table}: unsupported file type '{args.table.suffix}'; --table writes: .parquet, .csv")
+        _cli.prepare(ap, args.table.parent, [args.table.name], option="--table")
+
+
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--duration", type=float, default=12.0, help="simulated time of each run [s] (default 12)")
-    ap.add_argument("--workers", type=int, help="processes (default: every core)")
-    ap.add_argument("--table", type=Path, help="also write the three tables into one .parquet or .csv file")
-    ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parent, help="folder for the PNG")
-    args = ap.parse_args(argv)
-    tables = run(args.duration, args.workers)
+    args = _cli.parse(__doc__, 12.0, argv, outputs=["sweep_maps.png"], options=options, check=check)
+    tables = run(args.duration, args.workers, kp=args.kp, payload=args.payload)
     robot = vsa_pin.load_robot(ROOT / "robots" / "panda.yaml")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", controllers.GainBelowBoundWarning)
@@ -70,13 +103,16 @@ def main(argv: list[str] | None = None) -> int:
     fig, axes = plt.subplots(1, 3, figsize=(16, 4.6))
     for ax, (name, df) in zip(axes, tables.items()):
         failed = df["status"].ne("ok") | df["verdict"].isin(["stopped", "diverged"])
-        restless = df["verdict"].eq("oscillating") & ~failed
+        restless = df["verdict"].isin(UNSETTLED) & ~failed
         bare = df[df["perturbation.payload_mass"] == 0.0]
         print(f"{CONTROLLERS[name]}: {int(failed.sum())} of {len(df)} cells failed"
               + (f", at K_P = {sorted(set(df.loc[failed, 'kp'].round(1)))}" if failed.any() else "")
               + f"; {int(restless.sum())} not settled"
               + (f" (K_P = {sorted(set(df.loc[restless, 'kp'].round(1)))})" if restless.any() else "")
               + f"; without payload the error is {bare['steady_state_error'].min():.1e} to {bare['steady_state_error'].max():.1e} rad")
+        errors = df.loc[df["status"].isin(["error", "lost"]), "error"].dropna()
+        if len(errors):
+            print(f"  {len(errors)} run(s) ended in an error, not a verdict on the controller, e.g. {errors.iloc[0]}")
         sweep_map(df, "kp", "perturbation.payload_mass", "steady_state_error", ax=ax, title=CONTROLLERS[name], log=True)
         ax.set_xlabel("K_P [N m/rad]")
         ax.set_ylabel("unknown payload [kg]")
@@ -87,7 +123,7 @@ def main(argv: list[str] | None = None) -> int:
         import pandas as pd
 
         whole = pd.concat([df.assign(controller=name) for name, df in tables.items()], ignore_index=True)
-        whole.to_csv(args.table, index=False) if args.table.suffix == ".csv" else whole.to_parquet(args.table, index=False)
+        whole.to_csv(args.table, index=False) if args.table.suffix.lower() == ".csv" else whole.to_parquet(args.table, index=False)
         print(f"table in {args.table}")
     return 0
 

@@ -272,16 +272,20 @@ def test_browser_replay_shows_the_wall_and_the_pressing_force(browser, tmp_path)
     robot = _pendulum({**WALL, "damping": 200.0, "color": [0.1, 0.1, 0.1, 1.0]})
 
     def frames(log: vsa_pin.SimLog) -> list[np.ndarray]:
-        """Screenshots over the looping 1 s replay, once its scene has loaded."""
+        """Screenshots over the 1 s replay, once its scene has loaded, at set times of the run (the replay paused there, so
+        a slow machine shows the same frames)."""
         path = tmp_path / "run.html"
         with vsa_pin.Viewer(robot, quiet=True, force_scale=0.02) as v:
+            v.vis["/Axes"].set_property("visible", False)  # the world's x axis is red too
             v.record(log, path)
         page = browser.new_page(viewport={"width": 800, "height": 600})
         page.goto(path.as_uri())
         wait_for(page, lambda im: ((im[..., 0] > 180) & (im[..., 1] > 80) & (im[..., 1] < 170) & (im[..., 2] < 80)).sum() > 200)  # the orange bob
+        page.evaluate("viewer.animator.pause()")
         shots = []
-        for _ in range(6):
-            page.wait_for_timeout(230)
+        for t in (0.2, 0.35, 0.5, 0.65, 0.8, 0.95):
+            # seek, then wait two animation frames: the viewer has drawn that time when the second begins
+            page.evaluate("t => new Promise(done => { viewer.animator.seek(t); requestAnimationFrame(() => requestAnimationFrame(done)); })", t)
             shots.append(pixels(page.screenshot()))
         page.close()
         return shots

@@ -62,7 +62,7 @@ def test_browser_draws_the_arm_and_its_ghosts(viewer, browser):
     for name in ("theta", "qbar", "q_des"):
         viewer.show(name, False)
     # what stays of these colours is the thin x (red) and y (green) lines of the origin's axes
-    img = wait_for(page, lambda im: colour_mask(im, "orange").sum() < 300, timeout=20)
+    img = wait_for(page, lambda im: colour_mask(im, "orange").sum() < 300)
     assert colour_mask(img, "orange").sum() < 300 and colour_mask(img, "green").sum() < 300
     assert robot_mask(img)[150:500, 200:600].sum() > 2000
     page.close()
@@ -164,7 +164,7 @@ def test_each_mesh_is_sent_once_per_view(panda):
 
 
 def test_replays_leave_no_open_files(tmp_path):
-    """100 replays in one process leave the count of open file descriptors flat (viewers close their socket, server and pipes)."""
+    """10 replays in one process leave the count of open file descriptors flat (viewers close their socket, server and pipes)."""
     import gc
     import os
 
@@ -176,7 +176,7 @@ def test_replays_leave_no_open_files(tmp_path):
     log = vsa_pin.simulate(plant, C.LinkSideController(robot, 5.0, 0.5, [0.1]), 0.02, 1000.0, progress=False)
     log.to_html(tmp_path / "r.html", robot)  # first use: imports and shared zmq context
     before = len(os.listdir("/proc/self/fd"))
-    for _ in range(100):
+    for _ in range(10):  # each replay starts and ends a meshcat server: one fd left open per replay shows as 10
         log.to_html(tmp_path / "r.html", robot)
     gc.collect()
     assert len(os.listdir("/proc/self/fd")) <= before
@@ -192,3 +192,182 @@ def test_replay_of_another_robot_is_refused(panda, tmp_path):
     log = vsa_pin.simulate(plant, C.LinkSideController(robot, 5.0, 0.5, [0.1]), 0.01, 1000.0, progress=False)
     with pytest.raises(vsa_pin.VsaPinError, match=r"to_html: the robot's joints \(panda_joint1, .*\) are not the log's \(hinge\)"):
         log.to_html(tmp_path / "r.html", panda)
+
+
+# ------------------------------------------------------------------ ghosts that coincide, framing
+
+
+def _visible_commands(html):  # type: ignore[no-untyped-def]
+    """A page's last static "visible" value per path, and the paths with a "visible" animation track."""
+    from .test_contact_view import _by_path, _commands, _tracks
+
+    commands = _commands(html)
+    static = {p: [c["value"] for c in cs if c["property"] == "visible"] for p, cs in _by_path(commands, "set_property").items()}
+    tracks = {p for p, name in _tracks(commands) if name == ".visible"}
+    return {p: v[-1] for p, v in static.items() if v}, tracks
+
+
+def test_ghosts_that_coincide_with_the_arm_or_an_earlier_ghost_are_hidden(panda):
+    """A ghost within `coincide` of the arm (or of a ghost shown before it), or without a pose, is hidden; one that stands apart is shown."""
+    joint = np.eye(7)[1]
+    with vsa_pin.Viewer(panda, quiet=True) as v:
+        assert v.find_visible_ghosts(Q, {"theta": Q + 0.1 * joint, "qbar": Q, "q_des": Q}) == {"theta": True, "qbar": False, "q_des": False}
+        assert v.find_visible_ghosts(Q, {"theta": Q + 1e-5 * joint, "qbar": Q + 0.05 * joint, "q_des": Q + 0.05 * joint}) == {
+            "theta": False, "qbar": True, "q_des": False,  # q_d sits on q̄, not on the arm
+        }
+        assert v.find_visible_ghosts(Q, {"theta": None, "qbar": np.full(7, np.nan), "q_des": Q + 0.01 * joint}) == {
+            "theta": False, "qbar": False, "q_des": True,
+        }
+        # 1e-5 rad at the shoulder moves the hand ~8 µm: under 1 mm, over 0
+    with vsa_pin.Viewer(panda, quiet=True, coincide=0.0) as v:
+        assert v.find_visible_ghosts(Q, {"theta": Q + 1e-5 * joint}) == {"theta": True}
+    with pytest.raises(vsa_pin.VsaPinError, match=re.escape("coincide must be a distance ≥ 0 [m] (got -1.0)")):
+        vsa_pin.Viewer(panda, quiet=True, coincide=-1.0)
+
+
+def test_ghosts_are_hidden_until_given_and_follow_the_live_state(panda):
+    """A new viewer's ghosts are hidden (their geometry is not placed yet); display shows a ghost apart from the arm and hides it again when it comes to coincide."""
+    visuals = {g: f"vsa_pin/ghosts/{g}/visuals" for g in ("theta", "qbar", "q_des")}
+    with vsa_pin.Viewer(panda, quiet=True) as v:
+        shown, _ = _visible_commands(v.vis.static_html())
+        assert [shown[visuals[g]] for g in visuals] == [False, False, False]
+        v.display(Q, theta=Q + 0.1, qbar=Q + 0.1, q_des=Q)
+        shown, _ = _visible_commands(v.vis.static_html())
+        assert [shown[visuals[g]] for g in visuals] == [True, False, False]
+        v.display(Q + 0.1)  # the ghosts keep their poses; now the arm is where θ and q̄ are, and q_d apart
+        shown, _ = _visible_commands(v.vis.static_html())
+        assert [shown[visuals[g]] for g in visuals] == [False, False, True]
+
+
+def _resting_panda_log(panda):  # type: ignore[no-untyped-def]
+    plant = vsa_pin.Plant(panda, 1e-3)
+    plant.reset(Q)  # θ holds Q statically: q = q̄ = q_d, θ deflected by gravity
+    return vsa_pin.simulate(plant, C.LinkSideController(panda, 20.0, 3.0, Q), 0.1, 1000.0, progress=False)
+
+
+def test_replay_at_rest_hides_the_ghosts_on_the_arm(panda):
+    """A replay of an arm at rest hides the q̄ and q_d ghosts (they coincide with the arm) and shows θ, with no visibility track for a ghost that never changes."""
+    log = _resting_panda_log(panda)
+    assert np.abs(log.qbar - log.q).max() < 1e-9 and np.abs(log.theta - log.q).max() > 0.05
+    with vsa_pin.Viewer(panda, quiet=True) as v:
+        shown, tracks = _visible_commands(v.record(log))
+    assert shown["vsa_pin/ghosts/qbar/visuals"] is False and shown["vsa_pin/ghosts/q_des/visuals"] is False
+    assert shown["vsa_pin/ghosts/theta/visuals"] is True
+    assert not any("ghosts" in p for p in tracks)
+
+
+def test_replay_ghost_visibility_follows_the_run(tmp_path):
+    """In a replay, a ghost that leaves the arm and comes back gets a visibility track: shown while apart, hidden while on the arm."""
+    from .helpers import pendulum
+
+    robot = pendulum(20.0)
+    plant = vsa_pin.Plant(robot, 1e-3)
+    plant.reset([0.0])
+    ctrl = C.LinkSideController(robot, 5.0, 0.5, [0.0])
+    log = vsa_pin.simulate(plant, ctrl, 0.3, 1000.0, events=[vsa_pin.TargetChange(0.1, [0.5])], progress=False)
+    from .test_contact_view import _commands, _tracks
+
+    with vsa_pin.Viewer(robot, quiet=True) as v:
+        tracks = _tracks(_commands(v.record(log)))
+    shown = tracks[("vsa_pin/ghosts/q_des/visuals", ".visible")]
+    assert shown[0] is False and True in shown  # q_d on the arm at first, apart once the target jumps
+
+
+def test_camera_frames_tall_robots():
+    """The camera's view holds every corner of a tall arm's bounding box (finger_edu, double_pendulum): the scene is shifted to centre the box and the camera stands back until it fits 75°."""
+    from .test_contact_view import _by_path, _commands, _matrix
+
+    for name in ("finger_edu", "double_pendulum"):
+        robot = vsa_pin.VSARobot.from_dict({
+            "urdf": f"example-robot-data:{name}",
+            "defaults": {"motor_inertia": 0.05, "max_deflection": 0.3, "spring": {"type": "linear", "stiffness": 200.0}},
+        })
+        with vsa_pin.Viewer(robot, quiet=True) as v:
+            commands = _commands(v.vis.static_html())
+            lo, hi = v._box([robot.default_pose()])
+        shift = _matrix(_by_path(commands, "set_transform")["/meshcat"][-1])
+        camera = [c for c in _by_path(commands, "set_property")["/Cameras/default/rotated/<object>"] if c["property"] == "position"][-1]
+        x, y, z = camera["value"]
+        eye = np.array([x, -z, y])  # three.js (y up) → world (z up), relative to the orbit centre
+        target = -shift[:3, 3]
+        assert np.allclose(target, 0.5 * (lo + hi))
+        assert hi[2] - lo[2] > 0.3  # tall
+        look = -eye / np.linalg.norm(eye)
+        right = np.cross(look, [0.0, 0.0, 1.0])
+        right /= np.linalg.norm(right)
+        up = np.cross(right, look)
+        for corner in np.array(np.meshgrid(*zip(lo, hi))).reshape(3, -1).T:
+            ray = corner - (target + eye)
+            across = np.degrees(np.arctan2(np.abs([ray @ up, ray @ right]), ray @ look))
+            assert np.all(across < 37.5), (name, corner, across)  # half of 75°, up and across (a landscape page is wider)
+
+
+def test_browser_shows_a_tall_robot_whole(browser):
+    """In Chromium the whole of finger_edu is in view: the pixels the arm covers (it hidden against it shown) keep clear of the page's edges."""
+    from .browser import pixels
+
+    robot = vsa_pin.VSARobot.from_dict({
+        "urdf": "example-robot-data:finger_edu",
+        "defaults": {"motor_inertia": 0.05, "max_deflection": 0.3, "spring": {"type": "linear", "stiffness": 200.0}},
+    })
+    with vsa_pin.Viewer(robot, quiet=True) as v:
+        v.display(robot.default_pose())
+        page = browser.new_page(viewport={"width": 800, "height": 600})
+        page.goto(v.url)
+        wait_for(page, lambda im: robot_mask(im)[100:500, 200:600].sum() > 3000)
+        page.wait_for_function("() => viewer.camera.position.x !== 3")  # the framing has arrived (meshcat's default is (3, 1, 0))
+        shown = pixels(page.screenshot())
+        v.show("link", False)
+        hidden = wait_for(page, lambda im: (np.abs(im - shown).max(axis=2) > 40).sum() > 3000)
+        page.close()
+    arm = np.abs(hidden - shown).max(axis=2) > 40
+    rows, cols = np.nonzero(arm)
+    assert arm.sum() > 3000
+    assert rows.min() > 5 and rows.max() < 594 and cols.min() > 5 and cols.max() < 794, (rows.min(), rows.max(), cols.min(), cols.max())
+    assert rows.max() - rows.min() > 250  # and it fills the view: over 40 % of its height
+
+
+def _green(img):  # type: ignore[no-untyped-def]
+    """Pixels tinted green by the q̄ ghost."""
+    return colour_mask(img, "green")
+
+
+def test_browser_replay_at_rest_does_not_speckle(panda, browser, tmp_path):
+    """In Chromium the replay of an arm at rest shows no q̄ (green) ghost fighting the arm; with coincide=0 (only exact copies hidden) it does."""
+    log = _resting_panda_log(panda)
+
+    def shot(coincide: float):  # type: ignore[no-untyped-def]
+        path = tmp_path / f"rest{coincide}.html"
+        with vsa_pin.Viewer(panda, quiet=True, coincide=coincide) as v:
+            v.record(log, path)
+        page = browser.new_page(viewport={"width": 800, "height": 600})
+        page.goto(path.as_uri())
+        page.wait_for_function("() => viewer.camera.position.x !== 3", timeout=300_000)
+        img = wait_for(page, lambda im: robot_mask(im)[100:450, 200:600].sum() > 3000 and colour_mask(im, "orange").sum() > 3000)
+        page.close()
+        return img
+
+    fighting, clean = shot(0.0), shot(1e-3)
+    assert _green(fighting)[100:450, 200:600].sum() > 300, "the defect is not reproduced: no green speckle at coincide=0"
+    assert _green(clean)[100:450, 200:600].sum() < 30
+    assert colour_mask(clean, "orange").sum() > 3000  # θ, deflected by gravity, stays shown
+
+
+def test_viewer_and_replay_show_inline_in_a_notebook(tmp_path):
+    """A Viewer renders as an iframe of its live page; the file to_html returns is a Path that renders the replay embedded (srcdoc)."""
+    from pathlib import Path
+
+    from vsa_pin.viewer import ReplayFile
+
+    from .helpers import pendulum
+
+    robot = pendulum(20.0)
+    plant = vsa_pin.Plant(robot, 1e-3)
+    plant.reset([0.1])
+    log = vsa_pin.simulate(plant, C.LinkSideController(robot, 5.0, 0.5, [0.1]), 0.02, 1000.0, progress=False)
+    with vsa_pin.Viewer(robot, quiet=True) as v:
+        assert f'<iframe src="{v.url}"' in v._repr_html_()
+    replay = log.to_html(tmp_path / "r.html", robot)
+    assert isinstance(replay, ReplayFile) and isinstance(replay, Path) and replay == tmp_path / "r.html"
+    page = replay._repr_html_()
+    assert page.count('<iframe srcdoc="') == 1 and "&lt;html" in page.lower() and "<html" not in page.lower()

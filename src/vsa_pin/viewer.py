@@ -7,10 +7,21 @@ resolved); the page is served by meshcat on localhost and loads nothing from out
 * The solid robot is the link pose q; translucent ghosts in distinct colours show the
   motor pose θ (orange), q̄ (green) and the target q_d (blue). Each is a node of the
   meshcat scene tree, toggled from the page's control panel or with :meth:`Viewer.show`.
+  A ghost that coincides with the arm, or with a ghost drawn before it (θ, then q̄, then
+  q_d), is hidden while it does (no point of it more than ``coincide`` [m] from where the
+  other draws it: at rest q̄ = q, and surfaces in one place z-fight), as is a ghost with no
+  state yet (its ``visuals`` node is hidden; the ghost's own node stays the user's toggle).
+* The camera frames the bounding box of the arm's geometry (in a replay: over the run): the
+  scene under ``/meshcat`` and meshcat's grid and axes are shifted together so that the box's
+  centre is where the camera orbits, and the camera stands back until the box's bounding
+  sphere fits its field of view.
 * :meth:`Viewer.submit` hands a state to a drawing thread that keeps only the newest one:
   a live view drops frames and never waits for the browser.
 * :meth:`Viewer.record` turns a :class:`~vsa_pin.SimLog` into a self-contained HTML
   animation (``static_html``) that replays with no server and no network.
+* In Jupyter a viewer shows inline as the last expression of a cell (the live page in an
+  iframe, like meshcat's ``jupyter_cell``), and so does the file ``log.to_html(path)``
+  returns (a :class:`ReplayFile`: the page embedded in the notebook, like ``render_static``).
 * The objects of ``robot.environment`` are drawn in the world frame under
   ``vsa_pin/environment/<name>`` (:meth:`Viewer.draw_environment`), the robot at its
   ``robot.base``. Contact forces are red arrows under ``vsa_pin/contact/<name>``: from the
@@ -25,6 +36,7 @@ from __future__ import annotations
 import base64
 import contextlib
 import gzip
+import html as html_text
 import io
 import math
 import re
@@ -43,7 +55,7 @@ from .exceptions import ContactObjectError, ViewerUnavailable, VsaPinError
 from .meshes import ghost_geometry, light_geometry
 from .robot import VectorLike, VSARobot
 
-__all__ = ["GHOSTS", "Viewer", "ViewerUnavailable"]
+__all__ = ["COINCIDE", "GHOSTS", "ReplayFile", "Viewer", "ViewerUnavailable", "inline_html"]
 
 GHOSTS: dict[str, tuple[float, float, float, float]] = {
     "theta": (1.0, 0.55, 0.0, 0.35),  # motor pose: orange
@@ -65,6 +77,14 @@ ARROW_RADIUS = 0.004  # shaft [m]
 TIP_RADIUS = 0.012  # cone at the arrow's end [m]
 TIP_LENGTH = 0.03  # [m]; an arrow shorter than this is its cone alone, shrunk
 REPLAY_REPETITIONS = 1_000_000  # the replay loops (three.js keeps the last pose only while looping)
+COINCIDE = 1e-3
+"""Default ``coincide`` of :class:`Viewer` [m]: a ghost none of whose points lies farther than this
+from the arm's (or an earlier ghost's) is hidden."""
+FIELD_OF_VIEW = math.radians(75.0)  # meshcat's camera: vertical field of view (three.js PerspectiveCamera(75, ...))
+FRAMING_MARGIN = 1.15  # the box fills at most 1 / 1.15 of the field of view
+CAMERA_ELEVATION = math.radians(35.0)  # the camera looks down from 35° above the horizontal
+CAMERA_AZIMUTH = math.radians(45.0)  # ... from 45° round from the x axis towards −y
+MAX_FRAMING_SAMPLES = 60  # a replay frames the arm's box over at most this many of its samples
 
 
 def _meshcat() -> Any:
@@ -92,9 +112,13 @@ class Viewer:
             or frame names from the URDF.
         force_scale: Length of a contact-force arrow per newton [m/N].
         max_arrow: Longest contact-force arrow [m] (larger forces are drawn this long).
+        coincide: A ghost no point of which lies farther than this [m] from where the arm (or a
+            ghost drawn before it) has it is hidden while it does; 0 hides only exact copies.
 
     Attributes:
         url: The page to open in a browser.
+        camera_target: The point of the world [m] the camera orbits: the centre of the framed box.
+        camera_distance: How far the camera stands from ``camera_target`` [m].
     """
 
     def __init__(
@@ -107,6 +131,7 @@ class Viewer:
         frames: bool | Iterable[str] = False,
         force_scale: float = 0.005,
         max_arrow: float = 0.5,
+        coincide: float = COINCIDE,
     ) -> None:
         meshcat, Visualizer = _meshcat()
         ghosts = tuple(ghosts)
@@ -116,7 +141,10 @@ class Viewer:
         for key, value in (("force_scale", force_scale), ("max_arrow", max_arrow)):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise VsaPinError(f"{key} must be a positive number (got {value!r})")
+        if isinstance(coincide, bool) or not (isinstance(coincide, (int, float)) and math.isfinite(coincide) and coincide >= 0):
+            raise VsaPinError(f"coincide must be a distance ≥ 0 [m] (got {coincide!r})")
         self.robot = robot
+        self.coincide = float(coincide)
         self.fps = float(fps)
         self.force_scale = float(force_scale)
         self.max_arrow = float(max_arrow)
@@ -164,7 +192,14 @@ class Viewer:
         base = robot.base.homogeneous  # the arm's frames are in its base frame: place its root in the world
         for node in (f"{ROOT}/link", f"{ROOT}/ghosts"):
             self.vis[node].set_transform(base)
-        self._frame_camera()
+        self._kinematics = robot.model.createData()
+        self._spheres = _bounding_spheres([visual, simple])
+        self._boxes = _local_boxes(visual)
+        self._ghost_q: dict[str, np.ndarray | None] = {g: None for g in ghosts}  # the last pose drawn of each ghost
+        self._ghost_shown: dict[str, bool] = {}
+        for g in ghosts:  # hidden until a state is given for it (its geometry sits unplaced until then)
+            self._set_ghost_visible(g, False)
+        self._frame_camera([robot.default_pose()])
         if frame_ids:
             self._viz["link"].displayFrames(True, frame_ids=frame_ids, axis_length=0.15, axis_width=3)
         self._arrows: dict[str, bool] = {}  # arrow node → shown
@@ -179,30 +214,116 @@ class Viewer:
         self.errors: list[str] = []
 
     # ------------------------------------------------------------------ scene
-    def _frame_camera(self) -> None:
-        """Frame the arm from above in a three-quarter view, the floor grid under its base sized to its reach.
+    def _frame_camera(self, poses: Iterable[Any]) -> None:
+        """Frame the arm's geometry at ``poses`` (joint vectors [rad]) in a three-quarter view from above.
 
-        The camera looks at the base from 35° above the floor and 45° round from the x axis,
-        at 1.9 × the reach (the farthest frame from the base at q = 0, at least 0.3 m); the
-        grid (meshcat's, 20 m across) is scaled to 4 × the reach, so its lines stay visible
-        and the arm stands on it.
+        The box that holds the arm's visual geometry at every pose (world frame, the robot at
+        its base) is centred where the camera orbits: the scene under ``/meshcat`` and
+        meshcat's grid and axes are shifted by minus its centre (the camera orbits its own
+        origin and the scene keeps its own coordinates). The camera looks at it from
+        35° above the horizontal and 45° round from the x axis towards −y, from the nearest distance
+        [m] (at least 0.3 m) at which every corner of the box lies within 1/1.15 of the field
+        of view (75°, up and across). The grid (meshcat's,
+        20 m across, on the floor z = 0) is scaled to 4 × the arm's size, so its lines stay
+        visible and the arm stands on it.
         """
-        reach = self._reach()
-        distance, elevation, azimuth = 1.9 * reach, math.radians(35.0), math.radians(45.0)
-        horizontal = distance * math.cos(elevation)
+        lo, hi = self._box(poses)
+        centre = 0.5 * (lo + hi)
+        ce, se, ca, sa = math.cos(CAMERA_ELEVATION), math.sin(CAMERA_ELEVATION), math.cos(CAMERA_AZIMUTH), math.sin(CAMERA_AZIMUTH)
+        back = np.array([ce * ca, -ce * sa, se])  # from the centre towards the camera (world, z up)
+        right = np.array([sa, ca, 0.0])
+        up = np.cross(back, right)
+        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]) - centre
+        # each corner within the field of view (vertical, and as wide across: a landscape page shows more)
+        spread = np.maximum(np.abs(corners @ up), np.abs(corners @ right)) * FRAMING_MARGIN / math.tan(0.5 * FIELD_OF_VIEW)
+        distance = max(float(np.max(corners @ back + spread)), 0.3)
+        radius = 0.5 * float(np.linalg.norm(hi - lo))
+        horizontal = distance * ce
         cam = self.vis["/Cameras/default/rotated/<object>"]  # three.js frame: y up
-        cam.set_property(
-            "position",
-            [horizontal * math.cos(azimuth), distance * math.sin(elevation), horizontal * math.sin(azimuth)],
-        )
-        scale = 4.0 * reach / 20.0
-        self.vis["/Grid"].set_transform(np.diag([scale, scale, scale, 1.0]))
+        cam.set_property("position", [horizontal * ca, distance * se, horizontal * sa])  # three.js (x, z, −y) of world (x, y, z)
+        shift = _placement(np.eye(3), -centre)
+        for node in ("/meshcat", "/Axes"):
+            self.vis[node].set_transform(shift)
+        size = max(self._reach(), radius)
+        self.vis["/Grid"].set_transform(shift @ np.diag([size / 5.0, size / 5.0, size / 5.0, 1.0]))  # 4 × size of 20 m
+        self.camera_target = centre
+        self.camera_distance = distance
+
+    def _box(self, poses: Iterable[Any]) -> tuple[np.ndarray, np.ndarray]:
+        """The world-frame box [m] (lower and upper corners) of the arm's visual geometry at ``poses``,
+        with the base's origin in it; the base alone where the arm has no geometry."""
+        r = self.robot
+        base = r.base.homogeneous
+        points = [base[:3, 3][None, :]]
+        data = self._kinematics
+        for q in poses:
+            x = np.asarray(q, dtype=float)
+            if x.shape != (r.nq,) or not np.isfinite(x).all():
+                continue
+            pin.forwardKinematics(r.model, data, r.configuration(x))
+            for joint, local in self._boxes:
+                m = base @ data.oMi[joint].homogeneous @ local[0]
+                points.append(local[1] @ m[:3, :3].T + m[:3, 3])
+        cloud = np.concatenate(points)
+        return cloud.min(axis=0), cloud.max(axis=0)
 
     def _reach(self) -> float:
         """The farthest frame from the base at q = 0 [m], at least 0.3 m."""
         data = self.robot.model.createData()
         pin.framesForwardKinematics(self.robot.model, data, self.robot.configuration(np.zeros(self.robot.nq)))
         return max(0.3, max(float(np.linalg.norm(f.translation)) for f in data.oMf))
+
+    # ------------------------------------------------------------------ ghosts
+    def _set_ghost_visible(self, name: str, shown: bool) -> None:
+        """Show or hide a ghost's geometry (its ``visuals`` node), sending only a change."""
+        if self._ghost_shown.get(name) is not shown:
+            self.vis[self._viz[name].viewerVisualGroupName].set_property("visible", shown)
+            self._ghost_shown[name] = shown
+
+    def _placements(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The rotations (joints, 3, 3) and origins (joints, 3) [m] of the joints at pose ``q``."""
+        r = self.robot
+        pin.forwardKinematics(r.model, self._kinematics, r.configuration(q))
+        rotations = np.array([m.rotation for m in self._kinematics.oMi])
+        origins = np.array([m.translation for m in self._kinematics.oMi])
+        return rotations, origins
+
+    def find_visible_ghosts(self, q: Any, ghosts: dict[str, Any]) -> dict[str, bool]:
+        """Which ghosts to show with the arm at ``q``: each ghost name → whether it is drawn.
+
+        ``ghosts`` maps a ghost's name to its pose (a joint vector [rad], or None/NaN for none).
+        A ghost is hidden where it has no pose, and where none of its points (the bounding
+        spheres of the arm's and the ghosts' geometry) lies farther than ``coincide`` [m] from
+        where the arm, or a ghost shown before it (θ, q̄, q_d), has it: surfaces in one place
+        z-fight, and a ghost on the arm shows nothing the arm does not.
+        """
+        drawn = [self._placements(np.asarray(q, dtype=float))]
+        shown: dict[str, bool] = {}
+        for name in (g for g in GHOSTS if g in ghosts):
+            value = ghosts[name]
+            x = None if value is None else np.asarray(value, dtype=float)
+            if x is None or x.shape != (self.robot.nq,) or not np.isfinite(x).all():
+                shown[name] = False
+                continue
+            pose = self._placements(x)
+            shown[name] = all(self._apart(pose, other) for other in drawn)
+            if shown[name]:
+                drawn.append(pose)
+        return shown
+
+    def _apart(self, a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> bool:
+        """Whether some point of the arm's geometry lies farther than ``coincide`` [m] apart at poses a and b.
+
+        For a sphere (centre c, radius ρ, on joint j) every point moves at most
+        ‖(R_a c + p_a) − (R_b c + p_b)‖ + ρ · ∠(R_aᵀ R_b): the bound is exact at the centres.
+        """
+        joints, centres, radii = self._spheres
+        if joints.size == 0:
+            return bool(np.max(np.abs(a[1] - b[1]), initial=0.0) > self.coincide)
+        ra, pa, rb, pb = a[0][joints], a[1][joints], b[0][joints], b[1][joints]
+        moved = np.linalg.norm(np.einsum("kij,kj->ki", ra - rb, centres) + pa - pb, axis=1)
+        cosine = np.clip(0.5 * (np.einsum("kij,kij->k", ra, rb) - 1.0), -1.0, 1.0)  # trace(R_aᵀ R_b) = 1 + 2 cos ∠
+        return bool(np.max(moved + radii * np.arccos(cosine)) > self.coincide)
 
     # ------------------------------------------------------------------ environment
     def draw_environment(self) -> None:
@@ -336,6 +457,9 @@ class Viewer:
     ) -> None:
         """Draw one state: q as the solid arm, the others (joint-angle vectors [rad]) as ghosts.
 
+        A ghost given None keeps its pose, one given NaN has none (hidden); a ghost that
+        coincides with the arm or an earlier ghost is hidden (:meth:`find_visible_ghosts`).
+
         ``forces`` is ``(points, forces)``: per object of ``robot.environment`` (in its order,
         that of ``contact_objects``) the contact point [m] and the force it exerts on the arm
         [N], both (objects, 3) in the world frame; an arrow is hidden where its point is NaN or
@@ -343,10 +467,17 @@ class Viewer:
         """
         r = self.robot
         self._sync_environment()
-        self._viz["link"].display(r.configuration(r.vector(q)))
+        q = r.vector(q)
+        self._viz["link"].display(r.configuration(q))
         for name, value in (("theta", theta), ("qbar", qbar), ("q_des", q_des)):
-            if value is not None and name in self._viz and not np.isnan(np.asarray(value, dtype=float)).any():
-                self._viz[name].display(r.configuration(r.vector(value, name)))
+            if value is not None and name in self._viz:
+                x = np.asarray(value, dtype=float)
+                self._ghost_q[name] = None if np.isnan(x).any() else r.vector(x, name)
+        for name, shown in self.find_visible_ghosts(q, self._ghost_q).items():
+            pose = self._ghost_q[name]
+            if shown and pose is not None:
+                self._viz[name].display(r.configuration(pose))
+            self._set_ghost_visible(name, shown)
         if forces is not None:
             self._show_forces(r.environment.names, *forces)
 
@@ -407,6 +538,8 @@ class Viewer:
         object's contact force as an arrow, hidden while it does not touch. Each frame shows
         the sample nearest its time, or, where the arm touches within the frame's period, the
         sample of the largest total contact force then (a short impact is not skipped).
+        A ghost is hidden in the frames where it coincides with the arm or an earlier ghost
+        (:meth:`find_visible_ghosts`), or has no value (NaN). The camera frames the arm over the run.
         """
         meshcat, _ = _meshcat()
         r = self.robot
@@ -424,10 +557,20 @@ class Viewer:
                     idx[f] = a + int(np.argmax(total[a:b]))
         anim = meshcat.animation.Animation(default_framerate=fps)
         sources = {"link": log.q, "theta": log.theta, "qbar": log.qbar, "q_des": log.q_des}
+        ghosts = [name for name in self._viz if name != "link"]
+        step = max(1, len(idx) // MAX_FRAMING_SAMPLES)
+        self._frame_camera([np.asarray(log.q[i], dtype=float) for i in [*idx[::step], idx[-1]]])
+        shown: dict[str, list[bool]] = {name: [] for name in ghosts}
         for f, i in enumerate(idx):
+            q = np.asarray(sources["link"][i], dtype=float)
+            visible = self.find_visible_ghosts(q, {name: sources[name][i] for name in ghosts})
             with anim.at_frame(self.vis, f) as frame:
                 for name, viz in self._viz.items():
-                    x = np.asarray(sources[name][i], dtype=float)
+                    if name != "link":
+                        shown[name].append(visible[name])
+                        if not visible[name]:
+                            continue  # hidden: its pose is not needed
+                    x = q if name == "link" else np.asarray(sources[name][i], dtype=float)
                     if np.isnan(x).any():
                         continue
                     viz.viewer = frame  # Pinocchio's display, recorded into the animation frame
@@ -435,6 +578,11 @@ class Viewer:
                         viz.display(r.configuration(x))
                     finally:
                         viz.viewer = self.vis
+        for name, seen in shown.items():  # a track only where the ghost comes and goes
+            if len(set(seen)) > 1:
+                for f, value in enumerate(seen):
+                    with anim.at_frame(self.vis, f) as frame:
+                        frame[self._viz[name].viewerVisualGroupName].set_property("visible", "boolean", value)
         if touch is not None:
             self._record_forces(anim, idx, *touch)
         last = len(t) - 1  # the scene's own pose, for a browser that shows it before or after the clip
@@ -486,6 +634,13 @@ class Viewer:
     def __enter__(self) -> Viewer:
         return self
 
+    def _repr_html_(self) -> str:
+        """The live view inline in a notebook: the page of :attr:`url` in an iframe (while this viewer runs)."""
+        return (
+            f'<div style="height: {INLINE_HEIGHT}px; width: 100%; overflow-x: auto; overflow-y: hidden; resize: both">'
+            f'<iframe src="{html_text.escape(self.url)}" style="width: 100%; height: 100%; border: none"></iframe></div>'
+        )
+
     def __exit__(self, *exc: object) -> None:
         self.close()
 
@@ -499,7 +654,74 @@ class Viewer:
             return None
 
 
+INLINE_HEIGHT = 400
+"""Height of a view shown inline in a notebook [px] (its frame can be resized from its corner)."""
+
+
+def inline_html(page: str, height: int = INLINE_HEIGHT) -> str:
+    """A self-contained page (a replay) as HTML for a notebook cell: in an iframe of its own
+    (``srcdoc``), so that it keeps its scripts and needs no server; saved notebooks keep it."""
+    return (
+        f'<div style="height: {int(height)}px; width: 100%; overflow-x: auto; overflow-y: hidden; resize: both">'
+        f'<iframe srcdoc="{html_text.escape(page, quote=True)}" style="width: 100%; height: 100%; border: none"></iframe></div>'
+    )
+
+
+_Path: Any = type(Path())  # the concrete class of this platform (Python < 3.12 subclasses only that)
+
+
+class ReplayFile(_Path):
+    """The HTML file of a replay (a ``pathlib.Path``); in a notebook it shows the replay inline."""
+
+    def _repr_html_(self) -> str:
+        return inline_html(self.read_text(encoding="utf-8"))
+
+
 _Y_TO_Z = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])  # Rx(90°): meshcat's y axis onto z
+
+
+def _local_boxes(geometry: Any) -> list[tuple[int, tuple[np.ndarray, np.ndarray]]]:
+    """Per geometry object of a Pinocchio ``GeometryModel``: its parent joint and (its placement in
+    the joint frame, the 8 corners [m] of its local bounding box)."""
+    out = []
+    for obj in geometry.geometryObjects:
+        box = _aabb(obj)
+        if box is None:
+            continue
+        lo, hi = box
+        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+        out.append((int(obj.parentJoint), (obj.placement.homogeneous, corners)))
+    return out
+
+
+def _bounding_spheres(models: Iterable[Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The bounding spheres of every geometry object of ``models`` on a moving joint: parent joints,
+    centres in the joint frames (k, 3) [m] and radii (k,) [m]."""
+    joints, centres, radii = [], [], []
+    for model in models:
+        for obj in model.geometryObjects:
+            box = _aabb(obj)
+            if box is None or obj.parentJoint == 0:
+                continue
+            lo, hi = box
+            m = obj.placement
+            joints.append(int(obj.parentJoint))
+            centres.append(m.rotation @ (0.5 * (lo + hi)) + m.translation)
+            radii.append(0.5 * float(np.linalg.norm(hi - lo)))
+    return np.array(joints, dtype=int), np.array(centres, dtype=float).reshape(-1, 3), np.array(radii, dtype=float)
+
+
+def _aabb(obj: Any) -> tuple[np.ndarray, np.ndarray] | None:
+    """A geometry object's local bounding box [m] (lower, upper corner), None if it has none or it is not finite."""
+    try:
+        geometry = obj.geometry
+        geometry.computeLocalAABB()
+        lo, hi = np.array(geometry.aabb_local.min_, dtype=float), np.array(geometry.aabb_local.max_, dtype=float)
+    except Exception:  # a geometry type without a bounding box  # noqa: BLE001
+        return None
+    if not (np.isfinite(lo).all() and np.isfinite(hi).all()) or np.any(hi < lo):
+        return None
+    return lo, hi
 
 
 def _node(name: str) -> str:
@@ -593,14 +815,43 @@ _FETCH = re.compile(
     r"\.then\(buffer => viewer\.handle_command_bytearray\(new Uint8Array\(buffer\)\)\);"
 )
 _KIND_ORDER = {b"set_object": 0, b"delete": 0, b"set_transform": 1, b"set_property": 1, b"set_animation": 2}
+_VIEW_PATHS = ("/Cameras/", "/Grid", "/Axes", "/meshcat")  # the framing: applied first, before the meshes load
 
 
 def _kind(url: str) -> bytes:
-    head = base64.b64decode(url.split(",", 1)[1][:64] + "==="[: (-len(url.split(",", 1)[1][:64])) % 4])
     for kind in _KIND_ORDER:
-        if kind in head:
+        if kind in _head(url):
             return kind
     return b""
+
+
+def _head(url: str) -> bytes:
+    """The first bytes of a command (its type and path)."""
+    data = url.split(",", 1)[1][:128]
+    return base64.b64decode(data + "==="[: (-len(data)) % 4])
+
+
+def _path(head: bytes) -> str:
+    """The path of a command from its first bytes (msgpack: ``path`` and a string of up to 255 bytes), or ''."""
+    at = head.find(b"\xa4path")
+    if at < 0 or at + 7 > len(head):
+        return ""
+    marker, start = head[at + 5], at + 6
+    if 0xA0 <= marker <= 0xBF:
+        length = marker - 0xA0
+    elif marker == 0xD9:
+        length, start = head[at + 6], at + 7
+    else:
+        return ""
+    return head[start : start + length].decode("utf-8", "replace")
+
+
+def _order(url: str) -> int:
+    """Where a command goes: the camera and the framing of the scene first, then objects, poses and properties, the animation."""
+    path = _path(_head(url))
+    if _kind(url) in (b"set_transform", b"set_property") and (path in _VIEW_PATHS or path.startswith("/Cameras/")):
+        return -1
+    return _KIND_ORDER.get(_kind(url), 1)
 
 
 def _gzipped(url: str) -> str:
@@ -615,11 +866,12 @@ def _gzipped(url: str) -> str:
 
 def _in_order(html: str) -> str:
     """meshcat's static page applies its commands in parallel fetches, the animation first; apply
-    them one after the other instead: objects, then poses and properties, then the animation."""
+    them one after the other instead: the camera and framing, objects, then poses and properties,
+    then the animation."""
     found = list(_FETCH.finditer(html))
     if not found:
         return html
-    urls = sorted((m.group(1) for m in found), key=lambda u: _KIND_ORDER.get(_kind(u), 1))
+    urls = sorted((m.group(1) for m in found), key=_order)
     script = (
         "const vsaPinCommands = [\n" + ",\n".join(f'"{_gzipped(u)}"' for u in urls) + "];\n"
         "(async () => { for (const url of vsaPinCommands) {\n"

@@ -25,7 +25,7 @@ def pose(robot: vsa_pin.VSARobot) -> np.ndarray:
 
 def main(name: str, doc: str, argv: list[str] | None = None) -> int:
     """Check the spec, run (66) at K_P = 20 N m/rad with a push at 1 s, print a summary, write NAME.png."""
-    args = _cli.parse(doc, 4.0, argv)
+    args = _cli.parse(doc, 4.0, argv, outputs=[f"{name}.png"], view=True)
     robot = vsa_pin.load_robot(ROOT / "robots" / f"{name}.yaml")
     report = robot.check_conditions()
     print(f"{robot.spec.name}: {robot.nq} joints; conditions (7), (8) {'hold' if report.ok else 'FAIL'}; "

@@ -58,7 +58,7 @@ def swing(sigma: float, duration: float) -> tuple[vsa_pin.SimLog, float, float]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _cli.parse(__doc__, duration=0.25, argv=argv)
+    args = _cli.parse(__doc__, duration=0.25, argv=argv, outputs=["contact_collision.png"])
     plt = _cli.pyplot()
     fig, ax = plt.subplots(figsize=(8, 4))
     peaks = {}

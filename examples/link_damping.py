@@ -12,7 +12,6 @@ Run:  python examples/link_damping.py [--duration 16] [--damping 10] [--out docs
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
@@ -46,11 +45,9 @@ def settling(log: vsa_pin.SimLog) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--duration", type=float, default=16.0, help="simulated time [s] (default 16)")
-    ap.add_argument("--damping", type=float, default=10.0, help="D_L [N m s/rad] (default 10)")
-    ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parent, help="folder for the PNG")
-    args = ap.parse_args(argv)
+    args = _cli.parse(__doc__, 16.0, argv, outputs=["link_damping.png"],
+                      options=lambda ap: ap.add_argument("--damping", type=float, default=10.0, metavar="D_L",
+                                                         help="D_L [N m s/rad] (default 10)"))
     plain, damped = run(None, args.duration), run(args.damping, args.duration)
     plt = _cli.pyplot()
     _, ax = plt.subplots(figsize=(8, 4))

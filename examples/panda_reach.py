@@ -40,7 +40,7 @@ def run(kp: float, duration: float) -> vsa_pin.SimLog:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _cli.parse(__doc__, 4.0, argv)
+    args = _cli.parse(__doc__, 4.0, argv, outputs=["panda_reach.png"])
     logs = {kp: run(kp, args.duration) for kp in GAINS}
     plt = _cli.pyplot()
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)

@@ -6,7 +6,7 @@ an undriven spring) and the acrobot of Fig. 3 (passive elbow). Writes fig1.png: 
 static map θ(q) = q + mgl sin(q)/k of the pendulum, one-to-one (q̄(θ) exists) only for
 k > mgl.
 
-Run:  python examples/paper_fig1_3.py [--out DIR]
+Run:  python examples/paper_fig1_3.py [--out DIR]  (it simulates nothing: --duration has no effect)
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ SYSTEMS = {
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _cli.parse(__doc__, argv=argv)
+    args = _cli.parse(__doc__, argv=argv, outputs=["fig1.png"])
     for name, title in SYSTEMS.items():
         report = vsa_pin.load_robot(ROOT / "robots" / f"{name}.yaml").check_conditions()
         verdict = "hold" if report.ok else ("(7) holds, (8) fails" if report.condition7 else "(7) fails")

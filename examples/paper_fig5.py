@@ -4,7 +4,7 @@ Plots the torque ψ(φ, σ) and the stiffness ∂ψ/∂φ of the shoulder's `tab
 robots/vsa_arm2.yaml for several σ (the tabulated rows and values between them, blended
 linearly), symmetric about φ = 0, and writes fig5.png.
 
-Run:  python examples/paper_fig5.py [--out DIR]
+Run:  python examples/paper_fig5.py [--out DIR]  (it simulates nothing: --duration has no effect)
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _cli.parse(__doc__, argv=argv)
+    args = _cli.parse(__doc__, argv=argv, outputs=["fig5.png"])
     robot = vsa_pin.load_robot(ROOT / "robots" / "vsa_arm2.yaml")
     spring = robot.springs.springs[0]
     plt = _cli.pyplot()

@@ -62,7 +62,7 @@ def summary(case: str, log: vsa_pin.SimLog, switch: float = 8.0) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _cli.parse(__doc__, 16.0, argv)
+    args = _cli.parse(__doc__, 16.0, argv, outputs=[f"fig6{case}.png" for case in CASES])
     for case, (title, _, fb) in CASES.items():
         log = run(case, args.duration)
         log.plot(args.out / f"fig6{case}.png", title=f"Fig. 6({case}) in simulation: {title}", feedback=fb)

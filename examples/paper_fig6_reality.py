@@ -118,7 +118,7 @@ def plot(logs: dict[str, tuple[vsa_pin.SimLog, vsa_pin.SimLog]], offsets: dict[f
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _cli.parse(__doc__, 16.0, argv)
+    args = _cli.parse(__doc__, 16.0, argv, outputs=["fig6_reality.png"])
     offsets = predicted_offsets()
     logs = {case: (run(case, False, args.duration), run(case, True, args.duration)) for case in fig6.CASES}
     for case, (ideal, real) in logs.items():

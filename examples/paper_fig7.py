@@ -36,7 +36,7 @@ def run(duration: float = 8.0) -> vsa_pin.SimLog:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _cli.parse(__doc__, 8.0, argv)
+    args = _cli.parse(__doc__, 8.0, argv, outputs=["fig7.png"])
     log = run(args.duration)
     log.plot(args.out / "fig7.png", title="Fig. 7 in simulation: zero-torque mode of (66), q̄ tracks q", feedback="qbar", energies=False)
     err = np.abs(log.qbar - log.q)

@@ -26,13 +26,19 @@ def run(*args: str, cwd: Path | None = None, timeout: float = 600) -> subprocess
 
 
 def test_demo_headless(tmp_path):
-    """`vsa-pin demo --no-view` runs the Panda through the gain switch, writes the plot and the replay, and summarises."""
+    """`vsa-pin demo --no-view` runs the Panda through the gain switch, writes the plot and the replay named by the arm, and summarises; another arm's demo keeps them."""
     p = run("demo", "--no-view", "--duration", "0.6", "--out", str(tmp_path / "demo"))
     assert p.returncode == 0, p.stderr
     assert "summary: final |q - q_d| = " in p.stdout and "µs (median)" in p.stdout
     assert "backend: native (compiled kernel)" in p.stdout or "backend: python (" in p.stdout
-    assert (tmp_path / "demo" / "demo.png").read_bytes()[:4] == b"\x89PNG"
-    assert "vsaPinCommands" in (tmp_path / "demo" / "demo.html").read_text()
+    assert (tmp_path / "demo" / "panda.png").read_bytes()[:4] == b"\x89PNG"
+    assert "vsaPinCommands" in (tmp_path / "demo" / "panda.html").read_text()
+    panda = {name: (tmp_path / "demo" / name).read_bytes() for name in ("panda.png", "panda.html")}
+    ur5 = run("demo", "ur5", "--no-view", "--duration", "0.1", "--out", str(tmp_path / "demo"))
+    assert ur5.returncode == 0, ur5.stderr
+    assert f"plot:   {tmp_path / 'demo' / 'ur5.png'}" in ur5.stdout and (tmp_path / "demo" / "ur5.html").is_file()
+    assert {name: (tmp_path / "demo" / name).read_bytes() for name in panda} == panda
+    assert sorted(f.name for f in (tmp_path / "demo").iterdir()) == ["panda.html", "panda.png", "ur5.html", "ur5.png"]
 
 
 def test_simulate_writes_npz_png_html(tmp_path):
@@ -93,6 +99,52 @@ def test_init_spec_loads_back(tmp_path):
     assert again.returncode == 1 and "exists; not overwritten" in again.stderr
 
 
+@pytest.mark.parametrize("text, rule", [
+    ("", 'the file is empty: a URDF is an XML file whose root element is <robot name="...">'),
+    ("<robot/>", 'the <robot> element has no name attribute: write <robot name="my_arm">'),
+    ('<robot name="x"/>', "no <link> element: a URDF describes at least one link (and joints between links)"),
+    ('<robot name="x"><link/></robot>', "<link> number 1 has no name attribute"),
+    ('<robot name="x"><link name="a"/></robot>',
+     "the URDF has no movable joint (revolute, continuous or prismatic) that is not a mimic joint: nothing to make elastic"),
+], ids=["empty", "no-robot-name", "no-link", "no-link-name", "no-joint"])
+def test_init_says_what_a_urdf_lacks(tmp_path, capsys, text, rule):
+    """`vsa-pin init` on an empty or malformed URDF prints one line saying what is missing, and nothing on stdout."""
+    from vsa_pin.cli import main
+
+    (tmp_path / "arm.urdf").write_text(text)
+    assert main(["init", str(tmp_path / "arm.urdf")]) == 1
+    out, err = capsys.readouterr()
+    assert out == "" and err == f"vsa-pin: error: urdf '{tmp_path / 'arm.urdf'}': {rule}\n"
+
+
+def test_check_prints_both_gain_bounds(capsys):
+    """`vsa-pin check` prints (65)'s global, conservative bound and minimum_gain() at q_d, each said for what it is."""
+    from vsa_pin import controllers as C
+    from vsa_pin.cli import main
+
+    assert main(["check", "panda"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    robot = vsa_pin.load_robot("panda")
+    rep = robot.check_conditions()
+    bound = C.MotorPDController(robot, 100.0, 1.0, robot.default_pose()).minimum_gain()
+    assert f"{bound:.4g}" == "29.8" and f"{rep.gain_bound:.4g}" == "1.743e+04"
+    assert lines[6:8] == [
+        "  motor PD (65) gain bound, global (footnote 6: alpha3^2/alpha1 - alpha4 over the whole range, conservative; "
+        "stable above it at every q_d): K_P > 1.743e+04 N m/rad",
+        "  motor PD (65) gain bound at q_d = [0, 0.3, 0, -1.5, 0, 1.8, 0.8] rad (minimum_gain(): the Hessian of V_P1 at x_d): "
+        "K_P > 29.8 N m/rad",
+    ]
+    assert main(["check", "vsa_arm2", "--q-des", "2.8,-0.3"]) == 0
+    out = capsys.readouterr().out
+    assert "global (footnote 6: alpha3^2/alpha1 - alpha4 over the whole range, conservative; stable above it at every q_d): K_P > 2014 N m/rad" in out
+    assert "gain bound at q_d = [2.8, -0.3] rad (minimum_gain(): the Hessian of V_P1 at x_d): K_P > 39.42 N m/rad" in out
+    assert main(["check", "acrobot", "--q-des", "0.5,0.3"]) == 1
+    assert ("gain bound at q_d = [0.5, 0.3] rad (minimum_gain(): the Hessian of V_P1 at x_d): none (joint 'elbow' is passive: "
+            "no motor position holds it against 3.519 N m)") in capsys.readouterr().out
+    assert main(["check", "vsa_arm2", "--q-des", "1,2,3"]) == 1
+    assert capsys.readouterr().err == "vsa-pin: error: --q-des needs 2 values, one per joint (shoulder, elbow); got shape (3,)\n"
+
+
 def test_help_shows_units():
     """Each command's --help names the units of its options."""
     for cmd, unit in (("simulate", "[N m/rad]"), ("demo", "[s]"), ("check", "N m/rad"), ("init", "[N m/rad]")):
@@ -143,7 +195,7 @@ def test_degenerate_limits_are_flagged(tmp_path):
 def test_missing_output_folder_is_refused_before_the_run(tmp_path):
     """`simulate --out nodir/run.npz` fails at once, before simulating, naming the folder."""
     p = run("simulate", "vsa_arm2", "--controller", "link-side", "--duration", "100", "--no-view",
-            "--out", str(tmp_path / "nodir" / "run.npz"), timeout=60)
+            "--out", str(tmp_path / "nodir" / "run.npz"))
     assert p.returncode == 1 and "Traceback" not in p.stderr
     assert f"the folder {tmp_path / 'nodir'} does not exist" in p.stderr
     assert "simulated" not in p.stdout
@@ -212,7 +264,7 @@ def test_sweep_writes_table_and_map_and_resumes(tmp_path):
     other = run(*args[:-4], "--duration", "0.4", "--workers", "2", "--out", str(out), "--resume")
     assert other.returncode == 1 and "was written by another scenario or task" in other.stderr
     resumed = run(*args, "--out", str(out), "--resume")
-    assert resumed.returncode == 0 and len((tmp_path / "s.csv.journal.jsonl").read_text().splitlines()) == 6
+    assert resumed.returncode == 0 and vsa_pin.sweeps._journal_rows(tmp_path / "s.csv.journal.jsonl") == 6
 
 
 def test_sweep_bad_param_is_one_line():

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
+import pytest
 
 from .helpers import ROOT
 
@@ -30,14 +32,15 @@ def test_main_job_is_the_demo():
     assert readme_commands()[0].endswith("pip install . && vsa-pin demo")
 
 
-def test_panda_example_runs():
-    """examples/panda_demo.py runs and reports q̄ and the simulation."""
+def test_panda_example_runs(tmp_path):
+    """examples/panda_demo.py runs, reports q̄ and the simulation, and plots the links' swing."""
     out = subprocess.run(
-        [sys.executable, str(ROOT / "examples" / "panda_demo.py"), "--duration", "0.2"],
+        [sys.executable, str(ROOT / "examples" / "panda_demo.py"), "--duration", "0.2", "--out", str(tmp_path)],
         capture_output=True, text=True, timeout=300, check=True,
     ).stdout
     assert "conditions (7), (8): hold" in out
     assert "Newton iterations" in out and "x real time" in out
+    assert f"plot in {tmp_path / 'panda_demo.png'}" in out and (tmp_path / "panda_demo.png").read_bytes()[:4] == b"\x89PNG"
 
 
 def test_demo_reports_bad_spec_without_traceback(tmp_path):
@@ -70,16 +73,95 @@ def test_every_package_exports_a_sorted_all():
 
 
 def test_paper_examples_run(tmp_path):
-    """The Fig. 6 and Fig. 7 scripts run (shortened) and write their PNGs."""
+    """The Fig. 6 and Fig. 7 scripts run (shortened) and write their PNGs into a folder they create."""
+    folder = tmp_path / "new" / "figs"
     for script, args in (("paper_fig6.py", ["--duration", "3.6"]), ("paper_fig7.py", ["--duration", "1.5"]),
-                         ("paper_fig1_3.py", []), ("paper_fig5.py", [])):
-        out = subprocess.run(
-            [sys.executable, str(ROOT / "examples" / script), "--out", str(tmp_path), *args],
+                         ("paper_fig1_3.py", []), ("paper_fig5.py", ["--duration", "1"])):
+        p = subprocess.run(
+            [sys.executable, str(ROOT / "examples" / script), "--out", str(folder), *args],
             capture_output=True, text=True, timeout=600, check=True,
-        ).stdout
-        assert "plot" in out
+        )
+        assert "plot" in p.stdout
+    assert "note: --duration 1: paper_fig5.py simulates nothing; it has no effect" in p.stderr
     for name in ("fig6a.png", "fig6b.png", "fig6c.png", "fig7.png", "fig1.png", "fig5.png"):
-        assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"
+        assert (folder / name).read_bytes()[:4] == b"\x89PNG"
+
+
+EXAMPLES = sorted(p.name for p in (ROOT / "examples").glob("*.py") if not p.name.startswith("_"))
+
+
+def test_every_example_takes_the_shared_options(capsys, monkeypatch):
+    """Each example's --help lists --no-view, --duration and --out, as examples/README.md promises."""
+    import runpy
+
+    import pytest
+
+    monkeypatch.syspath_prepend(str(ROOT / "examples"))
+    assert len(EXAMPLES) >= 17
+    for script in EXAMPLES:
+        monkeypatch.setattr(sys, "argv", [script, "--help"])
+        with pytest.raises(SystemExit) as done:
+            runpy.run_path(str(ROOT / "examples" / script), run_name="__main__")
+        text = capsys.readouterr().out
+        assert done.value.code == 0, script
+        for flag in ("--no-view", "--duration S", "--out DIR"):
+            assert flag in text, (script, flag)
+
+
+def test_example_outputs_are_checked_before_the_run(tmp_path, capsys, monkeypatch):
+    """A file in place of --out, a --table of another type, a bad --duration or --dt: one error line, exit 2, before anything runs."""
+    import pytest
+
+    monkeypatch.syspath_prepend(str(ROOT / "examples"))
+    import panda_demo
+    import sweep_maps
+
+    taken = tmp_path / "taken"
+    taken.write_text("mine")
+    (tmp_path / "sweep_maps.png").mkdir()
+    cases = [
+        (sweep_maps.main, ["--out", str(taken)], f"--out: {taken} exists and is not a folder; --out names the folder the outputs go into"),
+        (sweep_maps.main, ["--out", str(tmp_path)], f"--out: {tmp_path / 'sweep_maps.png'} is a folder; the script writes a file of that name"),
+        (sweep_maps.main, ["--table", str(tmp_path / "t.txt")], f"--table {tmp_path / 't.txt'}: unsupported file type '.txt'; --table writes: .parquet, .csv"),
+        (sweep_maps.main, ["--table", str(taken / "t.csv")], f"--table: {taken} exists and is not a folder"),
+        (panda_demo.main, ["--dt", "0", "--out", str(tmp_path / "a")], "--dt 0: must be > 0 s and at most --duration (3 s)"),
+        (panda_demo.main, ["--duration", "nan"], "argument --duration: must be a finite number of seconds > 0 (got 'nan')"),
+    ]
+    for main, argv, message in cases:
+        with pytest.raises(SystemExit) as done:
+            main(argv)
+        err = capsys.readouterr().err
+        assert done.value.code == 2, argv
+        assert err.splitlines() == [f"{Path(sys.argv[0]).name}: error: {message} (see {Path(sys.argv[0]).name} --help)"], argv
+    assert taken.read_text() == "mine" and not (tmp_path / "a").exists()
+
+
+def test_sweep_maps_writes_into_new_folders(tmp_path, monkeypatch):
+    """sweep_maps.py on a small grid creates the missing folders of --out and --table and writes the map and the table there."""
+    monkeypatch.syspath_prepend(str(ROOT / "examples"))
+    import sweep_maps
+
+    import vsa_pin
+
+    out, table = tmp_path / "maps" / "new", tmp_path / "tables" / "new" / "cells.csv"
+    assert sweep_maps.main(["--duration", "0.05", "--kp", "300", "--payload", "0", "--workers", "1",
+                            "--out", str(out), "--table", str(table)]) == 0
+    assert (out / "sweep_maps.png").read_bytes()[:4] == b"\x89PNG"
+    df = vsa_pin.sweeps.read_table(table)
+    assert len(df) == 3 and df["status"].eq("ok").all() and set(df["controller"]) == set(sweep_maps.CONTROLLERS)
+
+
+def test_contact_press_says_the_depth_it_commands():
+    """contact_press.py's docstring and examples/README.md give the commanded depth its code uses (1 cm past the top)."""
+    sys.path.insert(0, str(ROOT / "examples"))
+    try:
+        import contact_press as ex
+    finally:
+        sys.path.remove(str(ROOT / "examples"))
+    depth = f"{100 * ex.DEPTH:g} cm"
+    assert depth == "1 cm"
+    assert f"aim {depth} below its top" in " ".join(ex.__doc__.split())
+    assert f"{depth} past the top" in (ROOT / "examples" / "README.md").read_text()
 
 
 def test_reality_examples_run(tmp_path):
@@ -167,16 +249,16 @@ def test_docs_build_without_warnings(tmp_path):
 ARMS = ["panda", "ur5", "ur10", "kinova", "z1", "so101"]
 
 
-def test_arm_examples_run(tmp_path):
+@pytest.mark.parametrize("arm", ARMS)
+def test_arm_examples_run(tmp_path, arm):
     """Each arm's example runs headless (shortened), reports the conditions holding, and writes its PNG."""
-    for arm in ARMS:
-        p = subprocess.run(
-            [sys.executable, str(ROOT / "examples" / f"{arm}.py"), "--no-view", "--duration", "1.2", "--out", str(tmp_path)],
-            capture_output=True, text=True, timeout=600,
-        )
-        assert p.returncode == 0, p.stderr[-2000:]
-        assert "conditions (7), (8) hold" in p.stdout, arm
-        assert (tmp_path / f"{arm}.png").read_bytes()[:4] == b"\x89PNG", arm
+    p = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / f"{arm}.py"), "--no-view", "--duration", "1.2", "--out", str(tmp_path)],
+        capture_output=True, text=True, timeout=600,
+    )
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert "conditions (7), (8) hold" in p.stdout, arm
+    assert (tmp_path / f"{arm}.png").read_bytes()[:4] == b"\x89PNG", arm
 
 
 def test_mypy_finds_no_error_in_src():

@@ -221,12 +221,64 @@ def test_floating_base_is_refused():
     )
 
 
-def test_broken_urdf_is_reported_by_pinocchio(tmp_path):
-    """A URDF Pinocchio cannot parse raises UrdfError naming the file and the spec."""
+def test_broken_urdf_says_what_is_wrong(tmp_path):
+    """A URDF Pinocchio cannot parse raises UrdfError naming the spec, the URDF and what is wrong in it (here: cut off)."""
     p = write(tmp_path, GOOD.replace("example-robot-data:panda", str(DATA / "broken.urdf")))
     e = error_of(p)
     assert isinstance(e, UrdfError)
-    assert str(e).startswith(f"{p}: urdf '{DATA / 'broken.urdf'}': Pinocchio cannot parse it: ")
+    assert str(e) == f"{p}: urdf '{DATA / 'broken.urdf'}': not well-formed XML: no element found at line 5, column 1"
+
+
+MINIMAL_JOINT = '<joint name="j" type="revolute"><parent link="a"/><child link="b"/><limit effort="1" velocity="1"/></joint>'
+BROKEN_URDFS = [
+    ("", 'the file is empty: a URDF is an XML file whose root element is <robot name="...">'),
+    ('<robot name="x"><link name="a"/>', "not well-formed XML: no element found at line 1, column 33"),
+    ('<model name="x"/>', 'its root element is <model>, not <robot>: a URDF describes one robot inside <robot name="...">'),
+    ("<robot/>", 'the <robot> element has no name attribute: write <robot name="my_arm">'),
+    ('<robot name="x"/>', "no <link> element: a URDF describes at least one link (and joints between links)"),
+    ('<robot name="x"><link name="a"/><link/></robot>', "<link> number 2 (after link 'a') has no name attribute"),
+    ('<robot name="x"><link name="a"/><link name="a"/></robot>', "link 'a' is defined twice"),
+    ('<robot name="x"><link name="a"/><link name="b"/>' + MINIMAL_JOINT.replace(' name="j"', "") + "</robot>",
+     "<joint> number 1 has no name attribute"),
+    ('<robot name="x"><link name="a"/><link name="b"/>' + MINIMAL_JOINT.replace(' type="revolute"', "") + "</robot>",
+     "joint 'j' has no type attribute; URDF joint types are: continuous, fixed, floating, planar, prismatic, revolute"),
+    ('<robot name="x"><link name="a"/><link name="b"/>' + MINIMAL_JOINT.replace("revolute", "hinge") + "</robot>",
+     "joint 'j' has the type 'hinge'; URDF joint types are: continuous, fixed, floating, planar, prismatic, revolute"),
+    ('<robot name="x"><link name="a"/><link name="b"/>' + MINIMAL_JOINT.replace('<parent link="a"/>', "") + "</robot>",
+     "joint 'j' has no <parent link=\"...\"> element"),
+    ('<robot name="x"><link name="a"/><link name="b"/>' + MINIMAL_JOINT.replace('child link="b"', 'child link="c"') + "</robot>",
+     "joint 'j': its child link 'c' is not a <link> of the file; links are: 'a', 'b'"),
+    ('<robot name="x"><link name="a"/><link name="b"/>' + MINIMAL_JOINT.replace('<limit effort="1" velocity="1"/>', "") + "</robot>",
+     "joint 'j' (revolute) has no <limit> element: a revolute joint needs <limit lower=\"...\" upper=\"...\" effort=\"...\" velocity=\"...\"/>"),
+    ('<robot name="x"><link name="a"/><link name="b"/>' + MINIMAL_JOINT.replace(' effort="1"', "") + "</robot>",
+     "joint 'j' (revolute): its <limit> has no effort attribute"),
+    ('<robot name="x"><link name="a"/><link name="b"/>' + MINIMAL_JOINT + MINIMAL_JOINT.replace('"j"', '"k"') + "</robot>",
+     "link 'b' is the child of two joints ('j' and 'k'): a URDF is a tree, one parent per link"),
+    ('<robot name="x"><link name="a"/><link name="b"/><link name="c"/>' + MINIMAL_JOINT + "</robot>",
+     "the links form no single tree: links without a parent joint: 'a', 'c'; a URDF is one tree of links from one root link"),
+    ('<robot name="x"><link name="a"/></robot>',
+     "the URDF has no movable joint (revolute, continuous or prismatic): nothing to make elastic"),
+]
+
+
+@pytest.mark.parametrize("text, rule", BROKEN_URDFS, ids=[f"urdf{i}" for i in range(len(BROKEN_URDFS))])
+def test_malformed_urdf_names_what_is_missing(tmp_path, text, rule):
+    """A spec on an empty or malformed URDF raises UrdfError saying what is missing or wrong, not the parser's raw error."""
+    (tmp_path / "arm.urdf").write_text(text)
+    p = write(tmp_path, "urdf: arm.urdf\ndefaults: {motor_inertia: 0.1, spring: {type: linear, stiffness: 10}}\n")
+    e = error_of(p)
+    assert isinstance(e, UrdfError)
+    assert str(e) == f"{p}: urdf 'arm.urdf': {rule}"
+
+
+def test_shipped_spec_path_outside_the_clone_suggests_its_name(tmp_path, monkeypatch):
+    """load_robot("robots/panda.yaml") where there is no such file says the spec ships as "panda"; an unshipped name gets no hint."""
+    monkeypatch.chdir(tmp_path)
+    assert str(error_of(Path("robots/panda.yaml"))) == (
+        f"robots/panda.yaml: spec file not found (looked for {tmp_path / 'robots' / 'panda.yaml'}); vsa_pin ships a spec "
+        'of that name: give the name instead of the path (load_robot("panda"), vsa-pin check panda)'
+    )
+    assert str(error_of(Path("robots/my_arm.yaml"))) == "robots/my_arm.yaml: spec file not found"
 
 
 def test_vector_of_the_wrong_length(panda):

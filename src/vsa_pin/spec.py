@@ -418,6 +418,17 @@ SpecLoader.add_implicit_resolver(
 )
 
 
+def _shipped_hint(file: Path) -> str:
+    """For a missing spec file named like a shipped one (``robots/panda.yaml`` outside the clone): its name."""
+    from .robots import shipped
+
+    if file.stem not in shipped() or file.suffix not in {".yaml", ".yml"}:
+        return ""
+    where = f" (looked for {file.resolve()})" if not file.is_absolute() else ""
+    return (f"{where}; vsa_pin ships a spec of that name: give the name instead of the path "
+            f"(load_robot(\"{file.stem}\"), vsa-pin check {file.stem})")
+
+
 def load_spec(path: str | Path) -> VSASpec:
     """Read a spec file (YAML), or a shipped arm's by name (``"panda"``, :mod:`vsa_pin.robots`),
     and validate it; relative paths in it are relative to its folder."""
@@ -427,7 +438,7 @@ def load_spec(path: str | Path) -> VSASpec:
     try:
         text = file.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise SpecError("spec file not found", file=file) from None
+        raise SpecError("spec file not found" + _shipped_hint(file), file=file) from None
     except (OSError, UnicodeDecodeError) as e:
         raise SpecError(f"cannot read the spec file ({e})", file=file) from None
     try:

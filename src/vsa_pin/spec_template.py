@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from .exceptions import UrdfError
-from .urdf import ERD_PREFIX, resolve_urdf
+from .urdf import ERD_PREFIX, check_urdf, resolve_urdf
 
 __all__ = ["spec_text"]
 
@@ -16,14 +16,17 @@ DEFAULT_DEFLECTION = 0.1  # [rad] at which a default spring carries the joint's 
 
 
 def _read(urdf_file: Path, source: str) -> Any:
+    """The URDF as yourdfpy reads it, after :func:`~vsa_pin.urdf.check_urdf` (yourdfpy recovers from
+    broken XML and names a missing attribute only by its key)."""
     try:
         import yourdfpy
     except ImportError:
         raise UrdfError(source, "reading a URDF for init needs yourdfpy: pip install yourdfpy") from None
+    check_urdf(urdf_file, source)
     try:
         return yourdfpy.URDF.load(str(urdf_file), load_meshes=False, build_scene_graph=False)
     except Exception as e:  # yourdfpy raises many kinds for a broken file
-        raise UrdfError(source, f"yourdfpy cannot read it: {e}") from None
+        raise UrdfError(source, f"yourdfpy cannot read it: {type(e).__name__}: {e}") from None
 
 
 def _degenerate(kind: str, limit: object, effort: float) -> list[str]:
@@ -77,6 +80,9 @@ def spec_text(urdf: str, spring: str = "linear", stiffness: float | None = None,
             lines.append(f"# joint {name} ({joint.type}) is not supported: vsa_pin models fixed-base arms")
             continue
         (locked if joint.mimic is not None else movable).append((name, joint))
+    if not movable:
+        raise UrdfError(urdf, "the URDF has no movable joint (revolute, continuous or prismatic) that is not a mimic joint: "
+                              "nothing to make elastic")
     if locked:
         lines.append("locked_joints:  # mimic joints (grippers) are frozen; remove to make them elastic")
         for name, joint in locked:

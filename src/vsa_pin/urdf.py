@@ -16,7 +16,7 @@ import tempfile
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import pinocchio as pin
 
@@ -27,6 +27,7 @@ __all__ = [
     "JOINT_KINDS",
     "RobotDescription",
     "build_model",
+    "check_urdf",
     "joint_kind",
     "package_description",
     "resolve_urdf",
@@ -199,6 +200,104 @@ def resolve_urdf(
     return package_description(source, path.resolve(), extra)
 
 
+URDF_JOINT_TYPES = ("continuous", "fixed", "floating", "planar", "prismatic", "revolute")
+"""The joint types of the URDF format."""
+
+
+def _listed(names: Sequence[str], limit: int = 12) -> str:
+    """Names for a message, the first ``limit`` of them."""
+    shown = ", ".join(f"'{n}'" for n in names[:limit])
+    return shown + (f" and {len(names) - limit} more" if len(names) > limit else "")
+
+
+def check_urdf(path: Path, source: str, *, file: str | Path | None = None) -> None:
+    """Refuse a URDF file that is not a robot description, saying what is missing or wrong.
+
+    Checks what the URDF format requires and its parsers (urdfdom, yourdfpy) report
+    poorly: well-formed XML with a ``<robot name="...">`` root, at least one named
+    ``<link>``, and every ``<joint>`` named, of a URDF type, with ``<parent link>`` and
+    ``<child link>`` naming links of the file (a tree: one root link, one parent per link),
+    and a ``<limit effort velocity>`` on a revolute or prismatic joint.
+
+    Raises:
+        UrdfError: naming ``source`` (and ``file``, the spec that named it) and the rule broken.
+    """
+    import xml.etree.ElementTree as ET
+
+    def fail(rule: str) -> NoReturn:
+        raise UrdfError(source, rule, file=file)
+
+    try:
+        raw = path.read_bytes()
+    except OSError as e:
+        fail(f"cannot read the file ({e.strerror or e})")
+    if not raw.strip():
+        fail('the file is empty: a URDF is an XML file whose root element is <robot name="...">')
+    try:
+        root = ET.fromstring(raw)
+    except ET.ParseError as e:
+        line, column = getattr(e, "position", (0, 0))
+        reason = str(e).split(":")[0]
+        fail(f"not well-formed XML: {reason} at line {line}, column {column + 1}")
+    tag = root.tag.rpartition("}")[2]
+    if tag != "robot":
+        fail(f"its root element is <{tag}>, not <robot>: a URDF describes one robot inside <robot name=\"...\">")
+    if not (root.get("name") or "").strip():
+        fail('the <robot> element has no name attribute: write <robot name="my_arm">')
+    links: list[str] = []
+    for i, element in enumerate(root.findall("link"), start=1):
+        name = (element.get("name") or "").strip()
+        if not name:
+            after = f" (after link '{links[-1]}')" if links else ""
+            fail(f"<link> number {i}{after} has no name attribute")
+        if name in links:
+            fail(f"link '{name}' is defined twice")
+        links.append(name)
+    if not links:
+        fail("no <link> element: a URDF describes at least one link (and joints between links)")
+    joints: list[str] = []
+    parent_of: dict[str, str] = {}
+    for i, joint in enumerate(root.findall("joint"), start=1):
+        name = (joint.get("name") or "").strip()
+        if not name:
+            after = f" (after joint '{joints[-1]}')" if joints else ""
+            fail(f"<joint> number {i}{after} has no name attribute")
+        if name in joints:
+            fail(f"joint '{name}' is defined twice")
+        joints.append(name)
+        kind = (joint.get("type") or "").strip()
+        if not kind:
+            fail(f"joint '{name}' has no type attribute; URDF joint types are: {', '.join(URDF_JOINT_TYPES)}")
+        if kind not in URDF_JOINT_TYPES:
+            fail(f"joint '{name}' has the type '{kind}'; URDF joint types are: {', '.join(URDF_JOINT_TYPES)}")
+        ends = {}
+        for end in ("parent", "child"):
+            tag_of_end = joint.find(end)
+            link = "" if tag_of_end is None else (tag_of_end.get("link") or "").strip()
+            if not link:
+                fail(f"joint '{name}' has no <{end} link=\"...\"> element")
+            if link not in links:
+                fail(f"joint '{name}': its {end} link '{link}' is not a <link> of the file; links are: {_listed(links)}")
+            ends[end] = link
+        child = ends["child"]
+        if child in parent_of:
+            fail(f"link '{child}' is the child of two joints ('{parent_of[child]}' and '{name}'): a URDF is a tree, one parent per link")
+        parent_of[child] = name
+        if kind in ("revolute", "prismatic"):
+            limit = joint.find("limit")
+            if limit is None:
+                fail(f"joint '{name}' ({kind}) has no <limit> element: a {kind} joint needs "
+                     '<limit lower="..." upper="..." effort="..." velocity="..."/>')
+            for attribute in ("effort", "velocity"):
+                if limit.get(attribute) is None:
+                    fail(f"joint '{name}' ({kind}): its <limit> has no {attribute} attribute")
+    roots = [link for link in links if link not in parent_of]
+    if len(roots) != 1:
+        fail(f"the links form {'a loop' if not roots else 'no single tree'}: "
+             f"{'no link is free of a parent joint' if not roots else 'links without a parent joint: ' + _listed(roots)}; "
+             "a URDF is one tree of links from one root link")
+
+
 def joint_kind(model: pin.Model, joint_id: int) -> str | None:
     """``"revolute"``, ``"continuous"`` or ``"prismatic"``; None for other joint models."""
     return JOINT_KINDS.get(model.joints[joint_id].shortname())
@@ -232,7 +331,7 @@ def build_model(
     file: str | Path | None = None,
     edit: Callable[[pin.Model], None] | None = None,
 ) -> tuple[pin.Model, tuple[str, ...]]:
-    """Parse the URDF (fixed base) and remove the locked joints.
+    """Check the URDF (:func:`check_urdf`), parse it (fixed base) and remove the locked joints.
 
     ``edit`` changes the full model in place before the locked joints are merged (model error).
 
@@ -241,6 +340,7 @@ def build_model(
         movable joint of the full model (for messages).
     """
     locked = dict(locked_joints or {})
+    check_urdf(description.urdf_path, description.source, file=file)  # what is missing, in words; Pinocchio would miss some
     try:
         with _captured_stderr() as said:  # urdfdom prints its own C++ errors on stderr: only ours should show
             model = pin.buildModelFromUrdf(str(description.urdf_path))
@@ -286,6 +386,8 @@ def build_model(
                 file=file,
             )
     if model.nv == 0:
-        raise UrdfError(description.source, "no movable joint is left after locking", file=file)
+        rule = ("no movable joint is left after locking" if locked else
+                "the URDF has no movable joint (revolute, continuous or prismatic): nothing to make elastic")
+        raise UrdfError(description.source, rule, file=file)
     return model, movable
 

@@ -19,6 +19,8 @@ ARGS = [
     "--disable-sync",
     "--no-first-run",
 ]
+PATIENCE_MS = 300_000
+"""How long [ms] playwright waits for a page, a screenshot or the browser's start: only a guard against a hang."""
 
 
 def chromium_path() -> str | None:
@@ -71,8 +73,12 @@ def colour_mask(img: np.ndarray, colour: str) -> np.ndarray:
     raise ValueError(colour)
 
 
-def wait_for(page, condition: Callable[[np.ndarray], bool], timeout: float = 60.0) -> np.ndarray:  # type: ignore[no-untyped-def]
-    """Screenshots until ``condition`` holds on one (the scene streams in), or the last one."""
+def wait_for(page, condition: Callable[[np.ndarray], bool], timeout: float = 300.0) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """Screenshots until ``condition`` holds on one (the scene streams in), or the last one.
+
+    ``timeout`` [s] only guards against a scene that never comes: the wait ends as soon as the page
+    shows what is asked, so a loaded machine waits longer instead of failing.
+    """
     end = time.monotonic() + timeout
     img = pixels(page.screenshot())
     while not condition(img) and time.monotonic() < end:

@@ -5,6 +5,10 @@ A module whose results depend on the backend marks itself
 pure-Python and on the compiled backend, and every robot it builds (the fixtures below
 included) uses that backend. Where the kernel was not built the compiled runs skip
 visibly, unless ``VSA_PIN_REQUIRE_NATIVE`` is set (CI), where they fail.
+
+The suite runs on one worker process per core (pytest-xdist, ``-n auto`` in pyproject's addopts);
+a run that picks tests by name (``file::test`` or ``-k``) runs in-process, as does ``-n 0``.
+The browser tests share one worker, so one Chromium renders at a time.
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ import pytest
 import vsa_pin
 from vsa_pin.backends import available_backends, default_backend, set_default_backend
 
-from .browser import ARGS, chromium_path, require_browser
+from .browser import ARGS, PATIENCE_MS, chromium_path, require_browser
 from .helpers import DATA, ROBOTS
 
 HAVE_KERNEL = "native" in available_backends()
@@ -27,6 +31,34 @@ if not HAVE_KERNEL and os.environ.get("VSA_PIN_REQUIRE_NATIVE"):
     raise RuntimeError("VSA_PIN_REQUIRE_NATIVE is set but vsa_pin._kernel does not load")
 
 _robots: dict[tuple[Path, str | None], vsa_pin.VSARobot] = {}
+
+
+def pytest_addoption(parser: pytest.Parser, pluginmanager: pytest.PytestPluginManager) -> None:
+    """Without pytest-xdist (or with ``-p no:xdist``) the options pyproject's addopts give it are accepted and ignored."""
+    if not pluginmanager.has_plugin("xdist"):
+        group = parser.getgroup("xdist", "distributed testing (pytest-xdist is not loaded: the tests run in this process)")
+        add = getattr(group, "_addoption", group.addoption)  # as xdist does: pytest keeps lowercase short options for itself
+        add("-n", "--numprocesses", dest="numprocesses", default=None, help="ignored without pytest-xdist")
+        group.addoption("--dist", dest="dist", default="no", help="ignored without pytest-xdist")
+
+
+@pytest.hookimpl(optionalhook=True)  # a hook of pytest-xdist, absent without it
+def pytest_xdist_auto_num_workers(config: pytest.Config) -> int | None:
+    """``-n auto``: no workers for tests picked by name (starting a worker, which imports Pinocchio, takes longer than
+    most tests); else xdist's own count, one per core (``PYTEST_XDIST_AUTO_NUM_WORKERS`` overrides both)."""
+    if os.environ.get("PYTEST_XDIST_AUTO_NUM_WORKERS"):
+        return None
+    if config.option.keyword or any("::" in arg for arg in config.args):
+        return 0
+    return None
+
+
+@pytest.hookimpl(tryfirst=True)  # before xdist reads the groups
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """The tests that drive Chromium go to one worker (``--dist loadgroup``): one browser at a time, launched once per module."""
+    for item in items:
+        if "browser" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.xdist_group("browser"))
 
 
 @pytest.fixture(params=["python", "native"])
@@ -70,6 +102,14 @@ def browser():  # type: ignore[no-untyped-def]
     """A headless Chromium for the viewer's browser tests (skipped without one, unless CI requires it)."""
     sync_playwright = require_browser()
     with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=chromium_path(), headless=True, args=ARGS)
+        b = p.chromium.launch(executable_path=chromium_path(), headless=True, args=ARGS, timeout=PATIENCE_MS)
+        new_page = b.new_page
+
+        def patient_page(*args, **kwargs):  # type: ignore[no-untyped-def]
+            page = new_page(*args, **kwargs)
+            page.set_default_timeout(PATIENCE_MS)  # playwright's 30 s for a page load or a screenshot: too short on a loaded machine
+            return page
+
+        b.new_page = patient_page  # type: ignore[method-assign]
         yield b
         b.close()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import signal
 import subprocess
 import time
@@ -13,7 +14,7 @@ import pytest
 import vsa_pin
 from vsa_pin import controllers as C
 
-from .helpers import DATA, ROBOTS
+from .helpers import DATA, ROBOTS, open_terminal, read_terminal
 from .test_cli import run, vsa_pin_cmd
 
 Q = np.array([0.8, 0.6])
@@ -73,20 +74,21 @@ def test_check_into_a_closed_pipe():
     proc.stdout.readline()
     proc.stdout.close()
     err = proc.stderr.read().decode()
-    proc.wait(timeout=120)
+    proc.wait(timeout=600)
     assert "BrokenPipeError" not in err and "Traceback" not in err
 
 
 def test_malformed_urdf_shows_only_our_message():
-    """A malformed URDF gives one line of ours on stderr, urdfdom's own output folded into it."""
+    """A malformed URDF gives one line of ours, saying what is wrong, and nothing of urdfdom's on stderr."""
     spec = {"urdf": "broken.urdf"}
-    with pytest.raises(vsa_pin.UrdfError, match="urdf 'broken.urdf': Pinocchio cannot parse it"):
+    message = "urdf 'broken.urdf': not well-formed XML: no element found at line 5, column 1"
+    with pytest.raises(vsa_pin.UrdfError, match=re.escape(message)):
         vsa_pin.VSARobot.from_dict(spec, base_dir=DATA)
     code = f"import vsa_pin\ntry:\n    vsa_pin.VSARobot.from_dict({spec!r}, base_dir={str(DATA)!r})\nexcept vsa_pin.VsaPinError as e:\n    print(e)\n"
     import sys
 
-    q = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    assert q.stderr == "" and q.stdout.startswith("urdf 'broken.urdf': Pinocchio cannot parse it")
+    q = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert q.stderr == "" and q.stdout == message + "\n"
 
 
 def test_short_duration_is_reported_as_what_ran():
@@ -148,7 +150,7 @@ def test_events_are_checked_before_the_first_cycle(event, message):
     t0 = time.perf_counter()
     with pytest.raises(vsa_pin.VsaPinError, match=re_escape(message)):
         vsa_pin.simulate(plant, C.LinkSideController(robot, 20.0, 2.0, Q), 10.0, 1000.0, [event], progress=False)
-    assert plant.t == 0.0 and time.perf_counter() - t0 < 1.0
+    assert plant.t == 0.0 and time.perf_counter() - t0 < 10.0  # the 10 s run (10^4 cycles) never started
 
 
 def re_escape(text: str) -> str:
@@ -178,15 +180,31 @@ def test_interrupt_keeps_the_partial_log():
 
 def test_ctrl_c_on_the_command_line_writes_what_was_asked(tmp_path):
     """SIGINT during `vsa-pin simulate --out --plot` writes the partial log and plot, then exits 130."""
+    import os
+    import re
+
+    def cycles(text: str) -> int:  # the progress bar's count of control cycles done
+        counts = re.findall(r"(\d+)/\d+ \[", text)
+        return int(counts[-1]) if counts else 0
+
+    master, terminal = open_terminal()  # stderr on a terminal: the run shows its progress bar, which tells how far it is
     proc = subprocess.Popen(
         [*vsa_pin_cmd(), "simulate", "vsa_arm2", "--duration", "600", "--no-view", "--realtime",
          "--out", str(tmp_path / "run.npz"), "--plot", str(tmp_path / "run.png")],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=terminal, text=True,
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),  # a shell's background job ignores SIGINT
     )
-    time.sleep(6.0)
-    proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=120)
+    os.close(terminal)
+    try:
+        err = read_terminal(master, lambda text: cycles(text) >= 2000)  # 0.6 s simulated at 3330 Hz
+        assert cycles(err) >= 2000, err
+        proc.send_signal(signal.SIGINT)
+        err += read_terminal(master, lambda text: False)
+        out, _ = proc.communicate(timeout=600)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        os.close(master)
     assert proc.returncode == 130, err
     assert "interrupted at t = " in err and "Traceback" not in err
     log = vsa_pin.SimLog.load(tmp_path / "run.npz")
@@ -239,7 +257,7 @@ def test_saved_log_records_its_provenance(tmp_path):
     assert meta["vsa_pin_version"] == vsa_pin.__version__ and meta["backend"] == robot.backend
     assert meta["spec_text"] == (ROBOTS / "vsa_arm2.yaml").read_text()
     assert meta["spec_sha256"] == hashlib.sha256(meta["spec_text"].encode()).hexdigest()
-    assert meta["format"] == vsa_pin.log.LOG_FORMAT == 5 and meta["seeds"] == {}
+    assert meta["format"] == vsa_pin.log.LOG_FORMAT == 6 and meta["seeds"] == {}
 
 
 def test_older_and_newer_log_formats(tmp_path):
@@ -253,7 +271,7 @@ def test_older_and_newer_log_formats(tmp_path):
         arrays = {k: getattr(log, k) for k in ("t", "q", "dq", "theta", "dtheta", "u", "tau_m", "tau", "tau_ext", "qbar", "q_des", "sigma", "kp", "kd", "H", "V", "V1")}
         np.savez_compressed(tmp_path / f"{name}.npz", meta=np.array(json.dumps(meta)), **arrays)
     assert np.array_equal(vsa_pin.SimLog.load(tmp_path / "old.npz").q, log.q)
-    with pytest.raises(vsa_pin.VsaPinError, match=r"log format 99 was written by vsa_pin .*; this vsa_pin reads formats 1 to 5: upgrade"):
+    with pytest.raises(vsa_pin.VsaPinError, match=r"log format 99 was written by vsa_pin .*; this vsa_pin reads formats 1 to 6: upgrade"):
         vsa_pin.SimLog.load(tmp_path / "new.npz")
 
 
@@ -284,3 +302,66 @@ def test_log_repr_is_short():
     robot, plant = _arm2_plant()
     log = vsa_pin.simulate(plant, C.LinkSideController(robot, 20.0, 2.0, Q), 0.05, progress=False)
     assert repr(log).startswith("SimLog(") and len(repr(log)) < 200
+
+
+# ---------------------------------------------------------------- the sweep command line
+def _sweep_cli(capsys, *args):  # type: ignore[no-untyped-def]
+    """Run `vsa-pin sweep pendulum_stiff --duration 0.05 --workers 1 ARGS` in this process: (exit code, stdout, stderr)."""
+    from vsa_pin.cli import main
+
+    code = main(["sweep", "pendulum_stiff", "--duration", "0.05", "--workers", "1", *args])
+    got = capsys.readouterr()
+    return code, got.out, got.err
+
+
+def test_sweep_command_line_takes_whole_numbers(tmp_path, capsys):
+    """`--param seed=1,2`, `--param sensors.delay=0,1`, a whole range and `--set seed=3` set whole-number parameters (they were refused as 1.0)."""
+    out = tmp_path / "s.csv"
+    code, _, err = _sweep_cli(capsys, "--param", "seed=1,2", "--param", "sensors.delay=0,1", "--set", "q_des=0.3", "--out", str(out))
+    assert code == 0, err
+    table = vsa_pin.sweeps.read_table(out)
+    assert table["seed"].tolist() == [1, 1, 2, 2] and table["sensors.delay"].tolist() == [0, 1, 0, 1]
+    assert (table["status"] == "ok").all()
+    code, _, err = _sweep_cli(capsys, "--param", "sensors.delay=0:2:3", "--set", "seed=3", "--out", str(out), "--force")
+    assert code == 0, err
+    table = vsa_pin.sweeps.read_table(out)
+    keys = [vsa_pin.sweeps._key({"sensors.delay": d}) for d in (0, 1, 2)]  # each row's seed: the scenario's 3 mixed with the row
+    assert table["seed"].tolist() == [vsa_pin.sweeps._seed(3, k) for k in keys] and table["sensors.delay"].tolist() == [0, 1, 2]
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--param", "kp=10,20", "--param", "kp=40"], "--param kp is given twice; give all its values in one: --param kp=a,b,c or kp=START:STOP:COUNT"),
+    (["--param", "kp=10,20", "--set", "kd=1", "--set", "kd=2"], "--set kd is given twice; give it once"),
+    (["--param", "kp=10,20", "--set", "kp=1"], "kp is both swept (--param) and fixed (--set); give one"),
+])
+def test_sweep_command_line_refuses_a_parameter_given_twice(capsys, args, message):
+    """A parameter given twice is refused (the last one no longer silently wins)."""
+    code, _, err = _sweep_cli(capsys, *args)
+    assert code == 1 and err == f"vsa-pin: error: {message}\n"
+
+
+def test_sweep_command_line_messages_name_its_flags(tmp_path, capsys):
+    """On the command line an unfinished journal is called a journal, and the way out is --resume or --force, not overwrite=True."""
+    out = tmp_path / "s.csv"
+    assert _sweep_cli(capsys, "--param", "kp=20,40", "--out", str(out))[0] == 0
+    code, _, err = _sweep_cli(capsys, "--param", "kp=20,40", "--out", str(out), "--resume", "--duration", "0.06")
+    assert code == 1 and "(it differs in: duration)" in err and err.endswith("start anew with --force\n") and "overwrite=True" not in err
+    out.unlink()
+    code, _, err = _sweep_cli(capsys, "--param", "kp=20,40", "--out", str(out))
+    journal = vsa_pin.sweeps.journal_path(out)
+    assert code == 1 and err == (f"vsa-pin: error: sweep out {out}: its journal {journal} exists and holds 2 finished runs of a sweep "
+                                 "that did not finish; not overwritten (use --resume to finish it, or --force)\n")
+
+
+def test_sweep_command_line_interrupt_says_what_is_kept(tmp_path, capsys, monkeypatch):
+    """Ctrl-C in `vsa-pin sweep` prints the sweep's own count of kept rows and how to resume, and exits 130."""
+    said = []
+
+    def interrupted(*args, **kwargs):  # type: ignore[no-untyped-def]
+        said.append(kwargs["option_names"])
+        raise KeyboardInterrupt("sweep interrupted: 1 of 2 runs kept in s.csv.journal.jsonl; --resume runs the other 1")
+
+    monkeypatch.setattr(vsa_pin.sweeps, "sweep", interrupted)
+    code, _, err = _sweep_cli(capsys, "--param", "kp=20,40", "--out", str(tmp_path / "s.csv"))
+    assert code == 130 and err == "vsa-pin: sweep interrupted: 1 of 2 runs kept in s.csv.journal.jsonl; --resume runs the other 1\n"
+    assert said == [{"resume": "--resume", "overwrite": "--force"}]

@@ -44,6 +44,15 @@ def test_quantisation_and_delay():
     assert np.array_equal(late.q_meas[d:], late.q[:-d]) and np.array_equal(late.tau_meas[d:], late.tau[:-d])
 
 
+def test_a_zero_resolution_reads_without_a_step():
+    """A step of 0 on one joint reads that joint exactly, while the other sits on its grid."""
+    step = 1e-3
+    log = _run(vsa_pin.Sensors(resolution={"theta": [0.0, step]}))
+    assert np.array_equal(log.theta_meas[:, 0], log.theta[:, 0])
+    k = log.theta_meas[:, 1] / step
+    assert np.allclose(k, np.round(k), atol=1e-9) and not np.array_equal(log.theta_meas[:, 1], log.theta[:, 1])
+
+
 def test_noise_bias_and_seed():
     """Noise has the asked standard deviation, bias shifts the mean, and a seed repeats the draw."""
     sens = vsa_pin.Sensors(noise={"q": 1e-3}, bias={"q": [2e-3, 0.0]}, seed=7)
@@ -85,10 +94,9 @@ def test_measured_signals_are_saved(tmp_path):
 
 @pytest.mark.parametrize(("kwargs", "message"), [
     ({"noise": {"q": -1.0}}, "Sensors noise['q'] must be ≥ 0 (got -1.0)"),
-    ({"resolution": {"theta": -1e-5}}, "Sensors resolution['theta'] must be ≥ 1e-12 (got -1e-05): a step is positive"),
-    ({"resolution": {"q": 0.0}}, "Sensors resolution['q'] must be ≥ 1e-12 (got 0.0): a step is positive"),
-    ({"resolution": {"q": 1e-320}}, "Sensors resolution['q'] must be ≥ 1e-12 (got 1e-320): a step is positive, and finer "
-                                    "ones are no sensor's (near the floating-point limit they turn readings into inf)"),
+    ({"resolution": {"theta": -1e-5}}, "Sensors resolution['theta'] must be 0 (no step) or ≥ 1e-12 (got -1e-05)"),
+    ({"resolution": {"q": 1e-320}}, "Sensors resolution['q'] must be 0 (no step) or ≥ 1e-12 (got 1e-320): finer steps are "
+                                    "no sensor's, and near the floating-point limit they turn readings into inf"),
     ({"resolution": {"tau": math.inf}}, "Sensors resolution['tau'] must be finite (got inf)"),
     ({"noise": {"q": "abc"}}, "Sensors noise['q'] must be a number, one per joint, or a {joint: number} mapping (got 'abc')"),
     ({"bias": {"q": [1.0, [2.0]]}}, "Sensors bias['q'] must be a number, one per joint, or a {joint: number} mapping (got [1.0, [2.0]])"),
@@ -98,7 +106,7 @@ def test_measured_signals_are_saved(tmp_path):
     ({"velocity": "kalman"}, "Sensors velocity 'kalman' is unknown; choices are: difference, exact"),
 ])
 def test_bad_sensors_are_refused(kwargs, message):
-    """Bad noise, resolution (≤ 0, subnormal, inf), values that are not numbers, delay, signal or velocity: a clear error."""
+    """Bad noise, resolution (< 0, subnormal, inf), values that are not numbers, delay, signal or velocity: a clear error."""
     with pytest.raises(vsa_pin.VsaPinError, match=re.escape(message)):
         vsa_pin.Sensors(**kwargs)
 

@@ -223,6 +223,73 @@ def _pid_then_sleep(folder, x):
 _GO = threading.Event()
 
 
+_AMPLITUDE = vsa_pin.Trajectory([0, 1], [[0.0], [0.3]])
+
+
+def _amplitude_target(t):
+    """A q_des function that reads a module-level Trajectory (a callable object of another module)."""
+    return _AMPLITUDE(t)
+
+
+def _value(x):
+    """A task that reports what it was given, by its position at t = 1 s."""
+    return {"y": float(np.asarray(x(1.0))[0])}
+
+
+def test_swept_values_are_keyed_by_content(tmp_path):
+    """Swept Trajectories of one repr are two runs, and a resume never takes one's row for the other's; a swept function keys alike in every process."""
+    a, b = vsa_pin.Trajectory([0, 1], [[0.0], [0.3]]), vsa_pin.Trajectory([0, 1], [[0.0], [0.4]])
+    assert repr(a) == repr(b) and sweeps._key({"x": a}) != sweeps._key({"x": b})
+    assert sweeps._key({"x": a}) == sweeps._key({"x": vsa_pin.Trajectory([0, 1], [[0.0], [0.3]])})
+    assert vsa_pin.sweep(_value, {"x": [a, b]}, workers=1, progress=False)["y"].tolist() == [0.3, 0.4]
+    out = tmp_path / "t.csv"
+    vsa_pin.sweep(_value, {"x": [a]}, workers=1, out=out, progress=False)
+    out.unlink()
+    assert vsa_pin.sweep(_value, {"x": [b]}, workers=1, out=out, resume=True, progress=False)["y"].tolist() == [0.4]
+    script = textwrap.dedent(f"""
+        import sys
+        sys.path.insert(0, {str(ROBOTS.parent)!r})
+        from tests.test_sweeps import _target
+        from vsa_pin.sweeps import _key
+        print(_key({{"q_des": _target}}))
+    """)
+    fresh = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True).stdout.strip()
+    assert fresh == sweeps._key({"q_des": _target}) and "0x" not in fresh
+
+
+def test_a_swept_spec_is_keyed_by_its_content(tmp_path):
+    """A swept spec file whose content changed is another run: its key follows the spec's text."""
+    spec = tmp_path / "p.yaml"
+    spec.write_text(SPEC_TEXT)
+    before = sweeps._key({"spec": str(spec)})
+    spec.write_text(SPEC_TEXT.replace("stiffness: 10.0", "stiffness: 20.0"))
+    assert sweeps._key({"spec": str(spec)}) != before
+
+
+def test_a_function_s_fingerprint_follows_the_callable_objects_it_reads(monkeypatch):
+    """A q_des function reading a module-level Trajectory fingerprints differently once that Trajectory's waypoints change."""
+    before = sweeps._fingerprint(PENDULUM.replace(q_des=_amplitude_target))
+    monkeypatch.setattr(sys.modules[__name__], "_AMPLITUDE", vsa_pin.Trajectory([0, 1], [[0.0], [0.4]]))
+    assert sweeps._fingerprint(PENDULUM.replace(q_des=_amplitude_target)) != before
+
+
+def test_generators_of_values_sweep_every_value():
+    """A generator or map as a parameter's values sweeps each of its values (it is read once)."""
+    df = vsa_pin.sweep(_explode, {"x": (x for x in (1, 3))}, workers=1, progress=False)
+    assert df["y"].tolist() == [1, 9]
+    assert vsa_pin.sweep(_explode, {"x": map(int, "13")}, workers=1, progress=False)["y"].tolist() == [1, 9]
+
+
+def test_a_run_that_starts_inside_an_object_is_an_error_row_not_a_divergence():
+    """A step budget used up by a start inside a box is recorded as status 'error' with its message, not 'diverged'."""
+    box = [{"name": "block", "shape": "box", "size": [1e5] * 3, "xyz": [0, 0, 0], "stiffness": 1e4}]
+    sc = vsa_pin.Scenario(str(ROBOTS / "vsa_arm2.yaml"), "link-side", kp=20.0, kd=1.0, q_des=[0.8, 0.6], q0=[0.8, 0.6], duration=0.01,
+                          environment=box, plant={"max_substeps": 40})
+    with pytest.warns(vsa_pin.InitialContactWarning):
+        df = vsa_pin.sweep(sc, {"kp": [20.0]}, workers=1, progress=False)
+    assert df["status"].tolist() == ["error"] and df["error"][0].startswith("StepBudgetError: t = 0 s")
+
+
 def test_a_module_level_factory_has_the_same_fingerprint_in_a_fresh_process():
     """A factory and a q_des function defined at module level fingerprint alike in every process (no addresses)."""
     sc = PENDULUM.replace(controller=_factory, q_des=_target)
@@ -435,9 +502,9 @@ def test_a_file_that_is_not_a_table_is_refused(tmp_path, content):
 
 def test_wrong_plant_options_are_refused_by_the_scenario():
     """Scenario.run(**{'plant.rtol': 'x'}) and other plant options of the wrong kind are refused naming the field."""
-    for key, value, rule in [("rtol", "x", "a finite number ≥ 0"), ("atol", 0.0, "a finite number > 0"), ("atol", math.nan, "a finite number > 0"),
-                             ("substeps", 2.5, "a whole number ≥ 1 or None")]:
-        with pytest.raises(vsa_pin.ScenarioError, match=re.escape(f"Scenario plant.{key} must be {rule} (got {value!r})")):
+    for key, value, rule in [("rtol", "x", "a finite number ≥ 0"), ("atol", 0.0, "a finite number > 0 [rad, rad/s]"),
+                             ("atol", math.nan, "a finite number > 0 [rad, rad/s]"), ("substeps", 2.5, "a whole number ≥ 1 or None")]:
+        with pytest.raises(vsa_pin.ScenarioError, match=re.escape(f"Scenario plant: {key} must be {rule} (got {value!r})")):
             PENDULUM.run(**{f"plant.{key}": value})
 
 

@@ -254,12 +254,21 @@ class ClosedLoopError(SimulationError, ConvergenceError):
         joint: The joint the message names (the non-finite reading, or the largest deflection), or None.
         state: The last finite true state (q, q̇, θ, θ̇) [rad, rad/s], or None.
         result: The controller's unconverged q̄ result, if it kept one.
+        cause: ``"reading"`` (the controller read what it cannot use: a sensor or input problem) or
+            ``"unstable"`` (the loop drove a spring past its range).
     """
 
-    def __init__(self, message: str, t: float, joint: str | None, state: object = None, result: object = None) -> None:
+    CAUSES = ("reading", "unstable")
+
+    def __init__(
+        self, message: str, t: float, joint: str | None, state: object = None, result: object = None, cause: str = "unstable"
+    ) -> None:
+        if cause not in self.CAUSES:
+            raise ValueError(f"ClosedLoopError cause '{cause}' is unknown; causes are: {', '.join(self.CAUSES)}")
         self.t = t
         self.joint = joint
         self.state = state
+        self.cause = cause
         ConvergenceError.__init__(self, message, result)
 
 

@@ -333,6 +333,7 @@ class Scenario:
 
     def _check_values(self) -> None:
         """The checks that need no robot: the sensors, the perturbation's numbers, the plant's options."""
+        from .perturbation import Perturbation, as_payload
         from .sensors import Sensors
 
         try:
@@ -350,7 +351,10 @@ class Scenario:
         if mass is not None and (isinstance(mass, bool) or not isinstance(mass, (int, float, np.integer, np.floating)) or not (math.isfinite(mass) and mass >= 0)):
             raise ScenarioError(f"Scenario perturbation.payload_mass must be a finite number ≥ 0 kg (got {mass!r})")
         try:
-            _perturbed_args(self.perturbation)
+            args = _perturbed_args(self.perturbation)
+            if args.get("payload") is not None:
+                args["payload"] = as_payload(args["payload"])
+            Perturbation(**args)  # the rules perturbed() holds them to (a mass_scale is one factor or a mapping)
         except ScenarioError:
             raise
         except VsaPinError as e:
@@ -360,15 +364,6 @@ class Scenario:
         opts = self.plant
         if "dt" in opts:
             _positive("plant.dt", opts["dt"])
-        if "atol" in opts:
-            _positive("plant.atol", opts["atol"])  # a pure relative tolerance ends steps early on a state near 0
-        if "rtol" in opts and not (_number(opts["rtol"]) and float(opts["rtol"]) >= 0):
-            raise ScenarioError(f"Scenario plant.rtol must be a finite number ≥ 0 (got {opts['rtol']!r})")
-        substeps = opts.get("substeps")
-        if substeps is not None and (isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1):
-            raise ScenarioError(f"Scenario plant.substeps must be a whole number ≥ 1 or None (got {substeps!r})")
-        if "integrator" in opts and opts["integrator"] not in ("adaptive", "fixed"):
-            raise ScenarioError(f"Scenario plant.integrator '{opts['integrator']}' is unknown; choices are: adaptive, fixed")
         if "on_deflection" in opts and opts["on_deflection"] not in ON_DEFLECTION:
             raise ScenarioError(f"Scenario plant.on_deflection '{opts['on_deflection']}' is unknown; choices are: {', '.join(ON_DEFLECTION)}")
         try:  # what the options mean together (substeps belong to the fixed integrator), as the plant will judge them

@@ -69,11 +69,10 @@ def _check_signals(value: Any, what: str) -> None:
             raise VsaPinError(f"Sensors {what}['{key}'] must be finite (got {v!r})")
         if what == "noise" and any(x < 0 for x in values):
             raise VsaPinError(f"Sensors {what}['{key}'] must be ≥ 0 (got {v!r})")
-        if what == "resolution" and any(not x >= MIN_RESOLUTION for x in values):
+        if what == "resolution" and any(not (x == 0 or x >= MIN_RESOLUTION) for x in values):
             raise VsaPinError(
-                f"Sensors {what}['{key}'] must be ≥ {MIN_RESOLUTION:g} (got {v!r}): a step is positive, and finer ones "
-                "are no sensor's (near the floating-point limit they turn readings into inf); leave the signal, or a "
-                "joint in a {joint: step} mapping, out for readings without a step"
+                f"Sensors {what}['{key}'] must be 0 (no step) or ≥ {MIN_RESOLUTION:g} (got {v!r}): finer steps are no "
+                "sensor's, and near the floating-point limit they turn readings into inf"
             )
 
 
@@ -84,7 +83,7 @@ class Sensors:
     Args:
         noise: Signal → standard deviation of white noise [rad, rad/s, N m], a scalar or per joint.
         resolution: Signal → quantisation step, a scalar, per joint or a {joint: step} mapping (joints left
-            out read without a step), each ≥ :data:`MIN_RESOLUTION` (e.g. 2π / 2¹⁷ for 17-bit encoders).
+            out read without a step), each 0 (no step) or ≥ :data:`MIN_RESOLUTION` (e.g. 2π / 2¹⁷ for 17-bit encoders).
         bias: Signal → constant offset, a scalar or per joint.
         delay: Whole control cycles between sampling and reading (≥ 0).
         velocity: ``"exact"`` (the true velocities, with their own noise, bias and step) or

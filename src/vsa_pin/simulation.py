@@ -334,7 +334,7 @@ def _loop_failure(error: ConvergenceError, plant: Plant, read: Any, tau_read: Fl
                 f"t = {t:.6g} s: the controller read a non-finite {label} on joint '{joint}' ({float(np.asarray(values)[bad[0]])}), "
                 f"so its q̄ solve (61) failed; the plant's state is finite: check the sensors (noise, bias, resolution) "
                 f"or the controller's inputs; {last}",
-                t, joint, x, result,
+                t, joint, x, result, cause="reading",
             )
     off = np.abs(np.asarray(read.theta, dtype=float) - x.theta) / np.asarray(robot.max_deflection)
     if float(np.max(off)) > 1.0:  # the sensors read θ beyond a spring's range from the truth
@@ -343,7 +343,7 @@ def _loop_failure(error: ConvergenceError, plant: Plant, read: Any, tau_read: Fl
             f"t = {t:.6g} s: the controller read θ = {float(read.theta[j]):.4g} rad on joint '{names[j]}', where the plant's "
             f"is {float(x.theta[j]):.4g} rad, so its q̄ solve (61) failed: check the sensors (noise, bias, resolution) "
             f"or the controller's inputs; {last}",
-            t, names[j], x, result,
+            t, names[j], x, result, cause="reading",
         )
     phi = np.asarray(x.theta) - np.asarray(x.q)
     over = np.abs(phi) / spring_limits(robot)

@@ -41,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import ScenarioError, SimulationError, VsaPinError
+from .exceptions import ClosedLoopError, ScenarioError, SimulationError, StepBudgetError, VsaPinError
 from .scenario import Scenario, _sha256_file
 
 __all__ = ["FINGERPRINT_VERSION", "JOURNAL_SUFFIX", "MAX_RUNS", "STATUSES", "grid", "journal_path", "read_table", "sweep"]
@@ -112,9 +112,39 @@ def _number(value: Any) -> Any:
     return float(value)
 
 
+def _identity(name: str, value: Any) -> Any:
+    """A parameter value as it enters a run's key: plain values as they are; a spec with the digest of its
+    files' content; a file with its content's; anything else (a Trajectory, a function, an object) by a
+    digest of its content, the same in every process (:func:`_digest`)."""
+    if name == "spec":
+        from .scenario import spec_digest
+
+        return [_plain(value), spec_digest(value)[:16]]
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray) and value.dtype.kind in "biuf":
+        return value.tolist()
+    if isinstance(value, (str, int, float, bool)) or value is None:
+        return value
+    if isinstance(value, (list, tuple)):
+        return [_identity("", v) for v in value]
+    if isinstance(value, Mapping):
+        return {str(k): _identity("", v) for k, v in value.items()}
+    try:
+        digest = _digest(value, "a sweep parameter")
+    except _Unfingerprintable:  # no content to go by: its repr (another object's row is never taken for it)
+        return repr(value)
+    return f"{type(value).__qualname__}#{hashlib.sha256(json.dumps(digest, sort_keys=True).encode()).hexdigest()[:16]}"
+
+
+def _key_part(name: str, value: Any) -> str:
+    """One parameter's value in a run's key, as canonical JSON (whole numbers as floats)."""
+    return json.dumps(_number(_identity(name, value)), sort_keys=True, default=repr)
+
+
 def _key(params: Mapping[str, Any]) -> str:
-    """The run's identity: its parameters as canonical JSON."""
-    return json.dumps({k: _number(_plain(v)) for k, v in sorted(params.items())}, sort_keys=True, default=repr)
+    """The run's identity: its parameters as canonical JSON, each value by its content (:func:`_identity`)."""
+    return "{" + ", ".join(f"{json.dumps(k)}: {_key_part(k, v)}" for k, v in sorted(params.items())) + "}"
 
 
 FINGERPRINT_VERSION = 2
@@ -199,8 +229,8 @@ def _function_digest(fn: Any, where: str, seen: set[int]) -> list[Any]:
         if isinstance(value, types.ModuleType):
             names.append([var, "module", value.__name__])
             continue
-        if callable(value) and getattr(value, "__module__", None) != module:
-            names.append([var, "callable", str(getattr(value, "__module__", None)), str(getattr(value, "__qualname__", None))])
+        if isinstance(value, (types.FunctionType, type)) and str(getattr(value, "__module__", "")).split(".")[0] in _OWN_MODULES:
+            names.append([var, "callable", str(value.__module__), str(value.__qualname__)])  # the library's: by name
             continue
         try:
             names.append([var, _digest(value, where, seen)])
@@ -253,7 +283,8 @@ def _digest(value: Any, where: str, seen: set[int] | None = None) -> Any:
                 pass
         return ["list", [_digest(v, where, seen) for v in value]]
     if isinstance(value, Mapping):
-        return ["dict", sorted([str(k), _digest(v, where, seen)] for k, v in value.items())]
+        items = [[str(k), _digest(v, where, seen)] for k, v in value.items()]
+        return ["dict", sorted(items, key=lambda kv: (kv[0], json.dumps(kv[1], sort_keys=True)))]
     if isinstance(value, (set, frozenset)):
         return ["set", sorted(json.dumps(_digest(v, where, seen), sort_keys=True) for v in value)]
     if isinstance(value, Path):
@@ -349,7 +380,11 @@ def run_row(task: Any, params: dict[str, Any], seed: int, keep_log: bool = False
     except KeyboardInterrupt:
         raise
     except SimulationError as e:  # the state blew up: a row, not the end of the sweep
-        row.update(_METRIC_NAN, status="diverged", verdict="diverged", error=f"{type(e).__name__}: {e}")
+        if isinstance(e, StepBudgetError) or (isinstance(e, ClosedLoopError) and e.cause == "reading"):
+            # a start inside an object, a reading the law cannot use: an error of the run, not the controller's divergence
+            row.update(_METRIC_NAN, status="error", error=f"{type(e).__name__}: {e}")
+        else:
+            row.update(_METRIC_NAN, status="diverged", verdict="diverged", error=f"{type(e).__name__}: {e}")
     except Exception as e:  # a run that raises is a row with its message
         row.update(_METRIC_NAN if isinstance(task, Scenario) else {}, status="error", error=f"{type(e).__name__}: {e}")
     row["wall_time"] = time.perf_counter() - wall0
@@ -474,6 +509,7 @@ def sweep(
     import pandas as pd
 
     names = {"resume": "resume=True", "overwrite": "overwrite=True", **(option_names or {})}
+    params = _listed(params)
     total = _count(params)
     if total > MAX_RUNS:
         raise ScenarioError(f"sweep: {total:,} runs is more than {MAX_RUNS:,}; split the grid into sweeps of at most {MAX_RUNS:,} runs (each its own out)")
@@ -569,6 +605,13 @@ _GROUP_LIMIT = 100_000
 """Parameters that are checked together (module doc of :func:`_check_runs`) up to this many combinations."""
 
 
+def _listed(params: Any) -> Any:
+    """``params`` with every iterable of values made a list once (a generator is read only once)."""
+    if isinstance(params, Mapping):
+        return {k: list(v) if isinstance(v, Iterable) and not isinstance(v, (str, bytes, Mapping)) else v for k, v in params.items()}
+    return list(params) if isinstance(params, Iterable) and not isinstance(params, (str, bytes)) else params
+
+
 def _count(params: Mapping[str, Sequence[Any]] | Sequence[Mapping[str, Any]]) -> int:
     """How many runs ``params`` makes, without making them."""
     if isinstance(params, Mapping):
@@ -584,7 +627,7 @@ def _keys(params: Mapping[str, Sequence[Any]] | Sequence[Mapping[str, Any]], row
     if not isinstance(params, Mapping) or not params:
         return [_key(r) for r in rows]
     names = list(params)
-    parts = [[f"{json.dumps(n)}: {json.dumps(_number(_plain(v)), sort_keys=True, default=repr)}" for v in params[n]] for n in names]
+    parts = [[f"{json.dumps(n)}: {_key_part(n, v)}" for v in params[n]] for n in names]
     order = sorted(range(len(names)), key=lambda i: names[i])
     return ["{" + ", ".join(combo[i] for i in order) + "}" for combo in itertools.product(*parts)]
 

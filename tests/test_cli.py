@@ -147,9 +147,13 @@ def test_check_prints_both_gain_bounds(capsys):
 
 def test_help_shows_units():
     """Each command's --help names the units of its options."""
+    from vsa_pin.cli import build_parser
+
+    parser = build_parser()
     for cmd, unit in (("simulate", "[N m/rad]"), ("demo", "[s]"), ("check", "N m/rad"), ("init", "[N m/rad]")):
-        p = run(cmd, "--help")
-        assert p.returncode == 0 and unit in p.stdout, cmd
+        sub = parser._subparsers._group_actions[0].choices[cmd]  # type: ignore[union-attr]
+        assert unit in sub.format_help(), cmd
+    assert run("simulate", "--help").returncode == 0  # and the console script prints it
 
 
 def test_shipped_names_in_python_and_cli():

@@ -26,7 +26,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
-from scipy.optimize import minimize
 
 from .exceptions import VsaPinError
 
@@ -239,6 +238,8 @@ def check_conditions(
 
     def strongest(q: FloatArray) -> float:
         return -float(np.linalg.eigvalsh(hessian_g(np.clip(q, lo, hi)) + Kmax)[-1])
+
+    from scipy.optimize import minimize  # here: importing it costs 0.3 s at start-up
 
     bounds = list(zip(lo, hi))
     opts = {"maxiter": 50}

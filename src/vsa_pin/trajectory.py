@@ -11,7 +11,6 @@ from typing import Any
 import numpy as np
 import yaml
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import BPoly
 
 from .exceptions import TrajectoryError
 
@@ -74,6 +73,8 @@ class Trajectory:
             inner = np.sign(slopes[1:]) * np.minimum(np.abs(slopes[:-1]), np.abs(slopes[1:]))
             v[1:-1] = np.where(slopes[:-1] * slopes[1:] > 0, inner, 0.0)
         derivatives = np.stack([p, v, np.zeros_like(p)], axis=1)  # (waypoints, 3, joints)
+        from scipy.interpolate import BPoly  # here: importing it costs 0.4 s at start-up
+
         self._poly = BPoly.from_derivatives(t, derivatives)
         self._vel = self._poly.derivative(1)
         self._acc = self._poly.derivative(2)

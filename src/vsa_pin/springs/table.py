@@ -16,7 +16,6 @@ from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.interpolate import CubicHermiteSpline, PchipInterpolator
 
 from ..exceptions import SpecError
 from .base import FloatArray, Spring, SpringGroup, finite, require
@@ -32,6 +31,8 @@ def _numbers(values: object, key: str) -> tuple[float, ...]:
 
 def _row_pieces(x: FloatArray, y: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Monotone cubic pieces of one row on φ ≥ 0: coefficients (4, n) ascending, potentials (n,)."""
+    from scipy.interpolate import CubicHermiteSpline, PchipInterpolator  # here: importing it costs 0.4 s at start-up
+
     n = len(x)
     xf = np.concatenate([-x[:0:-1], x])
     yf = np.concatenate([-y[:0:-1], y])

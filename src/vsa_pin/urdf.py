@@ -244,27 +244,23 @@ def check_urdf(path: Path, source: str, *, file: str | Path | None = None) -> No
         fail(f"its root element is <{tag}>, not <robot>: a URDF describes one robot inside <robot name=\"...\">")
     if not (root.get("name") or "").strip():
         fail('the <robot> element has no name attribute: write <robot name="my_arm">')
-    links: list[str] = []
-    for i, element in enumerate(root.findall("link"), start=1):
-        name = (element.get("name") or "").strip()
-        if not name:
-            after = f" (after link '{links[-1]}')" if links else ""
-            fail(f"<link> number {i}{after} has no name attribute")
-        if name in links:
-            fail(f"link '{name}' is defined twice")
-        links.append(name)
+    def names(tag: str) -> list[str]:  # the elements' names, each given and given once
+        seen: list[str] = []
+        for i, element in enumerate(root.findall(tag), start=1):
+            name = (element.get("name") or "").strip()
+            if not name:
+                after = f" (after {tag} '{seen[-1]}')" if seen else ""
+                fail(f"<{tag}> number {i}{after} has no name attribute")
+            if name in seen:
+                fail(f"{tag} '{name}' is defined twice")
+            seen.append(name)
+        return seen
+
+    links = names("link")
     if not links:
         fail("no <link> element: a URDF describes at least one link (and joints between links)")
-    joints: list[str] = []
     parent_of: dict[str, str] = {}
-    for i, joint in enumerate(root.findall("joint"), start=1):
-        name = (joint.get("name") or "").strip()
-        if not name:
-            after = f" (after joint '{joints[-1]}')" if joints else ""
-            fail(f"<joint> number {i}{after} has no name attribute")
-        if name in joints:
-            fail(f"joint '{name}' is defined twice")
-        joints.append(name)
+    for joint, name in zip(root.findall("joint"), names("joint")):
         kind = (joint.get("type") or "").strip()
         if not kind:
             fail(f"joint '{name}' has no type attribute; URDF joint types are: {', '.join(URDF_JOINT_TYPES)}")

@@ -222,9 +222,7 @@ def _number(value: Any) -> bool:
 def _positive(name: str, value: Any, allow_none: bool = False) -> None:
     if value is None and allow_none:
         return
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) or not (
-        math.isfinite(float(value)) and float(value) > 0
-    ):
+    if not (_number(value) and float(value) > 0):
         raise ScenarioError(f"Scenario {name} must be a finite number > 0 (got {value!r})")
 
 

@@ -521,3 +521,24 @@ def test_a_big_grid_is_checked_cheaply_and_a_too_big_one_is_refused(monkeypatch)
     assert sweeps._keys(small, sweeps.grid(small)) == [sweeps._key(r) for r in sweeps.grid(small)]
     with pytest.raises(vsa_pin.ScenarioError, match=re.escape("sweep: 1,001,000 runs is more than 1,000,000; split the grid")):
         vsa_pin.sweep(PENDULUM, {"kp": list(range(1001)), "kd": list(range(1000))}, progress=False)
+
+
+def test_a_journal_written_before_the_package_grouping_resumes(tmp_path, monkeypatch):
+    """A journal whose fingerprint names library classes by their module path of the flat layout resumes: no kept row runs again."""
+    import functools
+    import shutil
+
+    for f in (Path(__file__).parent / "data" / "journal_before_packages").iterdir():
+        shutil.copy(f, tmp_path / f.name)
+    monkeypatch.chdir(tmp_path)
+    scenario = vsa_pin.Scenario(
+        "pendulum_stiff.yaml",
+        functools.partial(vsa_pin.controllers.LinkPDController, kp=20.0, kd=1.0, q_des=[0.3]),
+        q_des=vsa_pin.Trajectory([0.0, 0.04], [[0.0], [0.3]]),
+        duration=0.05,
+        events=(vsa_pin.Impulse(0.01, 0.02, 0.5),),
+    )
+    kept = [json.loads(line)["row"] for line in (tmp_path / "table.csv.journal.jsonl").read_text().splitlines()[1:]]
+    rows = vsa_pin.sweep(scenario, {"perturbation.mass_scale": [1.0, 1.1, 1.2]}, workers=1, out="table.csv", resume=True, progress=False)
+    assert rows["wall_time"].tolist()[:2] == [row["wall_time"] for row in kept]  # read back, not run again
+    assert _journal_rows(journal_path(tmp_path / "table.csv")) == 3 and rows["status"].tolist() == ["ok"] * 3

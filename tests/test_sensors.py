@@ -121,7 +121,7 @@ def test_compiled_loop_reads_as_the_cycle_loop(backend, monkeypatch, velocity):
         return C.TorqueFeedback(C.LinkSideController(robot, 20.0, 2.0, Q), 0.05)
 
     fused = _run(sens, ctrl, duration=0.2)
-    monkeypatch.setattr(vsa_pin.simulation, "_stretches", lambda *a: None)
+    monkeypatch.setattr(vsa_pin.simulation.loop, "_stretches", lambda *a: None)
     slow = _run(sens, ctrl, duration=0.2)
     for name in ("q", "theta", "u", "tau_m", "q_meas", "theta_meas", "dtheta_meas", "tau_meas"):
         assert np.allclose(getattr(fused, name), getattr(slow, name), rtol=0, atol=1e-12), name

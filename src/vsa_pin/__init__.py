@@ -9,12 +9,18 @@ flexible-joint :class:`Plant`; the controllers (65), (66), (67) and the torque l
 
 from typing import Any
 
-from . import backends, controllers, energy, metrics, sweeps
-from .conditions import ConditionReport, JointCondition, check_conditions
-from .environment import ContactObject, Environment
-from .equilibrium import QbarResult, qbar_jacobian, solve_qbar
-from .events import GainChange, Impulse, SigmaChange, TargetChange
-from .exceptions import (
+from . import _moved
+
+_moved.install()  # the flat layout's module paths (vsa_pin.robot, vsa_pin.plant, ...) keep working
+
+from . import backends, controllers  # noqa: E402
+from .controllers.trajectory import Trajectory  # noqa: E402
+from .dynamics import energy  # noqa: E402
+from .dynamics.conditions import ConditionReport, JointCondition, check_conditions  # noqa: E402
+from .dynamics.equilibrium import QbarResult, qbar_jacobian, solve_qbar  # noqa: E402
+from .dynamics.plant import Plant, PlantEvent, State  # noqa: E402
+from .dynamics.robot import VSARobot, load_robot  # noqa: E402
+from .exceptions import (  # noqa: E402
     ClosedLoopError,
     ContactObjectError,
     ConvergenceError,
@@ -37,25 +43,28 @@ from .exceptions import (
     ViewerUnavailable,
     VsaPinError,
 )
-from .log import SimLog
-from .perturbation import Payload
-from .plant import Plant, PlantEvent, State
-from .robot import VSARobot, load_robot
-from .scenario import Scenario
-from .sensors import Sensors
-from .simulation import simulate
-from .spec import JointSpec, VSASpec, load_spec
-from .sweeps import sweep
-from .trajectory import Trajectory
-from .version import __version__ as __version__
+from .model.environment import ContactObject, Environment  # noqa: E402
+from .model.perturbation import Payload  # noqa: E402
+from .model.spec import JointSpec, VSASpec, load_spec  # noqa: E402
+from .simulation.events import GainChange, Impulse, SigmaChange, TargetChange  # noqa: E402
+from .simulation.log import SimLog  # noqa: E402
+from .simulation.loop import simulate  # noqa: E402
+from .simulation.sensors import Sensors  # noqa: E402
+from .studies import metrics, sweeps  # noqa: E402
+from .studies.scenario import Scenario  # noqa: E402
+from .studies.sweeps import sweep  # noqa: E402
+from .version import __version__ as __version__  # noqa: E402
 
 
 def __getattr__(name: str) -> Any:
     """The viewer is optional (meshcat): imported on first use of ``vsa_pin.Viewer``."""
     if name == "Viewer":
-        from .viewer import Viewer
+        from .view.viewer import Viewer
 
         return Viewer
+    module = _moved.old_attribute(name)
+    if module is not None:
+        return module
     raise AttributeError(f"module 'vsa_pin' has no attribute {name!r}")
 
 __all__ = [

@@ -22,8 +22,8 @@ import numpy as np
 from .exceptions import VsaPinError
 
 if TYPE_CHECKING:
-    from .log import SimLog
-    from .robot import VSARobot
+    from .simulation.log import SimLog
+    from .dynamics.robot import VSARobot
 
 __all__ = ["main"]
 
@@ -74,7 +74,7 @@ def _number(value: str, flag: str, text: str) -> float:
 
 
 def _impulse(robot: VSARobot, text: str) -> Any:
-    from .events import Impulse
+    from .simulation.events import Impulse
 
     try:
         joint, t0, t1, torque = text.rsplit(":", 3)
@@ -98,7 +98,7 @@ def _pair(text: str, option: str, example: str) -> tuple[str, str]:
 
 def _perturbed(args: argparse.Namespace, robot: VSARobot) -> VSARobot:
     """The plant's robot: the spec with the model error asked for (the controller keeps the spec)."""
-    from .perturbation import Payload
+    from .model.perturbation import Payload
 
     changes: dict[str, Any] = {}
     if args.mass_scale is not None:
@@ -134,7 +134,7 @@ def _sensor_value(robot: VSARobot, text: str, signal: str, option: str) -> Any:
 
 def _sensors(args: argparse.Namespace, robot: VSARobot) -> Any:
     """The Sensors of --noise, --resolution, --delay, --velocity and --seed (None: ideal)."""
-    from .sensors import SIGNALS, Sensors
+    from .simulation.sensors import SIGNALS, Sensors
 
     tables: dict[str, dict[str, Any]] = {"noise": {}, "resolution": {}}
     for option, what, example in (("--noise", "noise", "SIGNAL:STD q:1e-4"), ("--resolution", "resolution", "SIGNAL:STEP theta:17bit")):
@@ -152,7 +152,7 @@ def _sensors(args: argparse.Namespace, robot: VSARobot) -> Any:
 
 def _metrics_lines(log: SimLog) -> list[str]:
     """The run's metrics summary (vsa_pin.metrics.summary), as printed."""
-    from .metrics import objects_touched, summary
+    from .studies.metrics import objects_touched, summary
 
     m = summary(log)
     touched = objects_touched(log)
@@ -172,7 +172,7 @@ def _metrics_lines(log: SimLog) -> list[str]:
 def _viewer(robot: VSARobot, no_view: bool) -> Any:
     if no_view:
         return None
-    from .viewer import Viewer
+    from .view.viewer import Viewer
 
     return Viewer.try_start(robot)
 
@@ -180,8 +180,8 @@ def _viewer(robot: VSARobot, no_view: bool) -> Any:
 def _run(
     args: argparse.Namespace, robot: VSARobot, controller: Any, q0: Any, events: list[Any], duration: float, sensors: Any = None
 ) -> SimLog:
-    from .plant import Plant
-    from .simulation import simulate
+    from .dynamics.plant import Plant
+    from .simulation.loop import simulate
 
     plant = Plant(robot, 1.0 / args.control_rate, on_deflection="record")
     plant.reset(q0)
@@ -208,7 +208,7 @@ OUTPUT_SUFFIXES = {"--out": (".npz",), "--html": (".html", ".htm")}
 
 
 def _plot_suffixes() -> tuple[str, ...]:
-    from .plotting import plot_formats
+    from .view.plotting import plot_formats
 
     return tuple(f".{k}" for k in plot_formats())
 
@@ -266,8 +266,8 @@ def _backend_line(robot: VSARobot) -> str:
 def cmd_demo(args: argparse.Namespace) -> int:
     """`vsa-pin demo`: the link-side controller on a shipped arm, live view, plot, replay, summary."""
     from . import controllers as C
-    from .robot import load_robot
-    from .simulation import GainChange, Impulse
+    from .dynamics.robot import load_robot
+    from .simulation.events import GainChange, Impulse
 
     out = Path(args.out)
     spec = _spec_path(args.arm)
@@ -305,7 +305,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 def _control_step_us(robot: VSARobot, ctrl: Any, log: SimLog) -> list[float]:
     """µs of the controller on the last 200 logged states (re-run, warm-started along them)."""
-    from .plant import State
+    from .dynamics.plant import State
 
     ctrl.reset()
     out = []
@@ -320,12 +320,12 @@ def _control_step_us(robot: VSARobot, ctrl: Any, log: SimLog) -> list[float]:
 def cmd_simulate(args: argparse.Namespace) -> int:
     """`vsa-pin simulate`: one controller on a spec, with pushes; writes the requested files."""
     from . import controllers as C
-    from .robot import load_robot
+    from .dynamics.robot import load_robot
 
     robot = load_robot(_spec_path(args.spec))
     reference = None
     if args.trajectory is not None:
-        from .trajectory import Trajectory
+        from .controllers.trajectory import Trajectory
 
         if args.q_des is not None:
             raise VsaPinError("--trajectory and --q-des both give the target; give one")
@@ -439,8 +439,8 @@ _SWEEP_OPTIONS = {"resume": "--resume", "overwrite": "--force"}
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """`vsa-pin sweep`: one scenario over a grid of parameters, on every core or a Dask scheduler; a table and a map."""
-    from .scenario import Scenario
-    from .sweeps import _check_out, sweep
+    from .studies.scenario import Scenario
+    from .studies.sweeps import _check_out, sweep
 
     fixed: dict[str, Any] = {}
     for text in args.set or []:
@@ -507,7 +507,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if out is not None:
         print(f"table: {out}")
     if plot is not None:
-        from .plotting import sweep_map
+        from .view.plotting import sweep_map
 
         x, y = list(params)[:2]
         sweep_map(df, x, y, args.value, plot, title=f"{name}: {args.value} (✕: failed, ○: not settled)")
@@ -517,8 +517,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_check(args: argparse.Namespace) -> int:
     """`vsa-pin check`: the condition report; exit status 0 only when (7) and (8) hold."""
-    from .conditions import check_samples
-    from .robot import load_robot
+    from .dynamics.conditions import check_samples
+    from .dynamics.robot import load_robot
 
     check_samples(args.samples)
     robot = load_robot(_spec_path(args.spec))
@@ -549,7 +549,7 @@ def _gain_bound_at(robot: VSARobot, q_des: Any) -> float | str:
 
 def cmd_init(args: argparse.Namespace) -> int:
     """`vsa-pin init`: a commented starting spec, to stdout or a new file."""
-    from .spec_template import spec_text
+    from .model.spec_template import spec_text
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", UserWarning)

@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..exceptions import NativeUnavailable
-from ..native import INSTALL_HINT, build_kernel, cartesian_task, load_kernel, set_contacts, set_springs
+from .native import INSTALL_HINT, build_kernel, cartesian_task, load_kernel, set_contacts, set_springs
 from .base import Backend, Integrator, LoopLaw, LoopStatus, QbarSolver
 from .python import PythonQbarSolver
 

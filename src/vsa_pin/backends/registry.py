@@ -44,7 +44,7 @@ def default_backend() -> str | None:
 
 def available_backends() -> list[str]:
     """The names of the backends that can run here (the compiled one only if its kernel loads)."""
-    from ..native import load_kernel
+    from .native import load_kernel
 
     names = ["python"]
     try:

@@ -17,8 +17,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..backends import LoopLaw
 from ..exceptions import ConvergenceError, VsaPinError
-from ..robot import VectorLike, VSARobot
-from ..trajectory import Trajectory
+from ..dynamics.robot import VectorLike, VSARobot
+from .trajectory import Trajectory
 
 __all__ = ["Controller", "Gain", "Measurements", "Target"]
 

@@ -53,7 +53,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from ..backends import LoopLaw
-from ..equilibrium import (
+from ..dynamics.equilibrium import (
     NEWTON_MAX_ITER,
     RTOL,
     check_tolerances,
@@ -61,7 +61,7 @@ from ..equilibrium import (
     solver_result,
 )
 from ..exceptions import ConvergenceError, VsaPinError
-from ..robot import VSARobot
+from ..dynamics.robot import VSARobot
 from .base import Controller, FloatArray, Gain, Measurements
 
 __all__ = ["CartesianImpedanceController", "as_pose", "as_stiffness"]
@@ -368,7 +368,7 @@ class CartesianImpedanceController(Controller):
 
     def shaping(self, theta: FloatArray, qbar: FloatArray) -> FloatArray:
         """V_C = −U(θ, q̄) + V_x(q̄) [J] per row: the log's V = H + V_C (28)–(29)."""
-        from ..energy import potential_energy
+        from ..dynamics.energy import potential_energy
 
         theta, qbar = np.atleast_2d(theta), np.atleast_2d(qbar)
         u = np.atleast_1d(potential_energy(self.robot, qbar, theta))

@@ -6,7 +6,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..backends import LoopLaw, QbarSolver
-from ..equilibrium import (
+from ..dynamics.equilibrium import (
     NEWTON_MAX_ITER,
     RTOL,
     QbarResult,
@@ -15,7 +15,7 @@ from ..equilibrium import (
     solver_result,
 )
 from ..exceptions import ConvergenceError
-from ..robot import VectorLike, VSARobot
+from ..dynamics.robot import VectorLike, VSARobot
 from .base import Controller, FloatArray, Measurements
 
 __all__ = ["LinkSideController"]

@@ -8,7 +8,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..exceptions import VsaPinError
-from ..robot import VSARobot
+from ..dynamics.robot import VSARobot
 from .base import Controller, FloatArray, Measurements, Target
 
 __all__ = ["TorqueFeedback"]

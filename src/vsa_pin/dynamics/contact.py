@@ -51,8 +51,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from .environment import SIZE_RANGE, ContactObject
-from .exceptions import VsaPinError
+from ..model.environment import SIZE_RANGE, ContactObject
+from ..exceptions import VsaPinError
 
 __all__ = [
     "Contact", "ContactModel", "DEPTH_NORM", "LinkShape", "MASS_SAMPLES", "SHAPE_CODES", "SLIP_TIME", "SLIP_VELOCITY", "link_shapes",

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import ScenarioError, VsaPinError
+from ..exceptions import ScenarioError, VsaPinError
 
 __all__ = ["DICT_FIELDS", "PERTURBATION_KEYS", "PLANT_KEYS", "SENSOR_KEYS", "Scenario", "cached_robot", "spec_digest"]
 
@@ -85,8 +85,8 @@ def _layout(file: Path, text: str) -> tuple[Path | None, tuple[Path, ...], tuple
     with _digest_lock:
         got = _spec_layout.get(key)
     if got is None:
-        from .spec import load_spec
-        from .urdf import resolve_urdf
+        from ..model.spec import load_spec
+        from ..model.urdf import resolve_urdf
 
         try:
             spec = load_spec(file)
@@ -127,7 +127,7 @@ def spec_digest(spec: str | Path) -> str:
 
     A spec that cannot be read has the digest of its path (loading it says what is wrong).
     """
-    from .robots import resolve
+    from ..robots import resolve
 
     try:
         file = Path(resolve(str(spec)) if not isinstance(spec, Path) else spec).resolve()
@@ -152,8 +152,8 @@ def spec_digest(spec: str | Path) -> str:
 def cached_robot(spec: str | Path, perturbation: Mapping[str, Any] | None = None) -> Any:
     """The robot of ``spec`` with ``perturbation`` applied, built once per process and thread and
     content (:func:`spec_digest`): a spec, URDF or mesh edited since is built anew."""
-    from .robot import load_robot
-    from .robots import resolve
+    from ..dynamics.robot import load_robot
+    from ..robots import resolve
 
     cache: dict[Any, Any] = _local.__dict__.setdefault("robots", {})
     path = resolve(str(spec)) if not isinstance(spec, Path) else spec
@@ -187,7 +187,7 @@ def _freeze(value: Any) -> Any:
 
 def _perturbed_args(perturbation: Mapping[str, Any] | None) -> dict[str, Any]:
     """VSARobot.perturbed's keyword arguments from a scenario's perturbation dict."""
-    from .perturbation import Payload
+    from ..model.perturbation import Payload
 
     args = dict(perturbation or {})
     mass = args.pop("payload_mass", None)
@@ -291,8 +291,8 @@ class Scenario:
     environment: Any = None
 
     def __post_init__(self) -> None:
-        from .controllers import BY_NAME
-        from .environment import Environment
+        from ..controllers import BY_NAME
+        from ..model.environment import Environment
 
         if not isinstance(self.spec, (str, Path)) or not str(self.spec):
             raise ScenarioError(f"Scenario spec must be a spec file or a shipped arm's name (got {self.spec!r})")
@@ -331,8 +331,8 @@ class Scenario:
 
     def _check_values(self) -> None:
         """The checks that need no robot: the sensors, the perturbation's numbers, the plant's options."""
-        from .perturbation import Perturbation, as_payload
-        from .sensors import Sensors
+        from ..model.perturbation import Perturbation, as_payload
+        from ..simulation.sensors import Sensors
 
         try:
             Sensors(**{**self.sensors, "seed": self.sensors.get("seed", self.seed)})
@@ -357,7 +357,7 @@ class Scenario:
             raise
         except VsaPinError as e:
             raise ScenarioError(f"Scenario perturbation: {e}") from None
-        from .plant import ON_DEFLECTION, check_plant_options
+        from ..dynamics.plant import ON_DEFLECTION, check_plant_options
 
         opts = self.plant
         if "dt" in opts:
@@ -396,10 +396,10 @@ class Scenario:
     # ------------------------------------------------------------------ running
     def build(self) -> tuple[Any, Any, Any]:
         """(plant, controller, sensors) of this scenario, the plant reset at q0 (robots from :func:`cached_robot`)."""
-        from . import controllers as C
-        from .environment import Environment
-        from .plant import Plant
-        from .sensors import Sensors
+        from .. import controllers as C
+        from ..model.environment import Environment
+        from ..dynamics.plant import Plant
+        from ..simulation.sensors import Sensors
 
         nominal = cached_robot(self.spec)
         true = cached_robot(self.spec, self.perturbation) if self.perturbation else nominal
@@ -436,11 +436,11 @@ class Scenario:
 
     def run(self, **overrides: Any) -> Any:
         """Build and simulate this scenario (with ``overrides``, see :meth:`replace`) → :class:`~vsa_pin.SimLog`."""
-        from .simulation import simulate
+        from ..simulation.loop import simulate
 
         sc = self.replace(**overrides)
         plant, ctrl, sensors = sc.build()
-        from .simulation import DEFAULT_LOG_RATE
+        from ..simulation.loop import DEFAULT_LOG_RATE
 
         rate = DEFAULT_LOG_RATE if sc.log_rate is None else sc.log_rate
         return simulate(plant, ctrl, sc.duration, sc.control_rate, sc.events, progress=False, sensors=sensors, log_rate=rate)

@@ -34,7 +34,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from .exceptions import ContactObjectError, UnknownNameError
+from ..exceptions import ContactObjectError, UnknownNameError
 
 __all__ = ["ContactObject", "Environment", "OBJECT_KEYS", "Pose", "SHAPES", "SIZE_RANGE", "parse_environment"]
 

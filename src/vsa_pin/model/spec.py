@@ -19,7 +19,7 @@ from typing import Any
 import yaml
 
 from .environment import ContactObject, Pose, parse_environment
-from .exceptions import SpecError, UnknownJointError, UnknownNameError
+from ..exceptions import SpecError, UnknownJointError, UnknownNameError
 from .springs import SPRING_TYPES, Spring
 
 __all__ = [
@@ -420,7 +420,7 @@ SpecLoader.add_implicit_resolver(
 
 def _shipped_hint(file: Path) -> str:
     """For a missing spec file named like a shipped one (``robots/panda.yaml`` outside the clone): its name."""
-    from .robots import shipped
+    from ..robots import shipped
 
     if file.stem not in shipped() or file.suffix not in {".yaml", ".yml"}:
         return ""
@@ -432,7 +432,7 @@ def _shipped_hint(file: Path) -> str:
 def load_spec(path: str | Path) -> VSASpec:
     """Read a spec file (YAML), or a shipped arm's by name (``"panda"``, :mod:`vsa_pin.robots`),
     and validate it; relative paths in it are relative to its folder."""
-    from .robots import resolve
+    from ..robots import resolve
 
     file = resolve(path)
     try:

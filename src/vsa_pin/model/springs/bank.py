@@ -7,7 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..exceptions import SpecError
+from ...exceptions import SpecError
 from .base import FloatArray, Spring, SpringGroup
 
 __all__ = ["PreparedBank", "SpringBank"]

@@ -17,7 +17,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..exceptions import SpecError
+from ...exceptions import SpecError
 from .base import FloatArray, Spring, SpringGroup, finite, require
 
 __all__ = ["TableSpring"]

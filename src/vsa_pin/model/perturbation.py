@@ -17,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from .exceptions import UnknownJointError, UnknownNameError, VsaPinError
+from ..exceptions import UnknownJointError, UnknownNameError, VsaPinError
 
 __all__ = ["Payload", "Perturbation", "as_payload", "perturbation_offset"]
 

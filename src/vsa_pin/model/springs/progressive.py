@@ -10,7 +10,7 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..exceptions import SpecError
+from ...exceptions import SpecError
 from .base import FloatArray, Spring, SpringGroup, finite, positive, require
 
 __all__ = ["ProgressiveSpring"]

@@ -51,9 +51,9 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import ContactObjectError, ViewerUnavailable, VsaPinError
+from ..exceptions import ContactObjectError, ViewerUnavailable, VsaPinError
 from .meshes import ghost_geometry, light_geometry
-from .robot import VectorLike, VSARobot
+from ..dynamics.robot import VectorLike, VSARobot
 
 __all__ = ["COINCIDE", "GHOSTS", "ReplayFile", "Viewer", "ViewerUnavailable", "inline_html"]
 

@@ -12,7 +12,7 @@ import numpy as np
 import yaml
 from numpy.typing import ArrayLike, NDArray
 
-from .exceptions import TrajectoryError
+from ..exceptions import TrajectoryError
 
 __all__ = ["Trajectory"]
 

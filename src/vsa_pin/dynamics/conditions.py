@@ -27,7 +27,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from .exceptions import VsaPinError
+from ..exceptions import VsaPinError
 
 if TYPE_CHECKING:
     from .robot import VSARobot

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import VsaPinError
+from ..exceptions import VsaPinError
 
 __all__ = ["FAILED", "MARKERS", "Summary", "UNITS", "UNSETTLED", "joint_style", "log_summary", "plot_formats", "plot_log", "sweep_map", "sweep_summary", "tick_labels"]
 
@@ -379,7 +379,7 @@ def _number(value: Any, unit: str = "") -> str:
 def log_summary(log: Any) -> Summary:
     """A run in a few lines: the controller, the time simulated, the joints, the backend, the
     metrics of :func:`vsa_pin.metrics.summary` (the verdict first) and the objects touched."""
-    from .metrics import summary
+    from ..studies.metrics import summary
 
     meta = log.meta
     name = str(meta.get("controller_name", "?"))

@@ -35,9 +35,9 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from .backends import Integrator
-from .backends.python import friction_velocity
-from .exceptions import (
+from ..backends import Integrator
+from ..backends.python import friction_velocity
+from ..exceptions import (
     ConvergenceError,
     DeflectionLimitError,
     DeflectionLimitWarning,
@@ -47,7 +47,7 @@ from .exceptions import (
     VsaPinError,
 )
 from .robot import VectorLike, VSARobot
-from .springs import PassiveJoint
+from ..model.springs import PassiveJoint
 
 __all__ = [
     "DeflectionLimitError",

@@ -41,7 +41,8 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import ClosedLoopError, ScenarioError, SimulationError, StepBudgetError, VsaPinError
+from .._moved import flat_name
+from ..exceptions import ClosedLoopError, ScenarioError, SimulationError, StepBudgetError, VsaPinError
 from .scenario import Scenario, _sha256_file
 
 __all__ = ["FINGERPRINT_VERSION", "JOURNAL_SUFFIX", "MAX_RUNS", "STATUSES", "grid", "journal_path", "read_table", "sweep"]
@@ -204,6 +205,7 @@ def _function_digest(fn: Any, where: str, seen: set[int]) -> list[Any]:
     """A function by module, qualified name and a hash of its code, defaults, closure values and the
     plain values of the module-level names it reads (functions of its own module recursively)."""
     module, name = getattr(fn, "__module__", None), getattr(fn, "__qualname__", "?")
+    module = flat_name(module) if isinstance(module, str) else module
     if id(fn) in seen:
         return ["function", module, name]
     seen.add(id(fn))
@@ -227,15 +229,15 @@ def _function_digest(fn: Any, where: str, seen: set[int]) -> list[Any]:
             continue
         value = g[var]
         if isinstance(value, types.ModuleType):
-            names.append([var, "module", value.__name__])
+            names.append([var, "module", flat_name(value.__name__)])
             continue
         if isinstance(value, (types.FunctionType, type)) and str(getattr(value, "__module__", "")).split(".")[0] in _OWN_MODULES:
-            names.append([var, "callable", str(value.__module__), str(value.__qualname__)])  # the library's: by name
+            names.append([var, "callable", flat_name(str(value.__module__)), str(value.__qualname__)])  # the library's: by name
             continue
         try:
             names.append([var, _digest(value, where, seen)])
         except _Unfingerprintable:  # a module-level object of its own: its name stands for it
-            names.append([var, "object", type(value).__module__, type(value).__qualname__])
+            names.append([var, "object", flat_name(type(value).__module__), type(value).__qualname__])
     out.append(names)
     return out
 
@@ -243,7 +245,7 @@ def _function_digest(fn: Any, where: str, seen: set[int]) -> list[Any]:
 def _class_digest(cls: type, where: str, seen: set[int]) -> list[Any]:
     """A class by module and qualified name; one defined outside vsa_pin and the libraries it uses
     also by the code of its methods (its bases' too)."""
-    out: list[Any] = ["class", cls.__module__, cls.__qualname__]
+    out: list[Any] = ["class", flat_name(cls.__module__), cls.__qualname__]  # by the flat layout's path: journals outlive moves
     if cls.__module__.split(".")[0] in _OWN_MODULES or id(cls) in seen:
         return out
     seen.add(id(cls))
@@ -260,7 +262,7 @@ def _class_digest(cls: type, where: str, seen: set[int]) -> list[Any]:
 def _digest(value: Any, where: str, seen: set[int] | None = None) -> Any:
     """A JSON-able stand-in for ``value`` that is the same in every process for the same content,
     and differs where the content differs (every array, file content and function code included)."""
-    from .trajectory import Trajectory
+    from ..controllers.trajectory import Trajectory
 
     seen = set() if seen is None else seen
     if value is None or isinstance(value, (bool, np.bool_, str)):
@@ -292,7 +294,7 @@ def _digest(value: Any, where: str, seen: set[int] | None = None) -> Any:
     if isinstance(value, Trajectory):
         return ["Trajectory", _class_digest(type(value), where, seen), _array_digest(value.times), _array_digest(value.positions)]
     if isinstance(value, enum.Enum):
-        return ["enum", type(value).__module__, type(value).__qualname__, value.name]
+        return ["enum", flat_name(type(value).__module__), type(value).__qualname__, value.name]
     if isinstance(value, type):
         return _class_digest(value, where, seen)
     if isinstance(value, types.FunctionType):

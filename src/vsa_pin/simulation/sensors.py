@@ -30,8 +30,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .exceptions import VsaPinError
-from .plant import State
+from ..exceptions import VsaPinError
+from ..dynamics.plant import State
 
 __all__ = ["MIN_RESOLUTION", "SIGNALS", "SensorModel", "Sensors"]
 

@@ -23,9 +23,9 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from .backends import QbarSolver
-from .backends.python import _lapack
-from .exceptions import ConvergenceError, VsaPinError
+from ..backends import QbarSolver
+from ..backends.python import _lapack
+from ..exceptions import ConvergenceError, VsaPinError
 from .robot import VectorLike, VSARobot
 
 __all__ = [

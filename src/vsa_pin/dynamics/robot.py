@@ -17,10 +17,10 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from .backends import Backend, select_backend
+from ..backends import Backend, select_backend
 from .contact import ContactModel, link_shapes
-from .environment import Environment
-from .exceptions import (
+from ..model.environment import Environment
+from ..exceptions import (
     ContactObjectError,
     ConvergenceError,
     SpecError,
@@ -28,10 +28,10 @@ from .exceptions import (
     UrdfError,
     VsaPinError,
 )
-from .perturbation import Payload, Perturbation, as_payload, perturbation_offset
-from .spec import JointSpec, VSASpec, load_spec
-from .springs import PassiveJoint, PreparedBank, SpringBank
-from .urdf import RobotDescription, build_model, joint_kind, resolve_urdf
+from ..model.perturbation import Payload, Perturbation, as_payload, perturbation_offset
+from ..model.spec import JointSpec, VSASpec, load_spec
+from ..model.springs import PassiveJoint, PreparedBank, SpringBank
+from ..model.urdf import RobotDescription, build_model, joint_kind, resolve_urdf
 
 if TYPE_CHECKING:
     from .conditions import ConditionReport

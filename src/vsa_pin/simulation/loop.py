@@ -21,14 +21,14 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from .backends import LoopLaw, LoopStatus
-from .controllers import (
+from ..backends import LoopLaw, LoopStatus
+from ..controllers import (
     Controller,
     LinkSideController,
     MotorPDController,
     TorqueFeedback,
 )
-from .equilibrium import NEWTON_MAX_ITER, RTOL
+from ..dynamics.equilibrium import NEWTON_MAX_ITER, RTOL
 from .events import (
     GainChange,
     Impulse,
@@ -39,12 +39,12 @@ from .events import (
     external_torque,
     sort_events,
 )
-from .exceptions import ClosedLoopError, ConvergenceError, DeflectionLimitError, VsaPinError
+from ..exceptions import ClosedLoopError, ConvergenceError, DeflectionLimitError, VsaPinError
 from .log import LOG_FORMAT, SimLog, expand_log, log_energies, sigma_groups
-from .plant import Plant, State, spring_limits
+from ..dynamics.plant import Plant, State, spring_limits
 from .recorder import Recorder
 from .sensors import SensorModel, Sensors
-from .version import __version__
+from ..version import __version__
 
 __all__ = ["DEFAULT_LOG_RATE", "GainChange", "Impulse", "SigmaChange", "SimLog", "TargetChange", "simulate"]
 

@@ -15,10 +15,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .energy import link_side_shaping, motor_pd_shaping, plant_energy, unique_rows
-from .environment import Environment
-from .exceptions import ConvergenceError, LogFileError, VsaPinError
-from .plant import State
+from ..dynamics.energy import link_side_shaping, motor_pd_shaping, plant_energy, unique_rows
+from ..model.environment import Environment
+from ..exceptions import ConvergenceError, LogFileError, VsaPinError
+from ..dynamics.plant import State
 
 __all__ = ["CONTACT_ARRAYS", "ENERGY_ARRAYS", "LOG_ARRAYS", "LOG_FORMAT", "MEASURED_ARRAYS", "PEAK_ARRAYS", "PIECEWISE_ARRAYS", "Piecewise", "SimLog", "TARGET_ARRAYS", "expand_log", "log_energies", "sigma_groups"]
 
@@ -232,7 +232,7 @@ class SimLog:
 
     def _repr_html_(self) -> str:
         """A short summary in a notebook (:func:`vsa_pin.plotting.log_summary`)."""
-        from .plotting import log_summary
+        from ..view.plotting import log_summary
 
         return log_summary(self)._repr_html_()
 
@@ -344,7 +344,7 @@ class SimLog:
 
     def plot(self, path: str | Path | None = None, **options: Any) -> Any:
         """Plot the run (matplotlib); saved as PNG when ``path`` is given. See :func:`vsa_pin.plotting.plot_log`."""
-        from .plotting import plot_log
+        from ..view.plotting import plot_log
 
         return plot_log(self, path, **options)
 
@@ -360,7 +360,7 @@ class SimLog:
         Raises:
             LogFileError: The folder of ``path`` does not exist, or the page cannot be written.
         """
-        from .viewer import ReplayFile, Viewer
+        from ..view.viewer import ReplayFile, Viewer
 
         path = Path(path)
         _check_writable(path, "the replay")
@@ -389,7 +389,7 @@ class SimLog:
 
     def _run_robot(self) -> Any:
         """The robot of the run's spec (see :meth:`to_html`)."""
-        from .robot import VSARobot, load_robot
+        from ..dynamics.robot import VSARobot, load_robot
 
         spec = self.meta.get("spec_file")
         if not spec:
@@ -401,7 +401,7 @@ class SimLog:
         if isinstance(text, str) and text and sha and robot.spec.sha256 != sha:  # the file was edited since the run
             import yaml
 
-            from .spec import SpecLoader, VSASpec
+            from ..model.spec import SpecLoader, VSASpec
 
             data = yaml.load(text, Loader=SpecLoader)  # a yaml.SafeLoader: no Python objects are built
             robot = VSARobot(VSASpec.from_dict(data, base_dir=Path(spec).resolve().parent, file=spec, text=text))

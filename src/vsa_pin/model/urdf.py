@@ -20,7 +20,7 @@ from typing import Any, NoReturn
 
 import pinocchio as pin
 
-from .exceptions import UnknownJointError, UnknownNameError, UrdfError
+from ..exceptions import UnknownJointError, UnknownNameError, UrdfError
 
 __all__ = [
     "ERD_PREFIX",

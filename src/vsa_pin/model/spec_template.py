@@ -7,7 +7,7 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-from .exceptions import UrdfError
+from ..exceptions import UrdfError
 from .urdf import ERD_PREFIX, check_urdf, resolve_urdf
 
 __all__ = ["spec_text"]

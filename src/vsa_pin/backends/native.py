@@ -21,8 +21,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import NativeUnavailable
-from .springs import PreparedBank
+from ..exceptions import NativeUnavailable
+from ..model.springs import PreparedBank
 
 __all__ = [
     "CHECK_TOLERANCE", "KERNEL_SPRINGS", "NativeUnavailable", "build_kernel", "cartesian_task", "check_kernel", "load_kernel",

@@ -20,7 +20,7 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..exceptions import SpecError
+from ...exceptions import SpecError
 
 __all__ = ["Spring", "SpringGroup"]
 

@@ -13,9 +13,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .controllers.base import Gain
-from .exceptions import VsaPinError
-from .trajectory import Trajectory
+from ..controllers.base import Gain
+from ..exceptions import VsaPinError
+from ..controllers.trajectory import Trajectory
 
 __all__ = [
     "Event",

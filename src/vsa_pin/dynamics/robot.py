@@ -288,8 +288,18 @@ class VSARobot:
     # ------------------------------------------------------------------ vectors
     @property
     def nq(self) -> int:
-        """Number of elastic joints (the length of q, θ, q̄ and every per-joint vector)."""
+        """Number of elastic joints n (the length of q, q̄ and every per-joint vector)."""
         return len(self.joint_names)
+
+    @property
+    def nm(self) -> int:
+        """Number of motors m ≥ n (the length of θ, θ̇, τ_m and every per-motor vector)."""
+        return len(self.motor_names)
+
+    @property
+    def motor_names(self) -> tuple[str, ...]:
+        """The motors in the order of θ: one per joint, named as the joint."""
+        return tuple(self.joint_names)
 
     def vector(self, value: VectorLike, name: str = "q", *, fill: ArrayLike | None = None) -> FloatArray:
         """One entry per joint from a sequence, a scalar (broadcast) or a name-keyed mapping.

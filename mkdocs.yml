@@ -8,6 +8,7 @@ nav:
   - Spec reference: spec.md
   - Theory: theory.md
   - Controllers: controllers.md
+  - Stiffness that a motor moves: via.md
   - Your own controller: own_controller.md
   - The paper's experiments: paper.md
   - Controllers meet reality: reality.md

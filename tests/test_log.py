@@ -62,7 +62,7 @@ def test_a_log_keeps_the_world_of_its_run(tmp_path):
     )
     ball = {"name": "ball", "shape": "sphere", "radius": 0.1, "xyz": [1.0, 1.0, 1.0], "stiffness": 500.0, "color": [1.0, 0.0, 0.0]}
     log = vsa_pin.Scenario(str(spec), kp=5.0, kd=0.5, q_des=[0.0], q0=[0.0], duration=0.05, environment=[WALL, ball]).run()
-    assert log.meta["format"] == vsa_pin.log.LOG_FORMAT == 6
+    assert log.meta["format"] == vsa_pin.log.LOG_FORMAT == 7
     assert [o["name"] for o in log.meta["environment"]] == log.meta["contact_objects"] == ["wall", "ball"]
     back = SimLog.load(log.save(tmp_path / "run"))
     assert list(back.environment) == [vsa_pin.ContactObject.from_dict(o) for o in (WALL, ball)]

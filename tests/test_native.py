@@ -43,8 +43,11 @@ def _pair(name: str) -> tuple[vsa_pin.VSARobot, vsa_pin.VSARobot]:
 
 @pytest.mark.parametrize("name", SPECS)
 def test_rebuilt_model_matches_pinocchio(name: str, rng: np.random.Generator) -> None:
-    """The kernel's rebuilt model gives Pinocchio's g(q), ABA and energies on every shipped spec."""
+    """The kernel's rebuilt model gives Pinocchio's g(q), ABA and energies on every shipped spec; one with more motors than joints runs in Python and says why."""
     robot, _ = _pair(name)
+    if robot.nm > robot.nq:
+        assert robot.backend == "python" and robot.native_reason.startswith("stiffness motors or motor pairs"), robot.native_reason
+        return
     assert robot.backend == "native"
     k = robot.kernel
     Q = random_configurations(robot, 5, rng, margin=0.0)

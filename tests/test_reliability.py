@@ -257,7 +257,7 @@ def test_saved_log_records_its_provenance(tmp_path):
     assert meta["vsa_pin_version"] == vsa_pin.__version__ and meta["backend"] == robot.backend
     assert meta["spec_text"] == (ROBOTS / "vsa_arm2.yaml").read_text()
     assert meta["spec_sha256"] == hashlib.sha256(meta["spec_text"].encode()).hexdigest()
-    assert meta["format"] == vsa_pin.log.LOG_FORMAT == 6 and meta["seeds"] == {}
+    assert meta["format"] == vsa_pin.log.LOG_FORMAT == 7 and meta["seeds"] == {}
 
 
 def test_older_and_newer_log_formats(tmp_path):
@@ -271,7 +271,7 @@ def test_older_and_newer_log_formats(tmp_path):
         arrays = {k: getattr(log, k) for k in ("t", "q", "dq", "theta", "dtheta", "u", "tau_m", "tau", "tau_ext", "qbar", "q_des", "sigma", "kp", "kd", "H", "V", "V1")}
         np.savez_compressed(tmp_path / f"{name}.npz", meta=np.array(json.dumps(meta)), **arrays)
     assert np.array_equal(vsa_pin.SimLog.load(tmp_path / "old.npz").q, log.q)
-    with pytest.raises(vsa_pin.VsaPinError, match=r"log format 99 was written by vsa_pin .*; this vsa_pin reads formats 1 to 6: upgrade"):
+    with pytest.raises(vsa_pin.VsaPinError, match=r"log format 99 was written by vsa_pin .*; this vsa_pin reads formats 1 to 7: upgrade"):
         vsa_pin.SimLog.load(tmp_path / "new.npz")
 
 

@@ -280,3 +280,20 @@ def test_mypy_finds_no_error_in_src():
     assert not [p for p in src.rglob("*.py") if "ignore[no-untyped-def]" in p.read_text()]
     p = subprocess.run([sys.executable, "-m", "mypy", str(src)], capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert p.returncode == 0, p.stdout + p.stderr
+
+
+def test_stiffness_motor_examples_show_what_their_docs_say(tmp_path, example):
+    """The reach stiffens both joints over 4x and ends on its targets; a stiffness step settles within [T_min, 3 T_min], the weak motor later, and a too weak one is refused."""
+    code, out, err = example("via_reach.py", "--out", str(tmp_path))
+    assert code == 0 and (tmp_path / "via_reach.png").read_bytes()[:4] == b"\x89PNG", err
+    q_err = float(out.split("final |q − q_d| ")[1].split(" rad")[0])
+    s_err = float(out.split("final |s − s_d| ")[1].split(" rad")[0])
+    ratios = [float(line.rsplit("(", 1)[1].split("x)")[0]) for line in out.splitlines() if "stiffness K" in line]
+    assert q_err < 0.05 and s_err < 0.01 and len(ratios) == 2 and min(ratios) > 4, out
+    code, out, err = example("via_stiffness_time.py", "--out", str(tmp_path))
+    assert code == 0 and (tmp_path / "via_stiffness_time.png").is_file(), err
+    settle = {line.split()[0]: (float(line.split("settles in ")[1].split(" ms")[0]), float(line.split("(")[2].split(" T_min")[0]))
+              for line in out.splitlines() if "settles in" in line}
+    assert set(settle) == {"strong", "weak"} and all(1.0 <= r <= 3.0 for _, r in settle.values()), out
+    assert settle["weak"][0] > settle["strong"][0]
+    assert "a 60 N m stiffness motor: refused before the run: panda_joint1_sigma: its torque limit 60 N m cannot move sigma" in out

@@ -371,3 +371,20 @@ def test_viewer_and_replay_show_inline_in_a_notebook(tmp_path):
     assert isinstance(replay, ReplayFile) and isinstance(replay, Path) and replay == tmp_path / "r.html"
     page = replay._repr_html_()
     assert page.count('<iframe srcdoc="') == 1 and "&lt;html" in page.lower() and "<html" not in page.lower()
+
+
+def test_a_replay_with_motor_pairs_draws_the_motor_ghost_at_the_pairs_mean(tmp_path):
+    """A log of a pair-driven arm (4 motors, 2 joints) replays; the motor ghost stands at the pairs' mean (θ_a + θ_b)/2."""
+    robot = vsa_pin.load_robot("qbmove_arm2", native=False)
+    plant = vsa_pin.Plant(robot, 1e-3)
+    plant.reset([0.3, 0.2])
+    log = vsa_pin.simulate(plant, C.LinkSideController(robot, 20.0, 0.5, [0.3, 0.2]), 0.02, 1000.0, progress=False)
+    viewer = vsa_pin.Viewer(robot, quiet=True)
+    try:
+        viewer.display(log.q[-1], theta=log.theta[-1])
+        mean = 0.5 * (log.theta[-1][[0, 2]] + log.theta[-1][[1, 3]])
+        np.testing.assert_allclose(viewer._ghost_q["theta"], mean, rtol=0, atol=1e-15)
+    finally:
+        viewer.close()
+    log.to_html(tmp_path / "pair.html", robot)
+    assert (tmp_path / "pair.html").stat().st_size > 10_000

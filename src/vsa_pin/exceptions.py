@@ -27,6 +27,7 @@ __all__ = [
     "SimulationError",
     "SpecError",
     "StepBudgetError",
+    "StiffnessMotorError",
     "TrajectoryError",
     "UnknownJointError",
     "UnknownNameError",
@@ -182,6 +183,11 @@ class ScenarioError(VsaPinError, ValueError):
 
 class TrajectoryError(VsaPinError, ValueError):
     """A reference trajectory, or its file, breaks a rule (the message names the file, row or joint)."""
+
+
+class StiffnessMotorError(VsaPinError, ValueError):
+    """A stiffness motor cannot do what is asked: its torque limit is below the mechanism's reaction on the way to a
+    stiffness target, or below what holding the target takes (the message names the motor and both torques)."""
 
 
 class LogFileError(VsaPinError, ValueError):

@@ -13,6 +13,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from ..exceptions import VsaPinError
 from .base import Backend, Integrator, QbarSolver
 
 __all__ = ["MAX_STEP", "PythonBackend", "PythonIntegrator", "PythonQbarSolver"]
@@ -100,13 +101,76 @@ class PythonQbarSolver(QbarSolver):
         self.factor = None
 
     def solve(self, theta: FloatArray, q0: FloatArray, tol: float, rtol: float, max_iter: int) -> tuple[int, float]:
-        self._newton(theta, np.array(q0, dtype=float), tol, rtol, max_iter)
+        if getattr(self.robot, "has_stiffness_motors", False):
+            self._newton_many(theta, np.array(q0, dtype=float), tol, rtol, max_iter)
+        else:
+            self._newton(theta, np.array(q0, dtype=float), tol, rtol, max_iter)
         return self.iterations, self.residual
+
+    coupling: FloatArray | None = None
+    """∂²U/∂q∂θ (n × m) at the last converged solve with m > n motors (None with one motor per joint)."""
+
+    def _newton_many(self, theta: FloatArray, q: FloatArray, tol: float, rtol: float, n_max: int) -> None:
+        """The general (61) with m motors: g(q̄) + ∂U/∂q(θ, q̄) = 0, Newton on ∂g/∂q + ∂²U/∂q² (diagonal K),
+        the same bounded step and backtracking as :meth:`_newton`."""
+        robot = self.robot
+        bank = robot.spring_bank() if self._fixed_bank is None else self._fixed_bank
+        el = robot._elastic
+        model, data = robot.model, robot.data
+        gder = pin.computeGeneralizedGravityDerivatives
+        config = robot.configuration
+        posv = _lapack().dposv
+        n1 = robot.nq + 1
+        abs_theta = np.abs(robot.position_coordinates(theta))
+
+        def at(qq: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+            G = gder(model, data, config(qq))
+            tau = el.link_torque(theta, qq, bank)
+            return G, tau, el.joint_stiffness(theta, qq, bank), data.g - tau
+
+        G, tau, k, F = at(q)
+        res = abs(F).max()
+        it = 0
+        while res > tol and res > tol + rtol * _scale(k, tau, abs_theta, q) and it < n_max and res < math.inf:
+            G.ravel()[::n1] += k
+            _, dq, info = posv(G.T, F)
+            if info:
+                dq = _lu_solve(G, F)
+                if dq is None:
+                    break
+            if res > 1.0:
+                big = abs(dq).max()
+                if big > MAX_STEP:
+                    dq *= MAX_STEP / big
+            t = 1.0
+            while True:
+                q_new = q - t * dq
+                G, tau, k, F = at(q_new)
+                res_new = abs(F).max()
+                if res_new <= (1.0 - 1e-4 * t) * res or t < 1e-6:
+                    break
+                t *= 0.5
+            it += 1
+            q, res = q_new, res_new
+        self.q, self.theta, self.gravity, self.stiffness = q, np.array(theta, dtype=float), data.g.copy(), k
+        self.iterations, self.residual, self.solved = it, float(res), True
+        self._at = (k, tau, abs_theta, q, tol, rtol)
+        self.converged = bool(res <= tol or res <= self.threshold)
+        self.factor = None
+        self.coupling = None
+        if self.converged:
+            G.ravel()[::n1] += k
+            c, info = _lapack().dpotrf(G.T, overwrite_a=1, clean=0)
+            self.factor = c if info == 0 else None
+            self.coupling = el.coupling(np.asarray(theta, dtype=float), q, bank)
 
     def link_side(
         self, theta: FloatArray, dtheta: FloatArray, q_des: FloatArray, kp: Any, kd: Any, tol: float, rtol: float,
         max_iter: int,
     ) -> tuple[FloatArray, int, float]:
+        if getattr(self.robot, "has_stiffness_motors", False):
+            raise VsaPinError("the solver's fused (66) is for one motor per joint; with stiffness motors or pairs "
+                              "LinkSideController computes the generalised (66)")
         if not self.solved:
             q = np.array(theta, dtype=float)
         elif self.factor is not None:  # first-order prediction q̄ + J_q̄ (θ − θ_prev)
@@ -189,7 +253,8 @@ class PythonIntegrator(Integrator):
         bank, contact = self.robot.spring_bank(), self.robot.contact_model()
         if bank is not self._bank or contact is not self._contact or self._f is None:  # σ or the world changed
             self._bank, self._contact = bank, contact
-            self._f = self._make_rhs(bank, contact)
+            many = getattr(self.robot, "has_stiffness_motors", False)
+            self._f = self._make_many_rhs(bank, contact) if many else self._make_rhs(bank, contact)
             self._k1 = None
         return self._f
 
@@ -229,6 +294,47 @@ class PythonIntegrator(Integrator):
 
         return rhs
 
+    def _make_many_rhs(self, bank: Any, contact: Any) -> Any:
+        """ẋ(x, τ_m B⁻¹, τ_ext) with m > n motors (stiffness motors, pairs), x = (q, q̇, θ, θ̇) of 2n + 2m:
+
+            M q̈ + C q̇ + g = −∂U/∂q + τ_ext − D_q q̇ (+ end stops, contact)
+            B θ̈ = τ_m − ∂U/∂θ − D_θ θ̇ − friction(θ̇) + range stops
+        """
+        r = self.robot
+        n, m = r.nq, r.nm
+        model, data, aba, cat = r.model, r.data, pin.aba, np.concatenate
+        config = r.configuration if r.has_continuous_joints else None
+        elastic = r._elastic.evaluate
+        layout = r._layout
+        d_q, d_th, inv_b = np.asarray(r.link_damping), np.asarray(r.motor_damping), r.inverse_motor_inertia
+        friction = np.asarray(r.motor_friction)
+        rubs = bool(np.any(friction))
+        slip = friction_velocity(friction, inv_b)
+        stops = bool(np.any(np.asarray(r.end_stop_stiffness)))
+        stop = r.end_stop_torque
+        ranges = bool(np.any(layout.motor_stop_stiffness))
+        range_stop = layout.stop_torque
+        n2, n3 = 2 * n, 2 * n + m
+        touches = contact.joint_forces if contact is not None and not contact.empty else None
+
+        def rhs(x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None) -> FloatArray:
+            q, dq, th, dth = x[:n], x[n:n2], x[n2:n3], x[n3:]
+            tau, demand = elastic(th, q, bank)
+            link = tau - d_q * dq if tau_ext is None else tau + tau_ext - d_q * dq
+            if stops:
+                link = link + stop(q, dq)
+            qc = q if config is None else config(q)
+            fext = None if touches is None else touches(qc, dq)
+            ddq = aba(model, data, qc, dq, link) if fext is None else aba(model, data, qc, dq, link, fext)
+            motor = demand + d_th * dth
+            if rubs:
+                motor = motor + friction * np.tanh(dth / slip)
+            if ranges:  # compliant stops at the motors' ranges
+                motor = motor - range_stop(th, dth)
+            return cat((dq, ddq, dth, tm_b - motor * inv_b))
+
+        return rhs
+
     def rhs(self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None) -> FloatArray:
         return self._rhs()(x, tm_b, tau_ext)
 
@@ -259,7 +365,7 @@ class PythonIntegrator(Integrator):
             k1 = cached[0]
             if not np.array_equal(cached[1], tm_b):
                 k1 = k1.copy()
-                k1[3 * self.robot.nq :] += tm_b - cached[1]
+                k1[2 * self.robot.nq + self.robot.nm :] += tm_b - cached[1]
         else:
             k1 = f(x, tm_b, tau_ext)
         accepted = rejected = 0

@@ -62,7 +62,7 @@ from ..dynamics.equilibrium import (
 )
 from ..exceptions import ConvergenceError, VsaPinError
 from ..dynamics.robot import VSARobot
-from .base import Controller, FloatArray, Gain, Measurements
+from .base import Controller, FloatArray, Gain, Measurements, one_motor_per_joint
 
 __all__ = ["CartesianImpedanceController", "as_pose", "as_stiffness"]
 
@@ -164,6 +164,7 @@ class CartesianImpedanceController(Controller):
         nullspace_stiffness: ArrayLike = 0.0, q_nullspace: Any = None, *, posture_stiffness: ArrayLike = 0.0,
         local: bool = False, tol: float = 1e-10, rtol: float = RTOL,
     ) -> None:
+        one_motor_per_joint(robot, type(self).__name__)
         check_tolerances(tol, rtol, None)
         names = [f.name for f in robot.model.frames]
         if not isinstance(frame, str) or frame not in names:

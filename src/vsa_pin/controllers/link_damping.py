@@ -66,7 +66,7 @@ from numpy.typing import ArrayLike
 
 from ..backends import LoopLaw
 from ..exceptions import ConvergenceError, SampledDataWarning, VsaPinError
-from .base import Controller, FloatArray, Gain, Measurements
+from .base import Controller, FloatArray, Gain, Measurements, one_motor_per_joint
 from .torque_feedback import TorqueFeedback
 
 __all__ = ["LinkSideDamping", "SAMPLED_DATA_LIMIT"]
@@ -125,6 +125,7 @@ class LinkSideDamping(Controller):
             )
         if not isinstance(inner, Controller) or isinstance(inner, LinkSideDamping):
             raise VsaPinError("LinkSideDamping wraps one controller (LinkSideController, CartesianImpedanceController, ...)")
+        one_motor_per_joint(inner.robot, type(self).__name__)
         if not set(inner.reads) <= {"theta", "dtheta"}:
             raise VsaPinError(
                 f"LinkSideDamping wraps a collocated controller, one that reads θ and θ̇ only (LinkSideController (66), "

@@ -5,7 +5,11 @@ from __future__ import annotations
 import pinocchio as pin
 
 from ..backends import LoopLaw
-from .base import Controller, FloatArray, Measurements
+from typing import Any
+
+from numpy.typing import ArrayLike
+
+from .base import Controller, FloatArray, Measurements, Target, one_motor_per_joint
 
 __all__ = ["LinkPDController"]
 
@@ -20,6 +24,10 @@ class LinkPDController(Controller):
 
     reads = ("q", "dtheta")
     equation = "(67)"
+
+    def __init__(self, robot: Any, kp: ArrayLike, kd: ArrayLike, q_des: Target) -> None:
+        one_motor_per_joint(robot, type(self).__name__)
+        super().__init__(robot, kp, kd, q_des)
 
     def compute(self, state: Measurements) -> FloatArray:
         r = self.robot

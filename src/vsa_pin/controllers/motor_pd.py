@@ -2,26 +2,63 @@
 
 from __future__ import annotations
 
+import sys
 import warnings
+from pathlib import Path
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..backends import LoopLaw
 from ..exceptions import GainBelowBoundWarning
-from .base import Controller, FloatArray, Measurements
+from .base import Controller, FloatArray, Measurements, Target, _StiffnessControl, _StiffnessGoal, has_stiffness_motors, refuse_stiffness
 
 __all__ = ["GainBelowBoundWarning", "MotorPDController"]
 
 
-class MotorPDController(Controller):
+class MotorPDController(_StiffnessControl, Controller):
     """u = g(q_d) − K_P (θ − θ_d) − K_D θ̇ (65), θ_d the motor position holding q_d.
 
     Reads θ and θ̇ only. Stable only for K_P above a lower bound (footnote 6, Remark 2):
     :meth:`minimum_gain` gives it at q_d and a :class:`GainBelowBoundWarning` is issued
     when K_P is set below it.
+
+    On a robot with stiffness motors or motor pairs (m > n) it is (65) generalised: a PD on the motor
+    pose θ_d = ``robot.motors_for(q_d, s_d)`` that holds the links at rest at q_d with stiffness
+    coordinates s_d, with the spring torques there as feed-forward,
+    u = ∂U/∂θ(θ_d, q_d) − Pᵀ K_P P (θ − θ_d) − Sᵀ K_S S (θ − θ_d) − K_D θ̇, P = ∂p/∂θ the position
+    coordinates' map (n×m) and S = ∂s/∂θ the stiffness coordinates' (``sigma_des``, ``ks`` and
+    ``stiffness_des`` as for :class:`~vsa_pin.controllers.LinkSideController`). Its gain bound is not
+    computed there (:meth:`minimum_gain` is NaN, no warning). A ``SigmaChange`` changes s_d.
     """
 
     equation = "(65)"
+
+    def __init__(
+        self, robot: Any, kp: ArrayLike, kd: ArrayLike, q_des: Target, sigma_des: Any = None, ks: Any = None,
+        stiffness_des: Any = None,
+    ) -> None:
+        self.goal: _StiffnessGoal | None = None
+        self.via = has_stiffness_motors(robot)
+        if self.via:
+            self.goal = _StiffnessGoal(robot, type(self).__name__, sigma_des, ks, stiffness_des)
+            m = robot.nm
+            self._positions = np.column_stack([np.asarray(robot.position_coordinates(e), dtype=float) for e in np.eye(m)])
+        else:
+            refuse_stiffness(robot, type(self).__name__, sigma_des, ks, stiffness_des)
+        super().__init__(robot, kp, kd, q_des)
+        if self.goal is not None:
+            self.goal.check_motors(self.q_des)
+
+    def _stiffness_changed(self) -> None:
+        self._reference_moved()
+
+    def track(self, t: float) -> None:
+        super().track(t)
+        if self.goal is not None and (self.goal.reference is not None or self.goal.stiffness_reference is not None):
+            self.goal.track(t, self.q_des)
+            self._reference_moved()
 
     def _target_changed(self) -> None:
         self._reference_moved()
@@ -30,6 +67,14 @@ class MotorPDController(Controller):
 
     def _reference_moved(self) -> None:  # every cycle along a reference: θ_d and g(q_d), no gain check
         r = self.robot
+        if self.goal is not None:  # m > n: θ_d holds (q_d, s_d), its spring torques the feed-forward
+            if self.goal.wanted is not None and self.goal.stiffness_reference is None:  # k_d holds at the new q_d
+                self.goal.track(0.0, self.q_des)
+            self.theta_des = np.asarray(r.motors_for(self.q_des, self.goal.s_des), dtype=float)
+            self.g_des = np.asarray(r.elastic_motor_torque(self.theta_des, self.q_des), dtype=float)
+            P, S = self._positions, np.asarray(r.stiffness_map, dtype=float)
+            self._stiff = P.T @ self.kp.matrix @ P + S.T @ np.diag(self.goal.ks) @ S
+            return
         self.g_des = r.gravity(self.q_des)
         self.theta_des = r.motor_position_for(self.q_des)
 
@@ -45,6 +90,8 @@ class MotorPDController(Controller):
         (0 if gravity nowhere destabilises). It is the footnote-6 bound ‖K_P + ∂²U/∂θ²‖ > α₃²/α₁
         with the α's taken at x_d; ``robot.check_conditions().gain_bound`` is the global one.
         """
+        if self.via:
+            return float("nan")
         if self._bound is None:
             r = self.robot
             k = r.spring_stiffness(self.theta_des - self.q_des)
@@ -58,20 +105,25 @@ class MotorPDController(Controller):
 
     def _check_gain(self) -> None:
         bound = self.minimum_gain()
+        if self.via:
+            self._reference_moved()  # K_P enters the motor-space stiffness
+            return
         if self.kp.smallest() <= bound:
             warnings.warn(
                 f"motor PD (65): K_P = {self.kp.smallest():.4g} N m/rad is below the bound "
                 f"{bound:.4g} N m/rad at q_d: the arm may sag away from q_d or fall (Remark 2)",
                 GainBelowBoundWarning,
-                stacklevel=4,
+                stacklevel=_caller_level(),
             )
 
     def compute(self, state: Measurements) -> FloatArray:
         self.follow_model()  # θ_d and g(q_d) hold for the σ they were computed at
+        if self.via:
+            return np.asarray(self.g_des - self._stiff @ (state.theta - self.theta_des) - self.kd @ state.dtheta)
         return self.g_des - self.kp @ (state.theta - self.theta_des) - self.kd @ state.dtheta
 
     def loop_law(self, times: FloatArray | None = None) -> LoopLaw | None:
-        if not self._law_is(MotorPDController):
+        if self.via or not self._law_is(MotorPDController):
             return None
         self.follow_model()
         r = self.robot
@@ -82,3 +134,14 @@ class MotorPDController(Controller):
         else:
             g_des, theta_des = self.g_des, self.theta_des
         return LoopLaw("motor_pd", {"g_des": g_des, "theta_des": theta_des, "kp": self.kp.matrix, "kd": self.kd.matrix}, q_des)
+
+
+_PACKAGE = str(Path(__file__).resolve().parents[1])
+
+
+def _caller_level() -> int:
+    """The ``stacklevel`` of the first frame outside vsa_pin: a warning names the user's line that set the gain or target."""
+    frame, level = sys._getframe(1), 1
+    while frame is not None and str(Path(frame.f_code.co_filename).resolve()).startswith(_PACKAGE):
+        frame, level = frame.f_back, level + 1  # type: ignore[assignment]
+    return level

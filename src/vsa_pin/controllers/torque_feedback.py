@@ -9,7 +9,7 @@ from numpy.typing import ArrayLike
 
 from ..exceptions import VsaPinError
 from ..dynamics.robot import VSARobot
-from .base import Controller, FloatArray, Measurements, Target
+from .base import Controller, FloatArray, Measurements, Target, motor_vector
 
 __all__ = ["TorqueFeedback"]
 
@@ -17,13 +17,14 @@ __all__ = ["TorqueFeedback"]
 class TorqueFeedback:
     """τ_m = B B_θ⁻¹ u + (I − B B_θ⁻¹) τ (56) around an outer controller's u.
 
-    τ = ψ(θ − q, σ) is the measured joint (spring) torque. The motor side then behaves as
+    τ = ψ(θ − q, σ) is the measured joint (spring) torque (with stiffness motors or motor pairs: the springs'
+    torque on each motor, ∂U/∂θ, m of them). The motor side then behaves as
     B_θ θ̈ + τ = u (57) (its damping scaled by B_θ/B too), so the outer controller sees a
     motor of inertia B_θ: smaller B_θ, lighter, faster motor (kinetic-energy shaping, Sec. 7).
 
     Args:
         inner: The outer controller (65), (66) or (67).
-        motor_inertia_scaled: B_θ [kg m^2], a scalar, one value per joint or a mapping;
+        motor_inertia_scaled: B_θ [kg m^2], a scalar, one value per motor or a mapping by motor name;
             diagonal, as Remark 3 requires for a diagonal B.
 
     Attributes:
@@ -34,7 +35,7 @@ class TorqueFeedback:
         self.inner = inner
         robot = inner.robot
         try:
-            b_theta = robot.vector(motor_inertia_scaled, "motor_inertia_scaled")
+            b_theta = motor_vector(robot, motor_inertia_scaled, "motor_inertia_scaled")
         except VsaPinError:
             raise
         except (TypeError, ValueError):
@@ -42,7 +43,7 @@ class TorqueFeedback:
                 f"motor_inertia_scaled (B_θ) must be a number [kg m^2], {robot.nq} numbers or a {{joint: number}} mapping "
                 f"(got {motor_inertia_scaled!r})"
             ) from None
-        bad = [f"{n} = {v:g}" for n, v in zip(robot.joint_names, b_theta) if not (np.isfinite(v) and v > 0)]
+        bad = [f"{n} = {v:g}" for n, v in zip(robot.motor_names, b_theta) if not (np.isfinite(v) and v > 0)]
         if bad:
             raise VsaPinError(f"motor_inertia_scaled (B_θ) must be finite and > 0 kg m^2 on every joint; it is not for: {', '.join(bad)}")
         self.motor_inertia_scaled = b_theta
@@ -74,7 +75,8 @@ class TorqueFeedback:
         """τ_m of (56) for the outer command u [N m] and the measured spring torque τ [N m]
         (default: ψ(θ − q) of the controller's model)."""
         if tau is None:
-            tau = self.inner.robot.spring_bank().torque(state.theta - state.q)
+            r = self.inner.robot
+            tau = r.spring_bank().torque(state.theta - state.q) if r.nm == r.nq else r.elastic_motor_torque(state.theta, state.q)
         return self.ratio * u + (1.0 - self.ratio) * tau
 
     def compute(self, state: Measurements) -> FloatArray:

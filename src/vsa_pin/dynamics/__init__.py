@@ -1,7 +1,15 @@
 """The robot and its physics: :class:`VSARobot` (model (53)–(55)), its contact with the world,
 q̄ (61), the conditions (7)/(8), the flexible-joint plant and the energies V, V₁, H (28), (11)."""
 
-from .conditions import ConditionReport, JointCondition, MIN_SAMPLES, check_conditions, check_samples
+from .conditions import (
+    ConditionReport,
+    JointCondition,
+    MIN_SAMPLES,
+    SIGMA_SAMPLES,
+    check_conditions,
+    check_samples,
+    diffeomorphism_margin,
+)
 from .contact import (
     Contact,
     ContactModel,
@@ -45,6 +53,13 @@ from .plant import (
     check_plant_options,
     spring_limits,
 )
+from .stiffening import (
+    StiffeningTime,
+    check_stiffness_motor,
+    minimum_stiffening_time,
+    stiffening_reaction,
+    stiffening_time,
+)
 from .robot import VSARobot, load_robot
 
 __all__ = [
@@ -65,21 +80,26 @@ __all__ = [
     "QbarResult",
     "RTOL",
     "SHAPE_CODES",
+    "SIGMA_SAMPLES",
     "SLIP_TIME",
     "SLIP_VELOCITY",
     "State",
     "StepBudgetError",
+    "StiffeningTime",
     "VSARobot",
     "check_conditions",
     "check_plant_options",
     "check_samples",
+    "check_stiffness_motor",
     "check_tolerances",
     "contraction_constant",
+    "diffeomorphism_margin",
     "kinetic_energy",
     "link_shapes",
     "link_side_energy",
     "link_side_shaping",
     "load_robot",
+    "minimum_stiffening_time",
     "motor_pd_energy",
     "motor_pd_shaping",
     "plant_energy",
@@ -89,5 +109,7 @@ __all__ = [
     "solve_qbar",
     "solver_result",
     "spring_limits",
+    "stiffening_reaction",
+    "stiffening_time",
     "unique_rows",
 ]

@@ -32,7 +32,21 @@ from ..exceptions import VsaPinError
 if TYPE_CHECKING:
     from .robot import VSARobot
 
-__all__ = ["ConditionReport", "JointCondition", "MIN_SAMPLES", "check_conditions", "check_samples"]
+__all__ = [
+    "ConditionReport",
+    "JointCondition",
+    "MIN_SAMPLES",
+    "SIGMA_SAMPLES",
+    "check_conditions",
+    "check_samples",
+    "diffeomorphism_margin",
+]
+
+SIGMA_SAMPLES = 41
+"""Points of σ's range (and of the deflection range) where a pair's or stiffness motor's joint is evaluated."""
+
+UNBOUNDED_SPAN = 1.0
+"""[rad] How far past the initial σ an unbounded stiffness range is sampled."""
 
 FloatArray = NDArray[np.float64]
 
@@ -95,6 +109,13 @@ class ConditionReport:
             footnote 6 (inf when (7) fails).
         samples: Number of configurations evaluated.
         unactuated: Joints without a motor (``motor: false``): their column of ∂²U/∂q∂θ is zero.
+        stiffness_joints: Joints with a stiffness motor or a pair: their stiffness bounds are taken over the whole
+            range of σ as well, ∂²U/∂q∂θ (n × m) has one row per joint with one or two entries (α₃, α₄: the largest
+            and smallest row norm, its singular values), and Φ(θ) = (q̄(θ), s(θ)) is checked.
+        diffeomorphism_margin: The smallest |det| [N m/rad] over the sampled range of a joint's block of
+            (∂²U/∂q∂θ; ∂s/∂θ): the stacked Jacobian (J_q̄; ∂s/∂θ) is nonsingular everywhere (Φ a local diffeomorphism at every θ) when it is
+            > 0 and (7) holds (NaN with one motor per joint, where it is (8)).
+        unbounded: Stiffness joints whose σ range is unbounded on a side (sampled σ₀ ± 1 rad there).
     """
 
     alpha1: float
@@ -107,6 +128,16 @@ class ConditionReport:
     gain_bound: float
     samples: int
     unactuated: tuple[str, ...] = ()
+    stiffness_joints: tuple[str, ...] = ()
+    diffeomorphism_margin: float = math.nan
+    unbounded: tuple[str, ...] = ()
+
+    @property
+    def diffeomorphism(self) -> bool:
+        """Φ(θ) = (q̄(θ), s(θ)) has a nonsingular Jacobian [J_q̄; ∂s/∂θ] over the range (with one motor per joint: (8))."""
+        if not self.stiffness_joints:
+            return self.condition8
+        return self.condition7 and self.diffeomorphism_margin > 0.0
 
     @property
     def unit(self) -> str:
@@ -127,8 +158,9 @@ class ConditionReport:
 
     @property
     def ok(self) -> bool:
-        """Both conditions hold: q̄(θ) is a global diffeomorphism and (66) stabilises any q_d."""
-        return self.condition7 and self.condition8
+        """Both conditions hold: q̄(θ) is a global diffeomorphism and (66) stabilises any q_d (with stiffness
+        motors or pairs also Φ(θ) = (q̄(θ), s(θ)) a diffeomorphism)."""
+        return self.condition7 and self.condition8 and (not self.stiffness_joints or self.diffeomorphism)
 
     def messages(self) -> list[str]:
         """The findings, one line each, failures first."""
@@ -148,6 +180,18 @@ class ConditionReport:
             )
         if not self.condition8 and not self.unactuated:
             out.append(f"condition (8) fails: the smallest spring stiffness is {self.alpha4:.4g} {self.unit}")
+        for name in self.unbounded:
+            out.append(f"{name}: the range of sigma is unbounded: sampled {UNBOUNDED_SPAN:g} rad past the initial sigma "
+                       "there (give the motors a range for a verdict over all of it)")
+        if self.stiffness_joints:
+            joined = ", ".join(self.stiffness_joints)
+            if self.diffeomorphism:
+                out.append(f"Phi(theta) = (qbar, s) is a diffeomorphism over the range: [J_qbar; ds/dtheta] nonsingular "
+                           f"(smallest block determinant {self.diffeomorphism_margin:.4g} {self.unit}; joints {joined})")
+            else:
+                out.append(f"Phi(theta) = (qbar, s) is not shown a diffeomorphism: the smallest block determinant of "
+                           f"[d2U/dq dtheta; ds/dtheta] is {self.diffeomorphism_margin:.4g} {self.unit}"
+                           + ("" if self.condition7 else " and (7) fails") + f" (joints {joined})")
         out.extend(j.message() for j in self.joints if j.ok)
         return out
 
@@ -218,6 +262,9 @@ def check_conditions(
         seed: Seed of the sampling.
     """
     kmin, kmax = robot.spring_bank().stiffness_bounds(np.asarray(robot.max_deflection))
+    rows = None
+    if robot.has_stiffness_motors:
+        kmin, kmax, rows = _many_motor_bounds(robot, np.array(kmin, dtype=float), np.array(kmax, dtype=float))
     lo, hi = robot.sampling_range()
     check_samples(samples)
     Q = np.vstack([0.5 * (lo + hi), robot.sample_configurations(samples, np.random.default_rng(seed))])
@@ -263,6 +310,16 @@ def check_conditions(
     # ∂²U/∂q∂θ = −K restricted to the driven joints: its smallest singular value is α₄
     alpha3 = float(kmax.max())
     alpha4 = float(kmin.min()) if actuated.all() else 0.0
+    extra: dict[str, object] = {}
+    if rows is not None:  # rows on disjoint columns: the singular values are the row norms
+        row_min, row_max, det_min, unbounded = rows
+        alpha3 = float(row_max.max())
+        alpha4 = float(row_min.min()) if actuated.all() else 0.0
+        extra = {
+            "stiffness_joints": tuple(robot.joint_names[i] for i in robot.stiffness_joints),
+            "diffeomorphism_margin": float(det_min.min()) if actuated.all() else 0.0,
+            "unbounded": unbounded,
+        }
     gain = alpha3**2 / alpha1 - alpha4 if alpha1 > 0 and alpha4 > 0 else math.inf
     return ConditionReport(
         alpha1=alpha1,
@@ -274,5 +331,54 @@ def check_conditions(
         worst_direction=direction,
         gain_bound=float(max(gain, 0.0)),
         samples=len(Q),
-        unactuated=tuple(n for n, a in zip(robot.joint_names, actuated) if not a),
+        unactuated=tuple(robot.motor_names[i] for i, a in enumerate(actuated) if not a),
+        **extra,  # type: ignore[arg-type]
     )
+
+
+def _many_motor_bounds(
+    robot: VSARobot, kmin: FloatArray, kmax: FloatArray
+) -> tuple[FloatArray, FloatArray, tuple[FloatArray, FloatArray, FloatArray, tuple[str, ...]]]:
+    """Per joint, the stiffness bounds over |φ| ≤ max_deflection and (for a stiffness motor or a pair) the whole
+    σ range; the smallest and largest norm of its row of ∂²U/∂q∂θ; the smallest |det| of its block of
+    [∂²U/∂q∂θ; ∂s/∂θ] (sampled on a grid of φ and σ)."""
+    from ..model.springs.tension import tendon
+
+    el = robot._elastic
+    row_min, row_max, det_min = kmin.copy(), kmax.copy(), kmin.copy()
+    unbounded: list[str] = []
+    for c, i in enumerate(robot.stiffness_joints):
+        lo, hi = float(robot.stiffness_lower[c]), float(robot.stiffness_upper[c])
+        s0 = float(robot.sigma[i])
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            unbounded.append(robot.joint_names[i])
+        lo = lo if math.isfinite(lo) else s0 - UNBOUNDED_SPAN
+        hi = hi if math.isfinite(hi) else s0 + UNBOUNDED_SPAN
+        d = float(robot.max_deflection[i])
+        phi, sig = np.meshgrid(np.linspace(-d, d, SIGMA_SAMPLES), np.linspace(lo, hi, SIGMA_SAMPLES))
+        phi_a, phi_b = phi + sig, phi - sig  # both kinds: the strands at θ ± σ about the position coordinate
+        if el.tension[c]:
+            ka, kb = tendon(el.k[c], phi_a, 1.0)[1], tendon(el.k[c], phi_b, -1.0)[1]
+        else:
+            ka, kb = el.k[c] * el.a[c] * np.cosh(el.a[c] * phi_a), el.k[c] * el.a[c] * np.cosh(el.a[c] * phi_b)
+        k = ka + kb
+        kmin[i], kmax[i] = float(k.min()), float(k.max())
+        if robot.joints[i].kind == "stiffness_motor":  # row (−(k_a + k_b), −(k_a − k_b)); s row (0, 1)
+            norm, det = np.hypot(ka + kb, ka - kb), ka + kb
+        else:  # row (−k_a, −k_b); s row (½, −½)
+            norm, det = np.hypot(ka, kb), 0.5 * (ka + kb)
+        row_min[i], row_max[i], det_min[i] = float(norm.min()), float(norm.max()), float(np.abs(det).min())
+    return kmin, kmax, (row_min, row_max, det_min, tuple(unbounded))
+
+
+def diffeomorphism_margin(robot: VSARobot, theta: object) -> float:
+    """The smallest singular value of [J_q̄; ∂s/∂θ] (m × m) at motor positions θ [rad]: > 0 where
+    Φ(θ) = (q̄(θ), s(θ)) is a local diffeomorphism (the local claim at θ_d); J_q̄ alone (n × n) with one motor per joint."""
+    from .equilibrium import solve_qbar
+
+    result = solve_qbar(robot, theta)  # type: ignore[arg-type]
+    J = result.jacobian
+    if J is None:
+        return 0.0
+    stacked = np.vstack([J, robot.stiffness_map]) if robot.has_stiffness_motors else J
+    return float(np.linalg.svd(stacked, compute_uv=False).min())

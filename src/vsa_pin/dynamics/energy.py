@@ -1,6 +1,7 @@
 """The paper's energy functions, for monitoring stability.
 
-* :func:`plant_energy` — H = T + U (39), the plant's total energy, (58) + (59).
+* :func:`plant_energy` — H = T + U (39), the plant's total energy, (58) + (59); with m motors (stiffness
+  motors, pairs) T has every motor's ½ B θ̇² and U is U(θ, q) + V_g(q), a stiffness motor's preload included.
 * :func:`link_side_energy` — V = T + U(θ, q) + V_C(θ, q̄) (28) with
   V_C = −U(θ, q̄) + ½ eᵀ K_P e, e = q̄ − q_d (29): the Lyapunov function of (66)/(27),
   V̇ = −ẋᵀ D ẋ − θ̇ᵀ K_D θ̇ ≤ 0 (41).
@@ -64,13 +65,15 @@ def _link_energies(robot: VSARobot, q: FloatArray, dq: FloatArray | None) -> tup
 
 
 def _spring_potential(robot: VSARobot, q: FloatArray, theta: FloatArray) -> FloatArray:
-    """Σ_i V_ψ(θ_i − q_i, σ_i) [J] per row, σ = ``robot.sigma``."""
+    """Σ_i V_ψ(θ_i − q_i, σ_i) [J] per row, σ = ``robot.sigma``; U(θ, q) with stiffness motors or pairs."""
+    if robot.has_stiffness_motors:
+        return np.atleast_1d(np.asarray(robot.elastic_potential(theta, q), dtype=float))
     return robot.spring_bank().potential(theta - q).sum(axis=1)
 
 
 def _motor_kinetic(robot: VSARobot, dth: FloatArray, motor_inertia: ArrayLike | None) -> FloatArray:
     b = np.asarray(robot.motor_inertia if motor_inertia is None else motor_inertia, dtype=float)
-    return 0.5 * np.einsum("ij,j,ij->i", dth, b * np.ones(robot.nq), dth)
+    return 0.5 * np.einsum("ij,j,ij->i", dth, b * np.ones(robot.nm), dth)
 
 
 def kinetic_energy(robot: VSARobot, q: ArrayLike, dq: ArrayLike, dtheta: ArrayLike, motor_inertia: ArrayLike | None = None) -> Any:
@@ -89,12 +92,16 @@ def potential_energy(robot: VSARobot, q: ArrayLike, theta: ArrayLike) -> Any:
 
 
 def plant_energy(robot: VSARobot, state: Any, motor_inertia: ArrayLike | None = None) -> Any:
-    """H = T + U(θ, q) [J] (39) of a state (or states) with ``q, dq, theta, dtheta``."""
+    """H = T + U(θ, q) [J] (39) of a state (or states) with ``q, dq, theta, dtheta`` (with stiffness motors or pairs
+    also the motors' range stops' springs)."""
     single = np.ndim(state.q) == 1
     q, th = _rows(state.q), _rows(state.theta)
     link, v_g = _link_energies(robot, q, _rows(state.dq))  # one pass for T and V_g
     kinetic = link + _motor_kinetic(robot, _rows(state.dtheta), motor_inertia)  # type: ignore[operator]
-    return _out(kinetic + v_g + _spring_potential(robot, q, th), single)
+    h = kinetic + v_g + _spring_potential(robot, q, th)
+    if robot.has_stiffness_motors:  # the springs of the motors' range stops store energy too
+        h = h + np.atleast_1d(robot.motor_stop_potential(th))
+    return _out(h, single)
 
 
 def link_side_shaping(robot: VSARobot, theta: ArrayLike, qbar: ArrayLike, kp: ArrayLike, q_des: ArrayLike) -> FloatArray:

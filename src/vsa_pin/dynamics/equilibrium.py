@@ -66,6 +66,8 @@ class QbarResult(NamedTuple):
         gravity: g(q̄) [N m] (Newton only, else None).
         threshold: The residual [N m] it had to reach: tol + rtol · s (Newton), tol (contraction).
         scale: s = maxⱼ kⱼ(|θⱼ| + |q̄ⱼ|) + |τⱼ| [N m], the springs' round-off scale (Newton).
+        coupling: ∂²U/∂q∂θ (n × m) [N m/rad] at the solution of a robot with stiffness motors or pairs (m > n),
+            None with one motor per joint (where it is −K).
 
     Pass a result as ``q0`` of the next :func:`solve_qbar` to warm-start from the
     first-order prediction :meth:`predict`.
@@ -81,20 +83,26 @@ class QbarResult(NamedTuple):
     gravity: FloatArray | None = None
     threshold: float = math.nan
     scale: float = 0.0
+    coupling: FloatArray | None = None
 
     @property
     def jacobian(self) -> FloatArray | None:
-        """J_q̄ = ∂q̄/∂θ = (∂g/∂q + K)⁻¹ K (25) at the solution [rad/rad]; None if not available."""
+        """J_q̄ = ∂q̄/∂θ = (∂g/∂q + K)⁻¹ K (25) at the solution [rad/rad], n × m with m motors:
+        −(∂g/∂q + ∂²U/∂q²)⁻¹ ∂²U/∂q∂θ; None if not available."""
         if self.factor is None:
             return None
         c, k = self.factor
+        if self.coupling is not None:
+            return -_lapack().dpotrs(c, self.coupling)[0]
         return _lapack().dpotrs(c, np.diag(k).T)[0]
 
     def jacobian_transpose_dot(self, v: FloatArray) -> FloatArray:
-        """J_q̄ᵀ v = K (∂g/∂q + K)⁻¹ v, without forming J_q̄ (the term of (27), (66))."""
+        """J_q̄ᵀ v = K (∂g/∂q + K)⁻¹ v, without forming J_q̄ (the term of (27), (66)); m entries with m motors."""
         if self.factor is None:
             raise ConvergenceError("J_q̄ needs a converged Newton solve")
         c, k = self.factor
+        if self.coupling is not None:
+            return -self.coupling.T @ _lapack().dpotrs(c, v)[0]
         return k * _lapack().dpotrs(c, v)[0]
 
     def predict(self, theta: FloatArray) -> FloatArray:
@@ -102,6 +110,8 @@ class QbarResult(NamedTuple):
         if self.factor is None or self.theta is None:
             return self.q.copy()
         c, k = self.factor
+        if self.coupling is not None:
+            return self.q - _lapack().dpotrs(c, self.coupling @ (theta - self.theta))[0]
         return self.q + _lapack().dpotrs(c, k * (theta - self.theta))[0]
 
     def __repr__(self) -> str:
@@ -158,9 +168,13 @@ def solve_qbar(
     if method not in METHODS:
         raise VsaPinError(f"unknown method '{method}'; methods are: {', '.join(METHODS)}")
     check_tolerances(tol, rtol, max_iter)
-    theta = robot.vector(theta, "theta")
+    many = robot.has_stiffness_motors
+    theta = robot.motor_vector(theta, "theta") if many else robot.vector(theta, "theta")
+    if many and sigma is not None:
+        raise VsaPinError("solve_qbar(sigma=) is for robots whose sigma is a parameter: with stiffness motors or "
+                          "pairs σ is part of θ")
     if q0 is None:
-        q = theta.copy()
+        q = robot.position_coordinates(theta).copy() if many else theta.copy()
     elif isinstance(q0, QbarResult):
         q = q0.predict(theta)
     else:
@@ -224,6 +238,7 @@ def solver_result(solver: QbarSolver) -> QbarResult:
     return QbarResult(
         q, iterations, residual, bool(converged), "newton", theta,
         None if factor is None else (factor, stiffness), gravity, threshold, scale,
+        None if factor is None else getattr(solver, "coupling", None),
     )
 
 
@@ -233,12 +248,20 @@ def _fixed_point(
     model, data, config = robot.model, robot.data, robot.configuration
     gravity = pin.computeGeneralizedGravity
     inv = 1.0 / alpha2
-    F = gravity(model, data, config(q)) - bank.torque(theta - q)
+    if robot.has_stiffness_motors:
+        el = robot._elastic
+
+        def springs(qq: FloatArray) -> FloatArray:
+            return el.link_torque(theta, qq, bank)
+    else:
+        def springs(qq: FloatArray) -> FloatArray:
+            return bank.torque(theta - qq)
+    F = gravity(model, data, config(q)) - springs(q)
     res = abs(F).max()
     it = 0
     while res > tol and it < n_max and res < math.inf:
         q = q - inv * F  # (48): q_i = W(θ, q_{i-1}) of (45)
-        F = gravity(model, data, config(q)) - bank.torque(theta - q)
+        F = gravity(model, data, config(q)) - springs(q)
         res = abs(F).max()
         it += 1
     return q, it, float(res)
@@ -247,7 +270,18 @@ def _fixed_point(
 def qbar_jacobian(
     robot: VSARobot, theta: VectorLike, qbar: VectorLike, sigma: VectorLike | None = None
 ) -> FloatArray:
-    """J_q̄ = ∂q̄/∂θ = (K + ∂g/∂q)⁻¹ K at (θ, q̄) (25), K = diag(∂ψ/∂φ(θ − q̄, σ)) [rad/rad]."""
+    """J_q̄ = ∂q̄/∂θ = (K + ∂g/∂q)⁻¹ K at (θ, q̄) (25), K = diag(∂ψ/∂φ(θ − q̄, σ)) [rad/rad].
+
+    With m motors (stiffness motors, pairs) J_q̄ = −(∂g/∂q + ∂²U/∂q²)⁻¹ ∂²U/∂q∂θ, n × m (the general (25)).
+    """
+    if robot.has_stiffness_motors:
+        if sigma is not None:
+            raise VsaPinError("qbar_jacobian(sigma=) is for robots whose sigma is a parameter: with stiffness motors "
+                              "or pairs σ is part of θ")
+        th = robot.motor_vector(theta, "theta")
+        qb = robot.vector(qbar, "qbar")
+        A = robot.gravity_jacobian(qb) + np.diag(robot.joint_stiffness(th, qb))
+        return np.asarray(-np.linalg.solve(A, robot.elastic_coupling(th, qb)), dtype=float)
     theta = robot.vector(theta, "theta")
     qbar = robot.vector(qbar, "qbar")
     k = robot.spring_bank(sigma).stiffness(theta - qbar)

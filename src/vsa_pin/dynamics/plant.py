@@ -4,6 +4,10 @@
     B θ̈ + τ = τ_m − D_θ θ̇                                 (54)
     τ = ψ(θ − q, σ)                                         (55)
 
+With stiffness motors or motor pairs (m > n motors, :mod:`vsa_pin.model.actuators`) the same plant reads
+M q̈ + C q̇ + g = −∂U/∂q(θ, q) + τ_ext − D_q q̇ and B θ̈ + ∂U/∂θ(θ, q) = τ_m − D_θ θ̇ − friction + range stops,
+the state (q, q̇, θ, θ̇) has 2n + 2m entries, and it runs on the pure-Python backend.
+
 Integrated with the classical 4th-order Runge–Kutta method, the inputs held over each
 step (zero-order hold). ``Plant.step`` advances by ``dt`` in one or more sub-steps whose
 size is controlled by a local error estimate: the 3rd-order solution embedded in RK4 by
@@ -207,13 +211,14 @@ class Plant:
         self._fixed_substeps = 0
         n = robot.nq
         self.n = n
+        self.m = m = robot.nm
         self._inv_b = robot.inverse_motor_inertia  # 0 on an unactuated joint: no motor acceleration, no input
         self._limit = spring_limits(robot)
         self._tau_max = np.asarray(robot.max_motor_torque)
         self._limited = bool(np.isfinite(self._tau_max).any())
         self._over = np.zeros(n, dtype=bool)
         self.events: list[PlantEvent] = []
-        self._x = np.zeros(4 * n)
+        self._x = np.zeros(2 * n + 2 * m)
         self.t = 0.0
         self.substeps = 0
         self.rejected = 0
@@ -221,7 +226,7 @@ class Plant:
         try:  # a first state; callers set theirs with reset()
             self.reset(np.zeros(n))
         except ConvergenceError:  # no motor position holds q = 0 (a passive joint under gravity)
-            self.reset(np.zeros(n), theta=np.zeros(n))
+            self.reset(np.zeros(n), theta=np.zeros(m))
         self._placeholder = False
 
     # ------------------------------------------------------------------ set-up
@@ -235,19 +240,21 @@ class Plant:
     ) -> State:
         """Set the state; θ defaults to the motor position holding q statically, velocities to 0.
 
-        Joints without a motor keep θ = 0 (their spring's anchor) and θ̇ = 0.
+        Joints without a motor keep θ = 0 (their spring's anchor) and θ̇ = 0. With stiffness motors or pairs
+        (m > n) θ has m entries, and its default holds q at rest with each joint's initial σ
+        (:meth:`~vsa_pin.VSARobot.motors_for`).
         """
         r = self.robot
         q = r.vector(q, "q")
-        n = self.n
-        x = np.empty(4 * n)
+        n, m = self.n, self.m
+        x = np.empty(2 * n + 2 * m)
         x[:n] = q
         x[n : 2 * n] = 0.0 if dq is None else r.vector(dq, "dq")
         if theta is None:  # the motors hold q statically; an unactuated joint's anchor sits at 0
-            x[2 * n : 3 * n] = np.where(r.actuated, r.motor_position_for(q), 0.0)
+            x[2 * n : 2 * n + m] = np.where(r.actuated, r.motors_for(q), 0.0)
         else:
-            x[2 * n : 3 * n] = r.vector(theta, "theta")
-        x[3 * n :] = 0.0 if dtheta is None else r.vector(dtheta, "dtheta") * np.asarray(r.actuated)
+            x[2 * n : 2 * n + m] = r.motor_vector(theta, "theta")
+        x[2 * n + m :] = 0.0 if dtheta is None else r.motor_vector(dtheta, "dtheta") * np.asarray(r.actuated)
         if not np.all(np.isfinite(x)):
             raise VsaPinError("the initial state must be finite")
         x.flags.writeable = False
@@ -290,9 +297,13 @@ class Plant:
 
         k_max is the stiffest the spring gets over |φ| ≤ max_deflection; M⁻¹ is taken at q
         and at sampled configurations of the joint range (its largest diagonal). Motor friction
-        f tanh(θ̇/v) adds its rate at rest, f / (v B) ≤ 1/τ [1/s], where that is faster.
+        f tanh(θ̇/v) adds its rate at rest, f / (v B) ≤ 1/τ [1/s], where that is faster. With
+        stiffness motors or pairs k_max is taken over σ's range too, 1/B is the lightest of the
+        joint's motors', and a motor's range stops add √(k_s / B).
         """
         r = self.robot
+        if r.has_stiffness_motors:
+            return self._highest_frequency_many(q)
         _, kmax = r.spring_bank().stiffness_bounds(np.asarray(r.max_deflection))
 
         def largest_minv(configs: Iterable[FloatArray]) -> FloatArray:
@@ -310,6 +321,40 @@ class Plant:
         stop = np.sqrt(np.asarray(r.end_stop_stiffness) * minv)  # an end stop's spring on the link
         return max(omega, float(np.max(rub)), float(np.max(stop)))
 
+    def _highest_frequency_many(self, q: VectorLike | None) -> float:
+        """:meth:`highest_frequency` of a robot with m > n motors."""
+        r = self.robot
+        lay = r._layout
+        kmax = np.asarray(r.spring_bank().stiffness_bounds(np.asarray(r.max_deflection))[1], dtype=float)
+        for c, i in enumerate(r.stiffness_joints):  # the stiffest σ of the range (finite ends; else the initial σ)
+            sigmas = [float(r.sigma[i])] + [v for v in (r.stiffness_lower[c], r.stiffness_upper[c]) if math.isfinite(v)]
+            for sg in sigmas:
+                spring = r.joints[i].spring
+                try:
+                    kmax[i] = max(kmax[i], spring.stiffness_bounds(float(r.max_deflection[i]), sg)[1])
+                except VsaPinError:  # a σ the spring refuses at rest (a slack tension pair): no stiffer than the rest
+                    pass
+        inv_b = np.zeros(self.n)
+        np.maximum.at(inv_b, lay.motor_joint, np.asarray(self._inv_b))
+        two = np.isin(np.arange(self.n), r.stiffness_joints)
+        inv_b = np.where(two, 2.0 * inv_b, inv_b)  # a joint's two motors both load its springs
+
+        def largest_minv(configs: Iterable[FloatArray]) -> FloatArray:
+            out = np.zeros(self.n)
+            for qc in configs:
+                pin.computeMinverse(r.model, r.data, r.configuration(qc))
+                out = np.maximum(out, np.diagonal(r.data.Minv))
+            return out
+
+        sampled = r.cached("plant.sampled_minv", lambda: largest_minv(r.sample_configurations(32, np.random.default_rng(0))))
+        minv = np.maximum(sampled, largest_minv([self.state.q if q is None else r.vector(q)]))
+        omega = float(np.sqrt(np.max(kmax * (inv_b + minv))))
+        friction = np.asarray(r.motor_friction)
+        rub = friction * self._inv_b / friction_velocity(friction, self._inv_b)
+        stop = np.sqrt(np.asarray(r.end_stop_stiffness) * minv)
+        motor_stop = np.sqrt(np.asarray(r.motor_stop_stiffness) * np.asarray(self._inv_b))
+        return max(omega, float(np.max(rub)), float(np.max(stop)), float(np.max(motor_stop)))
+
     @property
     def backend(self) -> str:
         """The name of the robot's backend, which takes the sub-steps (``"native"`` or ``"python"``)."""
@@ -318,9 +363,10 @@ class Plant:
     # ------------------------------------------------------------------ state
     @property
     def state(self) -> State:
-        """The current state: read-only snapshots (the plant never writes into them)."""
+        """The current state: read-only snapshots (the plant never writes into them); θ and θ̇ have m entries."""
         n, x = self.n, self._x
-        return State(self.t, x[:n], x[n : 2 * n], x[2 * n : 3 * n], x[3 * n :])
+        m2 = 2 * n + self.m
+        return State(self.t, x[:n], x[n : 2 * n], x[2 * n : m2], x[m2:])
 
     @property
     def x(self) -> FloatArray:
@@ -328,19 +374,38 @@ class Plant:
         return self._x
 
     def spring_torque(self) -> FloatArray:
-        """τ = ψ(θ − q, σ) [N m] at the current state (what a joint torque sensor measures)."""
+        """τ = ψ(θ − q, σ) [N m] at the current state (what a joint torque sensor measures); −∂U/∂q with m motors."""
         n, x = self.n, self._x
+        if self.m != n:
+            return self.robot.elastic_link_torque(x[2 * n : 2 * n + self.m], x[:n])
         return self._bank.torque(x[2 * n : 3 * n] - x[:n])
+
+    def joint_stiffness(self) -> FloatArray:
+        """K = ∂²U/∂q² [N m/rad] per joint at the current state: the stiffness at the link."""
+        n, x = self.n, self._x
+        return self.robot.joint_stiffness(x[2 * n : 2 * n + self.m], x[:n])
 
     def energy(self) -> float:
         """Total energy [J]: link and motor kinetic energy + gravity + elastic potential (58), (59),
-        the end stops' springs and the contact springs ½ k δ² (:mod:`vsa_pin.contact`)."""
+        the end stops' springs and the contact springs ½ k δ² (:mod:`vsa_pin.contact`). With m motors: every
+        motor's kinetic energy, U(θ, q) (a stiffness motor's preload included) and the motors' range stops."""
         r, n, x = self.robot, self.n, self._x
+        if self.m != n:
+            return self._energy_many()
         q, dq, th, dth = x[:n], x[n : 2 * n], x[2 * n : 3 * n], x[3 * n :]
         kin = r.kinetic_energy(q, dq) + 0.5 * float(dth @ (np.asarray(r.motor_inertia) * dth))
         contact = r.contact_model()
         touch = 0.0 if contact is None else contact.potential(r.configuration(q))
         return kin + r.gravity_potential(q) + float(np.sum(self._bank.potential(th - q))) + r.end_stop_potential(q) + touch
+
+    def _energy_many(self) -> float:
+        r, n, m, x = self.robot, self.n, self.m, self._x
+        q, dq, th, dth = x[:n], x[n : 2 * n], x[2 * n : 2 * n + m], x[2 * n + m :]
+        kin = r.kinetic_energy(q, dq) + 0.5 * float(dth @ (np.asarray(r.motor_inertia) * dth))
+        contact = r.contact_model()
+        touch = 0.0 if contact is None else contact.potential(r.configuration(q))
+        stops = float(r._layout.stop_potential(th))
+        return kin + r.gravity_potential(q) + float(r.elastic_potential(th, q)) + r.end_stop_potential(q) + stops + touch
 
     # ------------------------------------------------------------------ dynamics
     def dynamics(self, x: FloatArray, tau_m: FloatArray, tau_ext: FloatArray | None = None) -> FloatArray:
@@ -363,7 +428,7 @@ class Plant:
         if r.contact_model() is not self._contact:  # the environment was changed since the last step
             self._contact = r.contact_model()
             self._integrator.forget()
-        tau_m = r.vector(tau_m, "tau_m")
+        tau_m = r.motor_vector(tau_m, "tau_m")
         if self._limited:  # the drives saturate at max_motor_torque
             tau_m = np.clip(tau_m, -self._tau_max, self._tau_max)
         tm_b = tau_m * self._inv_b
@@ -470,7 +535,10 @@ class Plant:
 
     def _check_deflection(self) -> None:
         n, x = self.n, self._x
-        phi = x[2 * n : 3 * n] - x[:n]
+        if self.m == n:
+            phi = x[2 * n : 3 * n] - x[:n]
+        else:  # the position coordinate's deflection
+            phi = self.robot.position_coordinates(x[2 * n : 2 * n + self.m]) - x[:n]
         over = np.abs(phi) > self._limit
         if not self._any_over and not over.any():  # the usual case: one comparison, nothing to record
             return

@@ -28,6 +28,7 @@ from ..exceptions import (
     UrdfError,
     VsaPinError,
 )
+from ..model.actuators import ActuatorLayout, ElasticModel
 from ..model.perturbation import Payload, Perturbation, as_payload, perturbation_offset
 from ..model.spec import JointSpec, VSASpec, load_spec
 from ..model.springs import PassiveJoint, PreparedBank, SpringBank
@@ -62,16 +63,22 @@ class VSARobot:
         joint_names: Elastic joints, Pinocchio order.
         joint_kinds: ``"revolute"``, ``"continuous"`` or ``"prismatic"`` per joint.
         springs: The springs ψ of the joints.
-        actuated: Per joint, whether a motor drives it (``motor: false`` in the spec: the
+        actuated: Per motor, whether it is driven (``motor: false`` in the spec: the
             spring is anchored at θ = 0 and the motor torque does not reach it).
-        motor_inertia: B [kg m^2] per joint, reflected to the joint side.
-        inverse_motor_inertia: B⁻¹ [1/(kg m^2)] per joint, 0 where no motor drives the joint
+        motor_inertia: B [kg m^2] per motor, reflected to the joint side.
+        inverse_motor_inertia: B⁻¹ [1/(kg m^2)] per motor, 0 where no motor drives the joint
             (its anchor does not move).
         link_damping: D_q [N m s/rad] per joint.
-        motor_damping: D_θ [N m s/rad] per joint.
-        max_deflection: Mechanical limit of |θ − q| [rad] per joint.
-        max_motor_torque: |τ_m| each drive can give [N m] (inf: no limit).
+        motor_damping: D_θ [N m s/rad] per motor.
+        max_deflection: Mechanical limit of |θ − q| [rad] per joint (θ the position coordinate).
+        max_motor_torque: |τ_m| each drive can give [N m] (inf: no limit), per motor.
         motor_friction: Coulomb friction f on each motor [N m], applied as f tanh(θ̇ / 0.01 rad/s).
+        motor_joint: Per motor, the index of the joint it acts on.
+        stiffness_joints: The joints with a stiffness coordinate (a stiffness motor or a pair), in joint order.
+        motor_lower, motor_upper: Each motor's range [rad] (±inf for ordinary motors).
+        motor_stop_stiffness, motor_stop_damping: The compliant stops past a motor's range [N m/rad,
+            N m s/rad] (0 where the range is unbounded).
+        stiffness_lower, stiffness_upper: The range of each stiffness coordinate s [rad] (m − n entries).
         end_stop_stiffness, end_stop_damping: Compliant stops at the position limits [N m/rad,
             N m s/rad] (0: none): see :meth:`end_stop_torque`.
         lower_limit, upper_limit: Joint position limits [rad or m] (±inf for continuous joints).
@@ -127,18 +134,42 @@ class VSARobot:
             self.joints = p.edit_joints(self.joints, self.joint_names)
         self.springs = SpringBank([j.spring for j in self.joints], self.joint_names)
         self._passive = np.array([isinstance(j.spring, PassiveJoint) for j in self.joints])
-        self.actuated = _frozen([j.motor for j in self.joints]).astype(bool)
-        self.motor_inertia = _frozen([j.motor_inertia for j in self.joints])
-        self.inverse_motor_inertia = _frozen(np.where(self.actuated, 1.0 / self.motor_inertia, 0.0))
-        self.link_damping = _frozen([j.link_damping for j in self.joints])
-        self.motor_damping = _frozen([j.motor_damping for j in self.joints])
-        self.max_deflection = _frozen([j.max_deflection for j in self.joints])
         effort = [float(model.effortLimit[model.joints[i].idx_v]) for i in range(1, model.njoints)]
-        self.max_motor_torque = _frozen([
-            (effort[k] if effort[k] > 0 else math.inf) if j.max_motor_torque == "urdf" else float(j.max_motor_torque)
-            for k, j in enumerate(self.joints)
-        ])
-        self.motor_friction = _frozen([j.motor_friction for j in self.joints])
+        try:
+            self._layout = ActuatorLayout(self.joints, effort)
+        except SpecError as e:
+            raise e.located(spec.file) from None
+        self._elastic = ElasticModel(self._layout, self.joints)
+        self.motor_joint: NDArray[np.intp] = self._layout.motor_joint
+        self.motor_joint.flags.writeable = False
+        self.stiffness_joints: NDArray[np.intp] = self._layout.stiffness_joints
+        self.stiffness_joints.flags.writeable = False
+        self.link_damping = _frozen([j.link_damping for j in self.joints])
+        self.max_deflection = _frozen([j.max_deflection for j in self.joints])
+        if not self._layout.has_stiffness_motors:  # one motor per joint: the values as they always were
+            self.actuated = _frozen([j.motor for j in self.joints]).astype(bool)
+            self.motor_inertia = _frozen([j.motor_inertia for j in self.joints])
+            self.inverse_motor_inertia = _frozen(np.where(self.actuated, 1.0 / self.motor_inertia, 0.0))
+            self.motor_damping = _frozen([j.motor_damping for j in self.joints])
+            self.max_motor_torque = _frozen([
+                (effort[k] if effort[k] > 0 else math.inf) if j.max_motor_torque == "urdf" else float(j.max_motor_torque)
+                for k, j in enumerate(self.joints)
+            ])
+            self.motor_friction = _frozen([j.motor_friction for j in self.joints])
+        else:  # m motors: the layout's per-motor values
+            lay = self._layout
+            self.actuated = _frozen(lay.actuated).astype(bool)
+            self.motor_inertia = _frozen(lay.motor_inertia)
+            self.inverse_motor_inertia = _frozen(np.where(self.actuated, 1.0 / self.motor_inertia, 0.0))
+            self.motor_damping = _frozen(lay.motor_damping)
+            self.max_motor_torque = _frozen(lay.max_motor_torque)
+            self.motor_friction = _frozen(lay.motor_friction)
+        self.motor_lower = _frozen(self._layout.motor_lower)
+        self.motor_upper = _frozen(self._layout.motor_upper)
+        self.motor_stop_stiffness = _frozen(self._layout.motor_stop_stiffness)
+        self.motor_stop_damping = _frozen(self._layout.motor_stop_damping)
+        self.stiffness_lower = _frozen(self._layout.stiffness_lower)
+        self.stiffness_upper = _frozen(self._layout.stiffness_upper)
         self.end_stop_stiffness = _frozen([j.end_stops[0] for j in self.joints])
         self.end_stop_damping = _frozen([j.end_stops[1] for j in self.joints])
         lower, upper = [], []
@@ -298,8 +329,64 @@ class VSARobot:
 
     @property
     def motor_names(self) -> tuple[str, ...]:
-        """The motors in the order of θ: one per joint, named as the joint."""
-        return tuple(self.joint_names)
+        """The motors in the order of θ: the joint's name for an ordinary joint; ``<joint>`` and ``<joint>_sigma``
+        for a stiffness motor; ``<joint>_a`` and ``<joint>_b`` for a pair."""
+        return self._layout.motor_names
+
+    @property
+    def actuator_kinds(self) -> tuple[str, ...]:
+        """Per joint: ``"ordinary"`` (one motor, σ set and held), ``"stiffness_motor"`` or ``"pair"``."""
+        return self._layout.kinds
+
+    @property
+    def stiffness_motors(self) -> NDArray[np.intp]:
+        """The joints (indices) with a stiffness motor."""
+        return np.array([i for i, k in enumerate(self._layout.kinds) if k == "stiffness_motor"], dtype=np.intp)
+
+    @property
+    def pairs(self) -> NDArray[np.intp]:
+        """The joints (indices) driven by a two-motor pair."""
+        return np.array([i for i, k in enumerate(self._layout.kinds) if k == "pair"], dtype=np.intp)
+
+    @property
+    def has_stiffness_motors(self) -> bool:
+        """Whether a joint has a stiffness motor or a motor pair (m > n)."""
+        return self._layout.has_stiffness_motors
+
+    def motor_vector(self, value: VectorLike, name: str = "theta", *, fill: ArrayLike | None = None) -> FloatArray:
+        """One entry per motor from a sequence, a scalar (broadcast) or a mapping by motor name.
+
+        With one motor per joint it is :meth:`vector` (motor names are joint names). A mapping may leave motors
+        out only when ``fill`` gives their values.
+        """
+        m = self.nm
+        if m == self.nq:
+            return self.vector(value, name, fill=fill)
+        if type(value) is np.ndarray and value.shape == (m,) and value.dtype == np.float64:
+            return value
+        names = self.motor_names
+        if isinstance(value, Mapping):
+            out = np.array(np.broadcast_to(np.nan if fill is None else fill, (m,)), dtype=float)
+            given = np.zeros(m, dtype=bool) if fill is None else np.ones(m, dtype=bool)
+            index = self.cached("motor_index", lambda: {k: i for i, k in enumerate(names)})
+            for key, v in value.items():
+                i = index.get(key)
+                if i is None:
+                    raise VsaPinError(f"{name}: unknown motor '{key}'; motors are: {', '.join(names)}")
+                out[i] = float(v)
+                given[i] = True
+                if not math.isfinite(out[i]):
+                    raise VsaPinError(f"{name}: motor '{key}' must be a finite number (got {v!r})")
+            missing = [names[i] for i in np.flatnonzero(~given)]
+            if missing:
+                raise VsaPinError(f"{name} gives no value for motors: {', '.join(missing)}")
+            return out
+        arr = np.asarray(value, dtype=float)
+        if arr.ndim == 0:
+            return np.full(m, float(arr))
+        if arr.shape != (m,):
+            raise VsaPinError(f"{name} needs {m} values, one per motor ({', '.join(names)}); got shape {arr.shape}")
+        return arr
 
     def vector(self, value: VectorLike, name: str = "q", *, fill: ArrayLike | None = None) -> FloatArray:
         """One entry per joint from a sequence, a scalar (broadcast) or a name-keyed mapping.
@@ -383,6 +470,10 @@ class VSARobot:
         under = np.maximum(0.0, k * short - d * dq) * (short > 0)
         return np.where(on, under - over, 0.0)
 
+    def motor_stop_potential(self, theta: ArrayLike) -> FloatArray:
+        """Σ ½ k δ² [J] of the motors' range stops (δ how far a motor is past its ``range``), per row of θ (m)."""
+        return np.asarray(self._layout.stop_potential(np.asarray(theta, dtype=float)))
+
     def end_stop_potential(self, q: FloatArray) -> float:
         """Σ ½ k δ² [J] of the end stops' springs, δ how far q is past a limit."""
         k = np.asarray(self.end_stop_stiffness)
@@ -406,6 +497,14 @@ class VSARobot:
     @sigma.setter
     def sigma(self, value: VectorLike) -> None:
         sigma = self.springs.check_sigma(self.vector(value, "sigma", fill=self._sigma))
+        if self.stiffness_joints.size:
+            moved = [self.joint_names[i] for i in self.stiffness_joints if sigma[i] != self._sigma[i]]
+            if moved:
+                raise VsaPinError(
+                    f"sigma of joint {', '.join(repr(n) for n in moved)} cannot be set: a stiffness motor or a motor "
+                    "pair sets it, so the motor must move there (give the controller a stiffness target, sigma_des=, "
+                    "or start the plant with the motors there); set sigma only on the joints without one"
+                )
         self._bank = self.springs.prepare(sigma)
         self._sigma = _frozen(sigma)
         self.engine.springs_changed(self._bank)
@@ -513,10 +612,114 @@ class VSARobot:
         hi = np.where(np.isfinite(self.upper_limit), self.upper_limit, math.pi)
         return lo, hi
 
+    # ------------------------------------------------------------------ the elastic potential U(θ, q), m motors
+    def _rows(self, theta: Any, q: Any) -> tuple[FloatArray, FloatArray]:
+        if np.ndim(theta) == 2 or np.ndim(q) == 2:
+            return np.asarray(theta, dtype=float), np.asarray(q, dtype=float)
+        return self.motor_vector(theta, "theta"), self.vector(q, "q")
+
+    def _motor_rows(self, theta: VectorLike) -> FloatArray:
+        """θ as m entries, or a (samples, m) array of rows."""
+        if not isinstance(theta, Mapping) and np.ndim(theta) == 2:
+            return np.asarray(theta, dtype=float)
+        return self.motor_vector(theta, "theta")
+
+    def elastic_potential(self, theta: VectorLike, q: VectorLike) -> Any:
+        """U(θ, q) [J], the springs' potential (with a stiffness motor's preload P(σ); a float, or one per row)."""
+        th, qq = self._rows(theta, q)
+        return self._elastic.potential(th, qq, self._bank)
+
+    def elastic_link_torque(self, theta: VectorLike, q: VectorLike) -> FloatArray:
+        """τ_s = −∂U/∂q [N m] (n): what the springs apply to the links (ψ(θ − q, σ) for one motor per joint)."""
+        th, qq = self._rows(theta, q)
+        if not self.stiffness_joints.size:
+            return self._bank.torque(th - qq)
+        return self._elastic.link_torque(th, qq, self._bank)
+
+    def elastic_motor_torque(self, theta: VectorLike, q: VectorLike) -> FloatArray:
+        """∂U/∂θ [N m] (m): the torque the springs demand of each motor (ψ(θ − q, σ) for one motor per joint)."""
+        th, qq = self._rows(theta, q)
+        if not self.stiffness_joints.size:
+            return self._bank.torque(th - qq)
+        return self._elastic.motor_torque(th, qq, self._bank)
+
+    def joint_stiffness(self, theta: VectorLike, q: VectorLike) -> FloatArray:
+        """K = ∂²U/∂q² [N m/rad] (n; the matrix is diagonal): the joint stiffness at the link."""
+        th, qq = self._rows(theta, q)
+        if not self.stiffness_joints.size:
+            return self._bank.stiffness(th - qq)
+        return self._elastic.joint_stiffness(th, qq, self._bank)
+
+    def elastic_coupling(self, theta: VectorLike, q: VectorLike) -> FloatArray:
+        """∂²U/∂q∂θ [N m/rad], n × m (−diag ∂ψ/∂φ for one motor per joint)."""
+        return self._elastic.coupling(self.motor_vector(theta, "theta"), self.vector(q), self._bank)
+
+    def motor_stiffness(self, theta: VectorLike, q: VectorLike) -> FloatArray:
+        """∂²U/∂θ² [N m/rad], m × m, block diagonal (diag ∂ψ/∂φ for one motor per joint)."""
+        return self._elastic.motor_stiffness(self.motor_vector(theta, "theta"), self.vector(q), self._bank)
+
+    @property
+    def stiffness_map(self) -> FloatArray:
+        """∂s/∂θ, the constant (m − n) × m matrix of the stiffness coordinates (a 1, or ½ and −½ for a pair)."""
+        out = self._layout.stiffness_map.copy()
+        out.flags.writeable = False
+        return out
+
+    def stiffness_coordinates(self, theta: VectorLike) -> FloatArray:
+        """s(θ) [rad] (m − n, or rows): the stiffness motors' positions and the pairs' half differences (θ_a − θ_b)/2."""
+        th = self._motor_rows(theta)
+        return np.asarray(th @ self._layout.stiffness_map.T)
+
+    def position_coordinates(self, theta: VectorLike) -> FloatArray:
+        """The position coordinate per joint [rad] (n, or rows): θ, the position motor, or the pair's mean."""
+        th = self._motor_rows(theta)
+        if not self.stiffness_joints.size:
+            return th
+        return np.asarray(th @ self._layout.position_map.T)
+
+    def joint_sigma(self, theta: VectorLike) -> FloatArray:
+        """σ [rad] per joint (n, or rows) at motor positions θ: the set σ of an ordinary joint, s(θ) on the others."""
+        th = self._motor_rows(theta)
+        out = np.array(np.broadcast_to(self._sigma, th.shape[:-1] + (self.nq,)), dtype=float)
+        if self.stiffness_joints.size:
+            out[..., self.stiffness_joints] = th @ self._layout.stiffness_map.T
+        return out
+
+    def motors_for(self, q: VectorLike, s: VectorLike | None = None) -> FloatArray:
+        """θ [rad] (m) holding the links at rest at q with stiffness coordinates s (default: the initial σ):
+        −∂U/∂q(θ, q) = g(q), the inverse of q̄ (61) (:meth:`motor_position_for` for one motor per joint)."""
+        if not self.stiffness_joints.size:
+            return self.motor_position_for(q)
+        q = self.vector(q)
+        sigma = np.array(self._sigma)
+        if s is not None:
+            s = np.asarray(s, dtype=float).reshape(-1)
+            if s.shape != (self.stiffness_joints.size,):
+                names = ", ".join(self.joint_names[i] for i in self.stiffness_joints)
+                raise VsaPinError(f"s needs {self.stiffness_joints.size} values, one per stiffness coordinate ({names}); got {s.size}")
+            sigma[self.stiffness_joints] = s
+        phi = self.deflection_for(self.gravity(q), sigma)  # the joint springs ψ(φ, σ) are the link torques at θ ± σ
+        out = np.empty(self.nm)
+        first = self._layout.first_motor
+        for i, kind in enumerate(self._layout.kinds):
+            f = int(first[i])
+            if kind == "ordinary":
+                out[f] = q[i] + phi[i]
+            elif kind == "stiffness_motor":
+                out[f], out[f + 1] = q[i] + phi[i], sigma[i]
+            else:
+                out[f], out[f + 1] = q[i] + phi[i] + sigma[i], q[i] + phi[i] - sigma[i]
+        return out
+
     # ------------------------------------------------------------------ energy and checks
     def potential_energy(self, q: VectorLike, theta: VectorLike, sigma: VectorLike | None = None) -> float:
-        """U(θ, q) = V_ψ(θ − q, σ) + V_g(q) [J] of (59)."""
+        """U(θ, q) = V_ψ(θ − q, σ) + V_g(q) [J] of (59) (the general U(θ, q) + V_g(q) with m motors)."""
         q = self.vector(q)
+        if self.stiffness_joints.size:
+            if sigma is not None:
+                raise VsaPinError("potential_energy(sigma=) is for robots whose sigma is a parameter: with stiffness "
+                                  "motors or pairs σ is part of θ")
+            return float(self.elastic_potential(theta, q)) + self.gravity_potential(q)
         return float(np.sum(self.spring_potential(self.vector(theta, "theta") - q, sigma))) + self.gravity_potential(q)
 
     def check_conditions(self, **options: Any) -> ConditionReport:

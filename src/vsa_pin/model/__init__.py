@@ -2,9 +2,14 @@
 URDF, the springs ψ(φ, σ), the world's objects and model error."""
 
 from . import springs
+from .actuators import ActuatorLayout, ElasticModel, motor_names_of
 from .environment import ContactObject, Environment, OBJECT_KEYS, Pose, SHAPES, SIZE_RANGE, parse_environment
 from .perturbation import Payload, Perturbation, as_payload, perturbation_offset
 from .spec import (
+    ACTUATOR_KEYS,
+    ACTUATOR_KINDS,
+    ActuatorBlock,
+    DEFAULT_STOPS,
     JOINT_KEYS,
     JointOverrides,
     JointSpec,
@@ -28,8 +33,14 @@ from .urdf import (
 )
 
 __all__ = [
+    "ACTUATOR_KEYS",
+    "ACTUATOR_KINDS",
+    "ActuatorBlock",
+    "ActuatorLayout",
     "ContactObject",
+    "DEFAULT_STOPS",
     "ERD_PREFIX",
+    "ElasticModel",
     "Environment",
     "JOINT_KEYS",
     "JOINT_KINDS",
@@ -50,6 +61,7 @@ __all__ = [
     "check_urdf",
     "joint_kind",
     "load_spec",
+    "motor_names_of",
     "package_description",
     "parse_environment",
     "parse_spring",

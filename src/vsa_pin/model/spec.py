@@ -23,6 +23,10 @@ from ..exceptions import SpecError, UnknownJointError, UnknownNameError
 from .springs import SPRING_TYPES, Spring
 
 __all__ = [
+    "ACTUATOR_KEYS",
+    "ACTUATOR_KINDS",
+    "ActuatorBlock",
+    "DEFAULT_STOPS",
     "JOINT_KEYS",
     "JointOverrides",
     "JointSpec",
@@ -40,7 +44,7 @@ TOP_KEYS = (
 
 JOINT_KEYS = (
     "end_stops", "link_damping", "max_deflection", "max_motor_torque", "motor", "motor_damping", "motor_friction",
-    "motor_inertia", "sigma", "spring",
+    "motor_inertia", "pair", "sigma", "spring", "stiffness_motor",
 )
 """Per-joint keys, accepted under ``defaults`` and under each entry of ``joints``."""
 
@@ -48,6 +52,32 @@ DEFAULT_LINK_DAMPING = 0.0
 DEFAULT_MOTOR_DAMPING = 0.0
 DEFAULT_MAX_DEFLECTION = 0.5
 DEFAULT_SIGMA = 0.0
+
+ACTUATOR_KINDS = ("pair", "stiffness_motor")
+"""The joint keys that give a joint more than one motor: a two-motor antagonistic pair, or a stiffness motor."""
+
+ACTUATOR_KEYS = ("max_motor_torque", "motor_damping", "motor_friction", "motor_inertia", "range", "stops")
+"""Keys of a ``pair:`` or ``stiffness_motor:`` block."""
+
+DEFAULT_STOPS = (100.0, 1.0)
+"""(stiffness [N m/rad], damping [N m s/rad]) of the compliant stops at a motor's ``range`` when ``stops`` is not given."""
+
+ALLOWED_SPRINGS = {"pair": ("antagonistic", "tension"), "stiffness_motor": ("antagonistic",)}
+"""The spring families each kind accepts."""
+
+REFUSED_WHY = {
+    ("stiffness_motor", "progressive"): "it interpolates its stiffness linearly in sigma, so the mechanism's reaction "
+    "dU/dsigma jumps at the knots and a controller would chatter",
+    ("stiffness_motor", "table"): "it blends its rows linearly in sigma, so the mechanism's reaction dU/dsigma jumps "
+    "at the knots and a controller would chatter",
+    ("stiffness_motor", "linear"): "its stiffness does not depend on sigma: a stiffness motor would move nothing",
+    ("stiffness_motor", "passive"): "a passive joint has no spring for a stiffness motor to move",
+    ("stiffness_motor", "tension"): "the tension spring is the tendons of a two-motor pair: give it under 'pair:'",
+    ("pair", "linear"): "two linear springs give the stiffness 2k at any sigma: not a variable stiffness actuator",
+    ("pair", "progressive"): "give each motor of the pair an exponential (antagonistic) or a tension spring",
+    ("pair", "table"): "give each motor of the pair an exponential (antagonistic) or a tension spring",
+    ("pair", "passive"): "a passive joint has no springs for a pair of motors to pull through",
+}
 
 
 def _number(value: object, key: str) -> float:
@@ -115,6 +145,181 @@ def _end_stops(value: object) -> tuple[float, float]:
     return (k, d)
 
 
+def _actuator_block(value: object, key: str) -> tuple[tuple[str, Any], ...] | bool:
+    """A ``pair:`` / ``stiffness_motor:`` block as written: its (key, value) items, sorted and hashable; ``false`` to
+    opt a joint out of a block given under ``defaults``."""
+    if value is False:
+        return False
+    if value is True or value is None:
+        return ()
+    if not isinstance(value, Mapping):
+        raise SpecError(
+            f"must be a mapping of {', '.join(ACTUATOR_KEYS)} (or false to opt out of the defaults' block; "
+            f"got {type(value).__name__})", key=key,
+        )
+    for k in value:
+        if not isinstance(k, str):
+            raise SpecError(f"keys must be names (got {k!r})", key=key)
+    _check_keys(value, ACTUATOR_KEYS, key, f"{key} key")
+    return tuple(sorted((k, _Items.of(v) if isinstance(v, Mapping) else _plain(v)) for k, v in value.items()))
+
+
+@dataclass(frozen=True)
+class _Items:
+    """A mapping inside a block (``stops: {stiffness, damping}``), kept hashable as its sorted items."""
+
+    items: tuple[tuple[str, Any], ...]
+
+    @classmethod
+    def of(cls, value: Mapping[Any, Any]) -> _Items:
+        return cls(tuple(sorted((str(k), _plain(v)) for k, v in value.items())))
+
+
+def _per_motor(value: Any, count: int, key: str, what: str) -> tuple[Any, ...]:
+    """``count`` per-motor values from a scalar (every motor) or, for a pair, a list of two (motor a, motor b)."""
+    if isinstance(value, tuple):
+        if count == 1 or len(value) != 2:
+            n = "one value" if count == 1 else "one value (both motors) or a list of two (motor a, motor b)"
+            raise SpecError(f"needs {n}, {what} (got {len(value)} values)", key=key)
+        return tuple(value)
+    return (value,) * count
+
+
+def _motor_range(value: Any, count: int, key: str) -> tuple[tuple[float, float], ...]:
+    """Per motor (lo, hi) [rad] from [lo, hi] (every motor) or, for a pair, [[lo_a, hi_a], [lo_b, hi_b]]."""
+    rule = "a list [lo, hi] in rad" + ("" if count == 1 else " (both motors) or [[lo_a, hi_a], [lo_b, hi_b]]")
+    if not isinstance(value, tuple):
+        raise SpecError(f"must be {rule} (got {value!r})", key=key)
+    pairs: tuple[Any, ...]
+    if count == 2 and len(value) == 2 and all(isinstance(v, tuple) for v in value):
+        pairs = value
+    elif len(value) == 2 and not any(isinstance(v, tuple) for v in value):
+        pairs = (value,) * count
+    else:
+        raise SpecError(f"must be {rule} (got {len(value)} values)", key=key)
+    out = []
+    for lo_hi in pairs:
+        if len(lo_hi) != 2:
+            raise SpecError(f"must be {rule} (got {len(lo_hi)} values)", key=key)
+        lo, hi = (_number_or_inf(v, key) for v in lo_hi)
+        if not lo < hi:
+            raise SpecError(f"its lower end {lo:g} rad must be below its upper end {hi:g} rad", key=key)
+        out.append((lo, hi))
+    return tuple(out)
+
+
+def _number_or_inf(value: object, key: str) -> float:
+    if isinstance(value, str) and value.strip().lower() in ("inf", ".inf", "+inf", "-inf", "-.inf"):
+        return -math.inf if value.strip().startswith("-") else math.inf
+    if isinstance(value, float) and math.isinf(value):
+        return value
+    return _number(value, key)
+
+
+@dataclass(frozen=True)
+class ActuatorBlock:
+    """The motors of a joint with a ``pair:`` (two-motor antagonistic) or ``stiffness_motor:`` block, resolved.
+
+    Every tuple has one entry per extra motor block's motor: two for a pair (motor a, motor b), one for a stiffness
+    motor (the joint's own keys give its position motor).
+
+    Attributes:
+        kind: ``"pair"`` or ``"stiffness_motor"``.
+        motor_inertia: B [kg m^2] per motor.
+        motor_damping: D_θ [N m s/rad] per motor.
+        max_motor_torque: |τ| each drive can give [N m] (inf: no limit), or ``"urdf"``.
+        motor_friction: Coulomb friction [N m] per motor.
+        range: (lo, hi) [rad] per motor (±inf: no bound).
+        stops: (stiffness [N m/rad], damping [N m s/rad]) of the compliant stops past ``range``, per motor.
+    """
+
+    kind: str
+    motor_inertia: tuple[float, ...]
+    motor_damping: tuple[float, ...]
+    max_motor_torque: tuple[float | str, ...]
+    motor_friction: tuple[float, ...]
+    range: tuple[tuple[float, float], ...]
+    stops: tuple[tuple[float, float], ...]
+
+    @property
+    def motors(self) -> int:
+        """Motors the block adds to the joint's θ: 2 for a pair, 1 for a stiffness motor (besides the position motor)."""
+        return len(self.motor_inertia)
+
+    def sigma_range(self) -> tuple[float, float]:
+        """The range [rad] of the joint's stiffness coordinate: the stiffness motor's range, or for a pair the
+        half difference (θ_a − θ_b)/2 its motors' ranges allow."""
+        if self.kind == "stiffness_motor":
+            return self.range[0]
+        (lo_a, hi_a), (lo_b, hi_b) = self.range
+        return (0.5 * (lo_a - hi_b), 0.5 * (hi_a - lo_b))
+
+    @classmethod
+    def resolve(cls, kind: str, items: tuple[tuple[str, Any], ...], joint: Mapping[str, Any]) -> ActuatorBlock:
+        """The block from its written items; keys left out take the documented defaults (``joint``: the joint's values)."""
+        given = dict(items)
+        count = 2 if kind == "pair" else 1
+        if kind == "stiffness_motor":
+            for need, unit in (("motor_inertia", "kg m^2"), ("range", "rad")):
+                if need not in given:
+                    raise SpecError(f"needs '{need}' [{unit}] (the stiffness motor's own)", key=f"{kind}.{need}")
+            fallback: dict[str, Any] = {"motor_damping": 0.0, "max_motor_torque": math.inf, "motor_friction": 0.0}
+        else:
+            fallback = {
+                "motor_inertia": 0.5 * joint["motor_inertia"], "motor_damping": 0.5 * joint["motor_damping"],
+                "max_motor_torque": joint["max_motor_torque"], "motor_friction": joint["motor_friction"],
+            }
+        values: dict[str, Any] = {}
+        checks = {
+            "motor_inertia": (lambda v: v > 0, "must be > 0 kg m^2"),
+            "motor_damping": (lambda v: v >= 0, "must be >= 0 N m s/rad"),
+            "motor_friction": (lambda v: v >= 0, "must be >= 0 N m"),
+        }
+        for name, (ok, rule) in checks.items():
+            key = f"{kind}.{name}"
+            raw = _per_motor(given.get(name, fallback.get(name)), count, key, "one per motor")
+            out = []
+            for v in raw:
+                v = _number(v, key)
+                if not ok(v):
+                    raise SpecError(f"{rule} (got {v:g})", key=key)
+                out.append(v)
+            values[name] = tuple(out)
+        limits = []
+        for v in _per_motor(given.get("max_motor_torque", fallback["max_motor_torque"]), count,
+                            f"{kind}.max_motor_torque", "one per motor"):
+            try:
+                limits.append(JointOverrides(max_motor_torque=v).max_motor_torque)
+            except SpecError as e:
+                raise SpecError(e.rule, key=f"{kind}.max_motor_torque") from None
+        values["max_motor_torque"] = tuple(limits)
+        values["range"] = (
+            _motor_range(given["range"], count, f"{kind}.range") if "range" in given
+            else ((-math.inf, math.inf),) * count
+        )
+        stops = given.get("stops", None)
+        if isinstance(stops, _Items):
+            stops = dict(stops.items)
+        if stops is None:
+            values["stops"] = (DEFAULT_STOPS,) * count
+        else:
+            if not isinstance(stops, Mapping) or not set(stops) <= {"stiffness", "damping"} or "stiffness" not in stops:
+                raise SpecError(f"must be a mapping {{stiffness: N m/rad, damping: N m s/rad}} (got {stops!r})",
+                                key=f"{kind}.stops")
+            ks = _per_motor(stops["stiffness"], count, f"{kind}.stops.stiffness", "one per motor")
+            ds = _per_motor(stops.get("damping", 0.0), count, f"{kind}.stops.damping", "one per motor")
+            pairs = []
+            for k, d in zip(ks, ds):
+                k, d = _number(k, f"{kind}.stops.stiffness"), _number(d, f"{kind}.stops.damping")
+                if not k > 0:
+                    raise SpecError(f"must be > 0 N m/rad (got {k:g})", key=f"{kind}.stops.stiffness")
+                if d < 0:
+                    raise SpecError(f"must be >= 0 N m s/rad (got {d:g})", key=f"{kind}.stops.damping")
+                pairs.append((k, d))
+            values["stops"] = tuple(pairs)
+        return cls(kind=kind, **values)
+
+
 @dataclass(frozen=True)
 class JointOverrides:
     """Per-joint values as written under ``defaults`` or ``joints.NAME``; None = not given."""
@@ -129,8 +334,14 @@ class JointOverrides:
     max_motor_torque: float | str | None = None
     motor_friction: float | None = None
     end_stops: tuple[float, float] | None = None
+    pair: tuple[tuple[str, Any], ...] | bool | None = None
+    stiffness_motor: tuple[tuple[str, Any], ...] | bool | None = None
 
     def __post_init__(self) -> None:
+        for kind in ACTUATOR_KINDS:
+            block = getattr(self, kind)
+            if block is not None and not (block is False or isinstance(block, tuple)):
+                object.__setattr__(self, kind, _actuator_block(block, kind))
         if self.motor is not None and not isinstance(self.motor, bool):
             raise SpecError(f"must be true or false (got {self.motor!r})", key="motor")
         if self.end_stops is not None:
@@ -168,14 +379,29 @@ class JointOverrides:
         values = dict(data)
         if "spring" in values:
             values["spring"] = parse_spring(values["spring"])
+        for kind in ACTUATOR_KINDS:
+            if kind in values:
+                values[kind] = _actuator_block(values[kind], kind)
         return cls(**values)
 
     def over(self, base: JointOverrides) -> JointOverrides:
-        """These values where given, ``base`` elsewhere (a spring replaces a spring whole)."""
-        return JointOverrides(
-            **{f.name: getattr(base, f.name) if getattr(self, f.name) is None else getattr(self, f.name)
-               for f in fields(self)}
-        )
+        """These values where given, ``base`` elsewhere (a spring replaces a spring whole).
+
+        A ``pair:`` or ``stiffness_motor:`` block merges key by key over the same block of ``base`` (these keys
+        win); a joint that gives one kind does not take the other kind from ``base``, and ``false`` opts out.
+        """
+        merged = {
+            f.name: getattr(base, f.name) if getattr(self, f.name) is None else getattr(self, f.name)
+            for f in fields(self)
+        }
+        own = [k for k in ACTUATOR_KINDS if getattr(self, k) not in (None, False)]
+        for kind in ACTUATOR_KINDS:
+            mine, theirs = getattr(self, kind), getattr(base, kind)
+            if mine is False or (own and kind not in own):
+                merged[kind] = None
+            elif isinstance(mine, tuple) and isinstance(theirs, tuple):
+                merged[kind] = tuple(sorted({**dict(theirs), **dict(mine)}.items()))
+        return JointOverrides(**merged)
 
 
 @dataclass(frozen=True)
@@ -212,6 +438,42 @@ class JointSpec:
     max_motor_torque: float | str = math.inf
     motor_friction: float = 0.0
     end_stops: tuple[float, float] = (0.0, 0.0)
+    actuator: ActuatorBlock | None = None
+
+    @property
+    def kind(self) -> str:
+        """``"ordinary"`` (one motor; σ set and held), ``"pair"`` or ``"stiffness_motor"``."""
+        return "ordinary" if self.actuator is None else self.actuator.kind
+
+    def _check_actuator(self) -> None:
+        """The rules a ``pair:`` / ``stiffness_motor:`` block sets on the joint's spring, motor and σ."""
+        family = self.spring.kind
+        if self.actuator is None:
+            if family == "tension":
+                raise SpecError(
+                    "the tension spring is the tendons of a two-motor pair: valid only with a 'pair:' block", key="spring"
+                )
+            return
+        kind = self.actuator.kind
+        allowed = ALLOWED_SPRINGS[kind]
+        if family not in allowed:
+            why = REFUSED_WHY.get((kind, family), "")
+            raise SpecError(
+                f"the {family} spring is not allowed with '{kind}:'" + (f" ({why})" if why else "")
+                + f"; springs allowed there: {', '.join(allowed)}", key="spring",
+            )
+        if not self.motor:
+            raise SpecError(f"'motor: false' and '{kind}:' contradict: a joint without a motor has no motors to add", key=kind)
+        lo, hi = self.actuator.sigma_range()
+        what = "the stiffness motor's range" if kind == "stiffness_motor" else "the half difference (θ_a − θ_b)/2 the pair's ranges allow"
+        if not lo - 1e-12 <= self.sigma <= hi + 1e-12:
+            raise SpecError(f"the initial sigma {self.sigma:g} rad is outside {what}, [{lo:g}, {hi:g}] rad", key="sigma")
+        if family == "tension" and not lo > 0:
+            raise SpecError(
+                f"a tension pair needs a range that keeps sigma = (θ_a − θ_b)/2 > 0 (both tendons taut; condition (7)): "
+                f"its motors' ranges allow sigma down to {lo:g} rad; give range: [[lo_a, hi_a], [lo_b, hi_b]] "
+                "with lo_a > hi_b", key="pair.range",
+            )
 
     def __post_init__(self) -> None:
         try:
@@ -227,6 +489,7 @@ class JointSpec:
                 max_deflection=self.max_deflection,
                 sigma=self.sigma,
             )
+            self._check_actuator()
             object.__setattr__(self, "sigma", self.spring.check_sigma(self.sigma))
         except SpecError as e:
             raise e.located(joint=self.name) from None
@@ -391,6 +654,25 @@ class VSASpec:
                     key="motor_inertia",
                 )
             given = {f.name: getattr(v, f.name) for f in fields(v) if getattr(v, f.name) is not None}
+            blocks = {k: given.pop(k) for k in ACTUATOR_KINDS if k in given}
+            blocks = {k: b for k, b in blocks.items() if b is not False}
+            if len(blocks) > 1:
+                raise SpecError(
+                    "has both a 'pair:' and a 'stiffness_motor:' block; a joint has one kind of actuator: keep one",
+                    joint=name, key="pair",
+                )
+            if blocks:
+                ((kind, items),) = blocks.items()
+                base = {
+                    "motor_inertia": float(given["motor_inertia"]),
+                    "motor_damping": float(given.get("motor_damping", DEFAULT_MOTOR_DAMPING)),
+                    "max_motor_torque": given.get("max_motor_torque", math.inf),
+                    "motor_friction": float(given.get("motor_friction", 0.0)),
+                }
+                try:
+                    given["actuator"] = ActuatorBlock.resolve(kind, items, base)
+                except SpecError as e:
+                    raise e.located(joint=name) from None
             out.append(JointSpec(name=name, **given))
         return tuple(out)
 

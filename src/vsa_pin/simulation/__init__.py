@@ -18,6 +18,7 @@ from .log import (
     LOG_ARRAYS,
     LOG_FORMAT,
     MEASURED_ARRAYS,
+    MOTOR_ARRAYS,
     PEAK_ARRAYS,
     PIECEWISE_ARRAYS,
     Piecewise,
@@ -25,6 +26,7 @@ from .log import (
     TARGET_ARRAYS,
     expand_log,
     log_energies,
+    position_map,
     sigma_groups,
 )
 from .loop import DEFAULT_LOG_RATE, simulate
@@ -43,6 +45,7 @@ __all__ = [
     "LOG_FORMAT",
     "MEASURED_ARRAYS",
     "MIN_RESOLUTION",
+    "MOTOR_ARRAYS",
     "PEAK_ARRAYS",
     "PIECEWISE_ARRAYS",
     "Piecewise",
@@ -60,6 +63,7 @@ __all__ = [
     "external_torque",
     "log_energies",
     "log_rows",
+    "position_map",
     "sigma_groups",
     "simulate",
     "sort_events",

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..controllers.base import Gain
+from ..controllers.base import Gain, stiffness_range
 from ..exceptions import VsaPinError
 from ..controllers.trajectory import Trajectory
 
@@ -71,7 +71,14 @@ class TargetChange:
 
 @dataclass(frozen=True)
 class SigmaChange:
-    """Set the stiffness adjusters σ [rad] at time ``t`` [s]."""
+    """Set the stiffness adjusters σ [rad] at time ``t`` [s].
+
+    On joints with a stiffness motor or a motor pair σ is a state the motors must move: there the
+    change sets the controller's stiffness target s_d (``set_stiffness_target``, the controller with a
+    stiffness target: :class:`~vsa_pin.controllers.LinkSideController`, :class:`~vsa_pin.controllers.MotorPDController`),
+    and the motors take the time and torque to get there; σ of the other joints is set at once, as always.
+    ``sigma`` is a mapping by joint name, or one value per joint.
+    """
 
     t: float
     sigma: Any
@@ -118,12 +125,24 @@ def check_events(timed: Sequence[Any], impulses: Sequence[Impulse], robot: Any, 
             elif isinstance(ev, GainChange):
                 for name, value in (("kp", ev.kp), ("kd", ev.kd)):
                     if value is not None:
-                        Gain(robot, value, name)
+                        Gain(robot, value, name, motors=name == "kd")
             elif isinstance(ev, TargetChange):
                 if isinstance(ev.q_des, Trajectory):
                     ev.q_des.check(robot.joint_names, robot.lower_limit, robot.upper_limit)
                 elif not callable(ev.q_des) and not np.all(np.isfinite(robot.vector(ev.q_des, "q_des"))):
                     raise VsaPinError("q_des must be finite")
+            elif robot.nm > robot.nq:  # σ of stiffness joints is a target there: within the motors' range
+                sigma = robot.vector(ev.sigma, "sigma", fill=robot.sigma)
+                if not np.all(np.isfinite(sigma)):
+                    raise VsaPinError("sigma must be finite")
+                joints = np.asarray(robot.stiffness_joints, dtype=np.intp)
+                lower, upper = stiffness_range(robot)
+                out = [
+                    f"{robot.joint_names[j]} = {sigma[j]:.6g} (range [{a:.6g}, {b:.6g}])"
+                    for j, a, b in zip(joints, lower, upper) if not a <= sigma[j] <= b
+                ]
+                if out:
+                    raise VsaPinError(f"sigma is outside the range of the stiffness motors for: {', '.join(out)}")
             else:
                 robot.springs.check_sigma(robot.vector(ev.sigma, "sigma", fill=robot.sigma))
         except VsaPinError as e:
@@ -137,6 +156,8 @@ def apply_event(event: object, controller: Any, robot: Any) -> None:
         controller.set_gains(event.kp, event.kd)
     elif isinstance(event, TargetChange):
         controller.set_target(event.q_des)
+    elif isinstance(event, SigmaChange) and robot.nm > robot.nq:  # stiffness motors: the target moves, the motors follow
+        _stiffness_change(event, controller, robot)
     elif isinstance(event, SigmaChange):  # the plant's physical σ and the controller's model of it
         command = robot.vector(event.sigma, "sigma", fill=robot.sigma - robot.sigma_offset)
         for r in {id(robot): robot, id(controller.robot): controller.robot}.values():
@@ -151,3 +172,31 @@ def external_torque(ext_of: Sequence[tuple[float, float, FloatArray]], t: float)
         if a <= t + 1e-12 and t + 1e-12 < b:
             tau_ext = vec if tau_ext is None else tau_ext + vec
     return tau_ext
+
+
+def _stiffness_change(event: SigmaChange, controller: Any, robot: Any) -> None:
+    """A SigmaChange on a robot with stiffness motors or motor pairs: the stiffness joints' σ becomes the
+    controller's target s_d; the other joints' σ (set and held) is set on the robots as always."""
+    inner = getattr(controller, "inner", controller)
+    stiff = set(int(j) for j in robot.stiffness_joints)
+    names = robot.joint_names
+    if isinstance(event.sigma, Mapping):
+        mine = {k: v for k, v in event.sigma.items() if k in names and names.index(k) in stiff}
+        others = {k: v for k, v in event.sigma.items() if k not in mine}
+    else:
+        values = robot.vector(event.sigma, "sigma")
+        mine = {names[j]: float(values[j]) for j in sorted(stiff)}
+        others = {names[j]: float(values[j]) for j in range(len(names)) if j not in stiff and values[j] != robot.sigma[j]}
+    if mine:
+        setter = getattr(inner, "set_stiffness_target", None)
+        if setter is None or getattr(inner, "goal", None) is None:
+            raise VsaPinError(
+                f"{event!r}: joints {', '.join(mine)} have stiffness motors or motor pairs, whose σ the motors move: "
+                f"{type(inner).__name__} has no stiffness target to set (LinkSideController and MotorPDController have)"
+            )
+        setter(sigma_des={**dict(zip(inner.goal.names, inner.goal.s_des.tolist())), **mine})
+    if others:
+        command = robot.vector(others, "sigma", fill=robot.sigma - robot.sigma_offset)
+        for r in {id(robot): robot, id(controller.robot): controller.robot}.values():
+            r.sigma = command + r.sigma_offset
+        controller.reset()

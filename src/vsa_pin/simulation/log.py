@@ -20,7 +20,7 @@ from ..model.environment import Environment
 from ..exceptions import ConvergenceError, LogFileError, VsaPinError
 from ..dynamics.plant import State
 
-__all__ = ["CONTACT_ARRAYS", "ENERGY_ARRAYS", "LOG_ARRAYS", "LOG_FORMAT", "MEASURED_ARRAYS", "PEAK_ARRAYS", "PIECEWISE_ARRAYS", "Piecewise", "SimLog", "TARGET_ARRAYS", "expand_log", "log_energies", "sigma_groups"]
+__all__ = ["CONTACT_ARRAYS", "ENERGY_ARRAYS", "LOG_ARRAYS", "LOG_FORMAT", "MEASURED_ARRAYS", "MOTOR_ARRAYS", "PEAK_ARRAYS", "PIECEWISE_ARRAYS", "Piecewise", "SimLog", "TARGET_ARRAYS", "expand_log", "log_energies", "position_map", "sigma_groups"]
 
 FloatArray = NDArray[np.float64]
 
@@ -30,6 +30,9 @@ ENERGY_ARRAYS = ("H", "V", "V1")
 MEASURED_ARRAYS = ("q_meas", "dq_meas", "theta_meas", "dtheta_meas", "tau_meas")
 """What the controller read (:class:`~vsa_pin.Sensors`); the true signals where the sensors are ideal."""
 
+MOTOR_ARRAYS = ("theta", "dtheta", "u", "tau_m", "theta_meas", "dtheta_meas", "tau_meas")
+"""The log arrays with one column per motor (``meta["motor_names"]``); the others have one per joint."""
+
 PEAK_ARRAYS = ("deflection_peak",)
 """Per sample, the largest |θ − q| [rad] of the cycles it stands for (a thinned log keeps the peaks)."""
 
@@ -38,7 +41,7 @@ CONTACT_ARRAYS = ("contact_force", "contact_point", "contact_depth", "contact_pe
 force-weighted contact point [m] (samples, objects, 3), world frame; the deepest penetration [m] and
 the largest force magnitude of the cycles the sample stands for [N] (samples, objects)."""
 
-LOG_FORMAT = 6
+LOG_FORMAT = 7
 """Version of the saved-log format this vsa_pin writes; it reads every version up to it.
 
 1: the arrays and ``meta`` (no format key); 2: ``meta`` adds ``format``, ``vsa_pin_version``,
@@ -47,7 +50,10 @@ signals (older logs read them as the true ones); 4: ``deflection_peak``, thinned
 (``meta["log_stride"]``, ``meta["cycles"]``), and σ, K_P, K_D (and a fixed q_d) stored once
 per change; 5: the contact arrays (:data:`CONTACT_ARRAYS`; older logs read as without objects)
 and ``meta["contact_objects"]``, ``meta["base"]``; 6: ``meta["environment"]``, the run's objects as
-spec mappings (:attr:`SimLog.environment`; older logs replay the world of their robot).
+spec mappings (:attr:`SimLog.environment`; older logs replay the world of their robot); 7: m motors,
+``meta["motor_names"]`` naming the columns of ``theta``, ``dtheta``, ``u``, ``tau_m`` and their measured
+signals (older logs: one motor per joint, named as the joint), and ``sigma`` per sample where stiffness
+motors or motor pairs make σ a state (``robot.joint_sigma(θ)``).
 """
 
 
@@ -129,7 +135,8 @@ class Piecewise(np.lib.mixins.NDArrayOperatorsMixin):
 
 
 PIECEWISE_ARRAYS = ("sigma", "kp", "kd")
-"""The log arrays stored once per change (:class:`Piecewise`)."""
+"""The log arrays stored once per change (:class:`Piecewise`); σ only where it changes at events, not where
+stiffness motors or motor pairs make it a state (there it is per sample)."""
 
 TARGET_ARRAYS = ("q_des",)
 """Stored once per change where that is smaller (a fixed target), per sample where not (a reference q_d(t))."""
@@ -199,8 +206,11 @@ class SimLog:
 
     def __post_init__(self) -> None:
         for name in PIECEWISE_ARRAYS:  # full per-sample arrays (older logs, hand-built ones) are kept by change
-            if not isinstance(getattr(self, name), Piecewise):
-                setattr(self, name, Piecewise.of(getattr(self, name)))
+            value = getattr(self, name)
+            if not isinstance(value, Piecewise):
+                pw = Piecewise.of(value)
+                if name != "sigma" or len(pw.starts) * 2 <= max(len(value), 1):  # σ a state (stiffness motors): per sample
+                    setattr(self, name, pw)
         for name in TARGET_ARRAYS:
             value = getattr(self, name)
             if not isinstance(value, Piecewise) and len(value) > 8:
@@ -208,7 +218,8 @@ class SimLog:
                 if len(pw.starts) * 4 <= len(value):
                     setattr(self, name, pw)
         if self.deflection_peak is None:  # a log of every cycle: each sample is its own peak
-            self.deflection_peak = np.abs(np.asarray(self.theta) - np.asarray(self.q))
+            th, q = np.asarray(self.theta), np.asarray(self.q)
+            self.deflection_peak = np.abs(th - q) if th.shape == q.shape else np.full(q.shape, np.nan)
         for name in MEASURED_ARRAYS:  # ideal sensors: what was read is the truth
             if getattr(self, name) is None:
                 setattr(self, name, getattr(self, name.removesuffix("_meas")))
@@ -240,6 +251,12 @@ class SimLog:
     def joint_names(self) -> tuple[str, ...]:
         """The joints, in the order of the columns."""
         return tuple(self.meta.get("joint_names", ()))
+
+    @property
+    def motor_names(self) -> tuple[str, ...]:
+        """The motors, in the order of the columns of ``theta``, ``dtheta``, ``u`` and ``tau_m`` (the joints for a log
+        of one motor per joint, and for a log of format 6 or older)."""
+        return tuple(self.meta.get("motor_names") or self.meta.get("joint_names", ()))
 
     @property
     def environment(self) -> Environment | None:
@@ -478,6 +495,11 @@ def _check_log(path: Path, arrays: dict[str, Any], meta: Mapping[str, Any], fmt:
         n, of_joints = q.shape[1], f"{q.shape[1]} joints"
     else:
         n, of_joints = len(joints), f"{len(joints)} joints ({', '.join(joints)})"
+    motors = _names(path, meta, "motor_names", "motor")
+    if motors is None or motors == joints:  # format 6 and older: one motor per joint, named as the joint
+        nm, of_motors = n, of_joints
+    else:
+        nm, of_motors = len(motors), f"{len(motors)} motors ({', '.join(motors)})"
     objects = _names(path, meta, "contact_objects", "contact object") or []
     k = len(objects)
     of_objects = f"{k} contact objects ({', '.join(objects)})" if k else "no contact object (meta.contact_objects)"
@@ -490,7 +512,8 @@ def _check_log(path: Path, arrays: dict[str, Any], meta: Mapping[str, Any], fmt:
             field="meta.environment",
         )
     widths: dict[str, tuple[tuple[int, ...], str]] = {name: ((n,), of_joints) for name in LOG_ARRAYS + MEASURED_ARRAYS + PEAK_ARRAYS}
-    widths.update({"kp": ((n, n), of_joints), "kd": ((n, n), of_joints), **{name: ((), "") for name in ENERGY_ARRAYS}})
+    widths.update({name: ((nm,), of_motors) for name in MOTOR_ARRAYS})
+    widths.update({"kp": ((n, n), of_joints), "kd": ((nm, nm), of_motors), **{name: ((), "") for name in ENERGY_ARRAYS}})
     widths.update({"contact_force": ((k, 3), of_objects), "contact_point": ((k, 3), of_objects)})
     widths.update({"contact_depth": ((k,), of_objects), "contact_peak": ((k,), of_objects)})
     for name, value in list(arrays.items()):
@@ -520,12 +543,13 @@ def expand_log(
 ) -> dict[str, FloatArray]:
     """Split the logged states, spread the settings (which change at events) over the samples,
     and average each impulse over the control periods [tᵢ, tᵢ + period) it overlaps."""
-    n = robot.nq
-    out = {"q": x[:, :n], "dq": x[:, n : 2 * n], "theta": x[:, 2 * n : 3 * n], "dtheta": x[:, 3 * n :]}
+    n, m = robot.nq, robot.nm
+    out = {"q": x[:, :n], "dq": x[:, n : 2 * n], "theta": x[:, 2 * n : 2 * n + m], "dtheta": x[:, 2 * n + m :]}
     starts = [s[0] for s in settings if s[0] < len(t)]
     settings = settings[: len(starts)]
     for j, name in enumerate(("sigma", "kp", "kd"), start=1):
         out[name] = Piecewise(starts, np.stack([s[j] for s in settings]), len(t))  # type: ignore[assignment]
+    via = m > n  # stiffness motors or motor pairs: σ per sample, from θ
     tau_ext = np.zeros((len(t), n))
     ends = np.append(t[1:], t[-1])  # the last sample has no interval: the torque acting at it
     for a, b, vec in ext_of:
@@ -536,10 +560,22 @@ def expand_log(
         tau_ext += overlap[:, None] * vec
     out["tau_ext"] = tau_ext
     tau = np.empty((len(t), n))
+    if via:
+        out["sigma"] = np.array([robot.joint_sigma(th) for th in out["theta"]]).reshape(len(t), n)
+        for k in range(len(t)):
+            tau[k] = robot.elastic_link_torque(out["theta"][k], out["q"][k])
+        out["tau"] = tau
+        return out
     for rows in sigma_groups(robot, out["sigma"]):
         tau[rows] = robot.spring_bank().torque(out["theta"][rows] - out["q"][rows])
     out["tau"] = tau
     return out
+
+
+def position_map(robot: Any) -> FloatArray:
+    """The (n, m) matrix taking θ to the joints' position coordinates (``robot.position_coordinates``, linear in θ:
+    the position motor, or a pair's mean)."""
+    return np.column_stack([np.asarray(robot.position_coordinates(e), dtype=float) for e in np.eye(robot.nm)])
 
 
 def sigma_groups(robot: Any, sigma_rows: FloatArray) -> Iterator[NDArray[np.intp]]:

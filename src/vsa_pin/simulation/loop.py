@@ -40,7 +40,8 @@ from .events import (
     sort_events,
 )
 from ..exceptions import ClosedLoopError, ConvergenceError, DeflectionLimitError, VsaPinError
-from .log import LOG_FORMAT, SimLog, expand_log, log_energies, sigma_groups
+from ..dynamics.energy import plant_energy
+from .log import LOG_FORMAT, SimLog, expand_log, log_energies, position_map, sigma_groups
 from ..dynamics.plant import Plant, State, spring_limits
 from .recorder import Recorder
 from .sensors import SensorModel, Sensors
@@ -142,10 +143,14 @@ class _Run:
         self.contact = robot.contact_model()  # the world as it is now (the compiled backend gets its copy here)
         contact = self.contact
         self.touching = None if contact is None else (len(contact.objects), lambda x: robot.engine.contact_rows(contact, x))
+        self.via = robot.nm > n  # stiffness motors or motor pairs: m motors, σ a state
         self.rec = Recorder(
             self.samples, n, self.stride, self.feedback is not None or self.limited, history,
             self.limit if self.limited else None, self.touching,
+            m=robot.nm, positions=position_map(robot) if self.via else None,
         )
+        goal = getattr(self.inner, "goal", None) if self.via else None
+        self.stiffness_rows = None if goal is None else (np.full((self.samples, len(goal.joints)), np.nan), np.full((self.samples, len(goal.joints)), np.nan))
         self.settings: list[tuple[int, FloatArray, FloatArray, FloatArray]] = []  # (row, σ, K_P, K_D): change only at events
         self.ext_of = [(self.t0 + ev.t0, self.t0 + ev.t1, ev.vector(robot)) for ev in impulses]
         self.cuts = sorted({t for a, b, _ in self.ext_of for t in (a, b)})
@@ -239,7 +244,7 @@ class _Run:
 
     def _python_command(self, i0: int, r0: int) -> Callable[..., FloatArray | None]:
         """The backend loop's call into the controller's own ``compute`` for the cycles from i0 (buffer rows from r0)."""
-        inner, log_t, t0, n = self.inner, self.log_t, self.t0, self.robot.nq
+        inner, log_t, t0, n = self.inner, self.log_t, self.t0, self.robot.nm
         compute, tracks, rec = inner.compute, inner.reference is not None, self.rec
 
         def command(cycle: int, t: float, q: FloatArray, dq: FloatArray, theta: FloatArray, dtheta: FloatArray) -> FloatArray | None:
@@ -276,7 +281,7 @@ class _Run:
         rec.q_des[r] = inner.q_des
         s = plant.state
         rec.x[r] = plant.x
-        tau_read = plant.spring_torque() if feedback is not None or reading is not None else None  # the true spring
+        tau_read = self._spring_torque() if feedback is not None or reading is not None else None  # the true spring
         if reading is not None and tau_read is not None:
             s, tau_read = reading.measure(i, r, t, rec.x, tau_read)
         try:
@@ -284,9 +289,11 @@ class _Run:
                 u, tau_m = feedback.command(s, tau_read)
                 rec.u[r] = u
             else:
-                rec.u[r] = tau_m = _command_of(inner.compute(s), self.robot.nq, inner)
+                rec.u[r] = tau_m = _command_of(inner.compute(s), self.robot.nm, inner)
         except ConvergenceError as e:  # q̄ failed: say so where the loop, not the springs, is the cause
             raise _loop_failure(e, plant, s, tau_read) from None
+        if self.stiffness_rows is not None:  # the stiffness target and K_S of this cycle, for V
+            self.stiffness_rows[0][i], self.stiffness_rows[1][i] = inner.goal.s_des, inner.goal.ks  # type: ignore[attr-defined]
         if self.limited:
             tau_m = np.clip(tau_m, -self.limit, self.limit)
         if rec.tau_m is not rec.u:
@@ -296,17 +303,26 @@ class _Run:
             rec.qbar[r] = qb
         return np.asarray(tau_m)
 
+    def _spring_torque(self) -> FloatArray:
+        """The springs' torque on each motor [N m] (∂U/∂θ: ψ(θ − q) with one motor per joint), what (56) feeds back."""
+        if not self.via:
+            return self.plant.spring_torque()
+        s = self.plant.state
+        return np.asarray(self.robot.elastic_motor_torque(s.theta, s.q), dtype=float)
+
     # ------------------------------------------------------------------ the log
     def log(self, log_qbar: bool, sensors: Sensors | None) -> SimLog:
         """The run's log: the kept samples, their settings, energies and meta."""
         robot, model, inner, feedback, rec = self.robot, self.model, self.inner, self.feedback, self.rec
         samples = self.samples
         kept, (log_x, log_u, log_tau_m, qbar_rows, qdes_rows, peak, measured_rows) = rec.finish(samples)
+        self.kept = kept
         log_t = self.log_t[kept]
         settings = _thin_settings(self.settings, kept) if self.stride > 1 else self.settings
         log = expand_log(robot, log_x, log_t, settings, self.ext_of, self.period)
+        m = robot.nm
         if log_qbar:  # q̄ where the controller did not compute it, at the θ it read
-            read_theta = measured_rows[:, 2] if measured_rows is not None else log["theta"]
+            read_theta = measured_rows[:, 2, :m] if measured_rows is not None else log["theta"]
             _fill_qbar(robot, log["sigma"], read_theta, qbar_rows)
         log.update(u=log_u, tau_m=log_tau_m, qbar=qbar_rows, q_des=qdes_rows, deflection_peak=peak)
         log_kp, log_kd = log.pop("kp"), log.pop("kd")
@@ -320,13 +336,19 @@ class _Run:
         if measured_rows is not None:
             meta["sensors"] = repr(sensors)
             meta["seeds"] = {"sensors": self.reading.seed if self.reading is not None else None}
-            reads = {f"{name}_meas": measured_rows[:, k] for k, name in enumerate(("q", "dq", "theta", "dtheta", "tau"))}
+            widths = (robot.nq, robot.nq, m, m, m)
+            reads = {f"{name}_meas": measured_rows[:, k, : widths[k]] for k, name in enumerate(("q", "dq", "theta", "dtheta", "tau"))}
+        elif self.via:  # ideal sensors: what a torque loop reads is the springs' torque on each motor
+            th, q = np.asarray(log["theta"]), np.asarray(log["q"])
+            reads = {"tau_meas": np.array([robot.elastic_motor_torque(th[k], q[k]) for k in range(len(q))]).reshape(len(q), m)}
         return SimLog(t=log_t, **log, kp=log_kp, kd=log_kd, H=H, V=V, V1=V1, meta=meta, **reads, **touched)
 
     def _energies(self, log_t: FloatArray, log: dict[str, Any], log_kp: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """H on the true plant; V and V₁ on the controller's model (its σ, its B), or its own V_C."""
         robot, model, inner, feedback = self.robot, self.model, self.inner, self.feedback
         b_true = feedback.motor_inertia_scaled if feedback is not None else np.asarray(robot.motor_inertia)
+        if self.via:
+            return self._via_energies(log_t, log, log_kp, b_true)
         H, V, V1 = log_energies(robot, log_t, log, log_kp, b_true, shaped=model is robot)
         if model is not robot:
             b_model = feedback.motor_inertia_scaled if feedback is not None else np.asarray(model.motor_inertia)
@@ -336,12 +358,35 @@ class _Run:
             V = _own_energy(inner, model, robot, log_t, log, H if model is robot else None, feedback)
         return H, V, V1
 
+    def _via_energies(
+        self, log_t: FloatArray, log: dict[str, Any], log_kp: Any, b_true: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """m motors: H per sample on the true plant (σ a state); V = H + V_c of a controller with a stiffness target on
+        its own model (V_c per sample at the logged s_d, K_S); V₁ NaN (its gain bound is not computed there)."""
+        robot, model, inner = self.robot, self.model, self.inner
+        s = State(0.0, np.asarray(log["q"]), np.asarray(log["dq"]), np.asarray(log["theta"]), np.asarray(log["dtheta"]))
+        H = np.atleast_1d(np.asarray(plant_energy(robot, s, b_true), dtype=float))
+        samples = len(log_t)
+        V, V1 = np.full(samples, np.nan), np.full(samples, np.nan)
+        shaping = getattr(inner, "shaping_energy", None)
+        if shaping is not None and self.stiffness_rows is not None:
+            H_model = H if model is robot else np.atleast_1d(np.asarray(plant_energy(model, s, b_true), dtype=float))
+            kept = self.kept
+            s_des, ks = self.stiffness_rows[0][kept], self.stiffness_rows[1][kept]
+            qbar = np.asarray(log["qbar"])
+            ok = ~(np.isnan(qbar).any(axis=1) | np.isnan(s_des).any(axis=1))
+            if ok.any():
+                kp = np.asarray(log_kp)[ok]
+                V[ok] = H_model[ok] + shaping(s.theta[ok], qbar[ok], kp, np.asarray(log["q_des"])[ok], s_des[ok], ks[ok])
+        return H, V, V1
+
     def _meta(self, samples: int, settings: list[tuple[Any, ...]]) -> dict[str, Any]:
         """What the log says about its run: controller, rates, models, world, stops, versions."""
         robot, model, controller, inner, contact = self.robot, self.model, self.controller, self.inner, self.contact
         plant = self.plant
         return {
             "joint_names": list(robot.joint_names),
+            "motor_names": list(robot.motor_names),
             "joint_kinds": list(robot.joint_kinds),
             "controller": repr(controller),
             "controller_name": (f"TorqueFeedback({type(inner).__name__})" if self.feedback is not None else type(inner).__name__),
@@ -418,6 +463,13 @@ def _fill_qbar(robot: Any, sigma: FloatArray, theta: FloatArray, qbar: FloatArra
     missing: NDArray[np.bool_] = np.asarray(np.isnan(qbar).any(axis=1))
     if not missing.any():
         return
+    if robot.nm > robot.nq:  # m motors: σ is a state, the general (61)
+        from ..controllers.link_side import ViaQbar
+
+        via = ViaQbar(robot)
+        for k in np.flatnonzero(missing):
+            qbar[k] = via.solve(np.ascontiguousarray(theta[k]))
+        return
     for rows in sigma_groups(robot, np.asarray(sigma)):
         solver = robot.engine.qbar_solver()  # at this σ
         q: FloatArray | None = None
@@ -450,19 +502,25 @@ def _loop_failure(error: ConvergenceError, plant: Plant, read: Any, tau_read: Fl
         return [float(f"{float(a):.4g}") for a in np.asarray(v, dtype=float)]
 
     last = f"the last finite state: q = {rounded(x.q)}, q̇ = {rounded(x.dq)}, θ = {rounded(x.theta)}, θ̇ = {rounded(x.dtheta)}"
-    signals = [("q", read.q), ("q̇", read.dq), ("θ", read.theta), ("θ̇", read.dtheta)]
+    motors = robot.motor_names  # θ, θ̇ and τ have one entry per motor (the joints' names with one motor per joint)
+    signals = [("q", read.q, names), ("q̇", read.dq, names), ("θ", read.theta, motors), ("θ̇", read.dtheta, motors)]
     if tau_read is not None:
-        signals.append(("τ", tau_read))
-    for label, values in signals:
+        signals.append(("τ", tau_read, motors))
+    for label, values, where in signals:
         bad = np.flatnonzero(~np.isfinite(np.asarray(values, dtype=float)))
         if bad.size:
-            joint = names[int(bad[0])]
+            joint = where[int(bad[0])]
+            kind = "joint" if where is names or robot.nm == robot.nq else "motor"
             return ClosedLoopError(
-                f"t = {t:.6g} s: the controller read a non-finite {label} on joint '{joint}' ({float(np.asarray(values)[bad[0]])}), "
+                f"t = {t:.6g} s: the controller read a non-finite {label} on {kind} '{joint}' ({float(np.asarray(values)[bad[0]])}), "
                 f"so its q̄ solve (61) failed; the plant's state is finite: check the sensors (noise, bias, resolution) "
                 f"or the controller's inputs; {last}",
                 t, joint, x, result, cause="reading",
             )
+    if robot.nm > robot.nq:  # m motors: the joints' position coordinates stand for θ here
+        P = position_map(robot)
+        read = State(t, read.q, read.dq, P @ np.asarray(read.theta, dtype=float), P @ np.asarray(read.dtheta, dtype=float))
+        x = State(x.t, x.q, x.dq, P @ x.theta, P @ x.dtheta)
     off = np.abs(np.asarray(read.theta, dtype=float) - x.theta) / np.asarray(robot.max_deflection)
     if float(np.max(off)) > 1.0:  # the sensors read θ beyond a spring's range from the truth
         j = int(np.argmax(off))

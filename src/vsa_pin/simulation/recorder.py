@@ -45,18 +45,23 @@ class Recorder:
         contact: ``(objects, rows)``: the environment's object count and a function of state rows giving
             per object the contact force, point and depth, and the contact energy
             (:meth:`~vsa_pin.backends.Backend.contact_rows`); None without an environment.
+        m: Motors (default n): the state rows are x = (q, q̇, θ, θ̇), 2n + 2m wide, and u, τ_m m wide.
+        positions: With m > n, the (n, m) map from θ to the joints' position coordinates, for the deflection
+            peaks |p(θ) − q|.
     """
 
     def __init__(
         self, samples: int, n: int, stride: int, own_tau_m: bool, history: int, limit: FloatArray | None,
-        contact: tuple[int, Any] | None = None,
+        contact: tuple[int, Any] | None = None, m: int | None = None, positions: FloatArray | None = None,
     ) -> None:
-        self.n, self.stride, self.history, self.limit = n, stride, max(1, history), limit
+        m = n if m is None else m
+        self.n, self.m, self.stride, self.history, self.limit = n, m, stride, max(1, history), limit
+        self.positions = positions if m != n else None
         self.capacity = min(samples, CHUNK) + self.history + 1
         cap = self.capacity
-        self.x = np.empty((cap, 4 * n))
-        self.u = np.empty((cap, n))
-        self.tau_m = np.empty((cap, n)) if own_tau_m else self.u
+        self.x = np.empty((cap, 2 * n + 2 * m))
+        self.u = np.empty((cap, m))
+        self.tau_m = np.empty((cap, m)) if own_tau_m else self.u
         self.qbar = np.full((cap, n), np.nan)
         self.q_des = np.empty((cap, n))
         self.base = 0  # the cycle of buffer row 0
@@ -64,7 +69,7 @@ class Recorder:
         self.reading: Any = None  # the run's SensorModel (its buffers move with these)
         out = len(log_rows(samples, stride))
         self.out: dict[str, Any] = {
-            "x": np.empty((out, 4 * n)), "u": np.empty((out, n)), "tau_m": np.empty((out, n)) if own_tau_m else None,
+            "x": np.empty((out, 2 * n + 2 * m)), "u": np.empty((out, m)), "tau_m": np.empty((out, m)) if own_tau_m else None,
             "qbar": np.empty((out, n)), "q_des": np.empty((out, n)),
         }
         self.peak = np.zeros((out, n))
@@ -91,7 +96,7 @@ class Recorder:
         if hi <= lo:
             return
         if self.reading is not None and self.measured is None:
-            self.measured = np.empty((len(self.peak), 5, self.n))
+            self.measured = np.empty((len(self.peak), *self.reading.rows.shape[1:]))
         n, stride = self.n, self.stride
         r0, r1 = lo - self.base, hi - self.base
         cycles = np.arange(lo, hi)
@@ -99,7 +104,10 @@ class Recorder:
         if last and (hi - 1) % stride:
             index[-1] += 1  # the final sample off the stride: a sample of its own
         x = self.x[r0:r1]
-        np.maximum.at(self.peak, index, np.abs(x[:, 2 * n : 3 * n] - x[:, :n]))
+        if self.positions is None:
+            np.maximum.at(self.peak, index, np.abs(x[:, 2 * n : 3 * n] - x[:, :n]))
+        else:  # m motors: the deflection of each joint's position coordinate
+            np.maximum.at(self.peak, index, np.abs(x[:, 2 * n : 2 * n + self.m] @ self.positions.T - x[:, :n]))
         keep = (cycles % stride == 0) | (last & (cycles == hi - 1))
         if self._contact_rows is not None:  # every cycle's contact, for the peaks between kept samples
             force, point, depth, energy = self._contact_rows(x)

@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..controllers.base import motor_vector
 from ..exceptions import VsaPinError
 from ..dynamics.plant import State
 
@@ -81,7 +82,9 @@ class Sensors:
     """The sensors between the plant and the controller (module doc: the measurement model).
 
     Args:
-        noise: Signal → standard deviation of white noise [rad, rad/s, N m], a scalar or per joint.
+        noise: Signal → standard deviation of white noise [rad, rad/s, N m], a scalar or per joint (θ, θ̇ and τ:
+            per motor, or a {motor: value} mapping, on a robot with stiffness motors or motor pairs, where τ is
+            the springs' torque on each motor ∂U/∂θ).
         resolution: Signal → quantisation step, a scalar, per joint or a {joint: step} mapping (joints left
             out read without a step), each 0 (no step) or ≥ :data:`MIN_RESOLUTION` (e.g. 2π / 2¹⁷ for 17-bit encoders).
         bias: Signal → constant offset, a scalar or per joint.
@@ -130,31 +133,41 @@ class SensorModel:
         self.seed = int(np.random.SeedSequence().generate_state(1, np.uint64)[0] % 2**63) if sensors.seed is None else int(sensors.seed)
         self.rng = np.random.default_rng(self.seed)
         n = self.n = robot.nq
+        m = self.m = robot.nm
+        self.widths = (n, n, m, m, m)  # q, q̇ per joint; θ, θ̇ and the springs' torque on the motors per motor
+        w = self.width = max(self.widths)
 
         def per_joint(table: Mapping[str, Any] | None, signal: str, default: float) -> FloatArray:
             value = (table or {}).get(signal)
-            return np.full(n, default) if value is None else robot.vector(value, f"{signal}", fill=default)
+            size = self.widths[SIGNALS.index(signal)]
+            if value is None:
+                out = np.full(size, default)
+            elif size == n:
+                out = robot.vector(value, f"{signal}", fill=default)
+            else:
+                out = motor_vector(robot, value, f"{signal}", fill=default)
+            return out if size == w else np.concatenate([out, np.zeros(w - size)])
 
         self.noise = np.stack([per_joint(sensors.noise, s, 0.0) for s in SIGNALS])
         self.step = np.stack([per_joint(sensors.resolution, s, 0.0) for s in SIGNALS])
         self.bias = np.stack([per_joint(sensors.bias, s, 0.0) for s in SIGNALS])
         self.noisy = bool(np.any(self.noise))
         self.alpha = math.exp(-2.0 * math.pi * (1.0 / (20.0 * self.period)) * self.period)
-        self.tau = np.zeros((rows, n))  # the true τ of each buffer row (the run's Recorder moves them)
-        self.rows = np.zeros((rows, 5, n))  # what was read: q, q̇, θ, θ̇, τ
+        self.tau = np.zeros((rows, m))  # the true τ of each buffer row (the run's Recorder moves them)
+        self.rows = np.zeros((rows, 5, w))  # what was read: q, q̇, θ, θ̇, τ (each signal's first widths[k] entries)
         self.base = 0  # the cycle of buffer row 0
-        self._normals = np.empty((0, 5, n))
+        self._normals = np.empty((0, 5, w))
         self._first = 0  # the cycle of _normals[0]
 
     def normals(self, i: int, count: int) -> FloatArray | None:
-        """The standard normals of cycles i … i + count − 1, (count, 5, n); None without noise."""
+        """The standard normals of cycles i … i + count − 1, (count, 5, max(n, m)); None without noise."""
         if not self.noisy:
             return None
         end = self._first + len(self._normals)
         if i < self._first:
             raise VsaPinError("sensor noise was asked for a cycle already past")  # the loops only go forward
         if i + count > end:
-            fresh = self.rng.standard_normal((i + count - end, 5, self.n))
+            fresh = self.rng.standard_normal((i + count - end, 5, self.width))
             self._normals = np.concatenate([self._normals[i - self._first :], fresh])
             self._first = i
         lo = i - self._first
@@ -169,35 +182,41 @@ class SensorModel:
         )
 
     def _read(self, k: int, value: FloatArray, nrm: FloatArray | None) -> FloatArray:
-        out = value + self.bias[k]
+        size = len(value)
+        out = value + self.bias[k][:size]
         if nrm is not None:
-            out = out + self.noise[k] * nrm[k]
-        step = self.step[k]
+            out = out + self.noise[k][:size] * nrm[k][:size]
+        step = self.step[k][:size]
         if np.any(step):
             out = np.where(step > 0, np.round(out / np.where(step > 0, step, 1.0)) * step, out)
         return out
 
     def measure(self, i: int, r: int, t: float, x_log: FloatArray, tau: FloatArray) -> tuple[State, FloatArray]:
         """The state and the joint torque τ [N m] read at cycle i (buffer row r, time t [s]); ``x_log``
-        holds the true x = (q, q̇, θ, θ̇) of the rows up to r and ``tau`` the true τ now."""
-        n = self.n
+        holds the true x = (q, q̇, θ, θ̇) of the rows up to r and ``tau`` the true τ now (the springs' torque on
+        each motor, ∂U/∂θ: ψ(θ − q) with one motor per joint)."""
+        n, m = self.n, self.m
         self.tau[r] = tau
         src = max(r - self.sensors.delay, 0)  # d cycles ago, or the first sample while the delay fills
         x = x_log[src]
-        truth = (x[:n], x[n : 2 * n], x[2 * n : 3 * n], x[3 * n :], self.tau[src])
+        truth = (x[:n], x[n : 2 * n], x[2 * n : 2 * n + m], x[2 * n + m :], self.tau[src])
         got = self.normals(i, 1)
         nrm = None if got is None else got[0]
         row = self.rows[r]
+        w = self.widths
         for k in (0, 2, 4):
-            row[k] = self._read(k, truth[k], nrm)
+            row[k, : w[k]] = self._read(k, truth[k], nrm)
         if self.sensors.velocity == "difference":
             for pos in (0, 2):
+                size = w[pos]
                 if i == 0:
                     row[pos + 1] = 0.0
                 else:
                     prev = self.rows[r - 1]
-                    row[pos + 1] = self.alpha * prev[pos + 1] + (1.0 - self.alpha) * ((row[pos] - prev[pos]) / self.period)
+                    row[pos + 1, :size] = self.alpha * prev[pos + 1, :size] + (1.0 - self.alpha) * (
+                        (row[pos, :size] - prev[pos, :size]) / self.period
+                    )
         else:
             for k in (1, 3):
-                row[k] = self._read(k, truth[k], nrm)
-        return State(t, row[0].copy(), row[1].copy(), row[2].copy(), row[3].copy()), row[4].copy()
+                row[k, : w[k]] = self._read(k, truth[k], nrm)
+        return State(t, row[0, :n].copy(), row[1, :n].copy(), row[2, :m].copy(), row[3, :m].copy()), row[4, :m].copy()

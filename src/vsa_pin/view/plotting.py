@@ -91,7 +91,9 @@ def plot_log(
         feedback = "qbar" if not np.isnan(log.qbar).all() else "theta"
     labels = {"theta": "θ (motor)", "qbar": "q̄ (link-side equivalent)", "q": "q (link)"}
     contact = _contact_norms(log)
-    rows = len(cols) + 1 + int(contact is not None) + int(energies)
+    motors = _joint_motors(log, names)  # per joint, its motors' columns (None: one motor per joint, column = joint)
+    stiff = [] if motors is None else [c for c in cols if len(motors[c]) > 1]  # joints whose σ is a state: a σ panel
+    rows = len(cols) + 1 + int(bool(stiff)) + int(contact is not None) + int(energies)
     fig, axes = plt.subplots(rows, 1, figsize=(10, 2.0 * rows + 0.8), sharex=True, squeeze=False, layout="constrained")
     axes = axes[:, 0]
     t = log.t - log.t[0]
@@ -102,14 +104,16 @@ def plot_log(
     for ax, c, lin in zip(axes, cols, prismatic):
         ax.plot(t, log.q[:, c], color="C0", lw=1.4, label="q (link)")
         if feedback != "q":
-            ax.plot(t, getattr(log, feedback)[:, c], color="C1", lw=1.0, ls="--", label=labels[feedback])
+            shown = _position(log, motors, c) if feedback == "theta" and motors is not None else getattr(log, feedback)[:, c]
+            ax.plot(t, shown, color="C1", lw=1.0, ls="--", label=labels[feedback])
         ax.plot(t, log.q_des[:, c], color="k", lw=0.8, ls=":", label="q_d")
         ax.set_ylabel(f"{names[c]} [{'m' if lin else 'rad'}]")
         _floor_span(ax, 1e-4 if lin else 1e-3)
     axes[0].legend(**outside)
     ax = axes[len(cols)]
     for k, c in enumerate(cols):  # one style per joint (colour, then marker); solid: motor torque, dashed: spring torque
-        ax.plot(t, log.tau_m[:, c], lw=0.9, **joint_style(k, len(t)))
+        for i in ([c] if motors is None else motors[c]):  # each of the joint's motors, in the joint's colour
+            ax.plot(t, log.tau_m[:, i], lw=0.9, **joint_style(k, len(t)))
         ax.plot(t, log.tau[:, c], lw=0.9, ls="--", **joint_style(k, len(t)))
     handles = [Line2D([], [], color="k", lw=0.9, label="τ_m (motor)"), Line2D([], [], color="k", lw=0.9, ls="--", label="τ = ψ(θ − q)")]
     if len(cols) > 1:
@@ -117,8 +121,17 @@ def plot_log(
     ax.legend(handles=handles, ncol=1 if len(handles) <= 8 else 2, **outside)
     ax.set_ylabel("force [N]" if all(prismatic) else "torque [N m]" if not any(prismatic) else "torque [N m] / force [N]")
     _floor_span(ax, 1e-2)
+    if stiff:  # σ per sample where stiffness motors or motor pairs move it
+        ax = axes[len(cols) + 1]
+        sigma = np.asarray(log.sigma)
+        for k, c in enumerate(cols):
+            if c in stiff:
+                ax.plot(t, sigma[:, c], lw=1.0, label=f"σ {names[c]}", **joint_style(k, len(t)))
+        ax.set_ylabel("σ [rad]")
+        ax.legend(**outside)
+        _floor_span(ax, 1e-3)
     if contact is not None:
-        _plot_contact(axes[len(cols) + 1], t, *contact, outside)
+        _plot_contact(axes[len(cols) + 1 + int(bool(stiff))], t, *contact, outside)
     if energies:
         ax = axes[-1]
         curves = [(label, v - np.nanmin(v)) for name, label in (("V", "V (28)"), ("V1", "V₁ (11)"))
@@ -143,6 +156,23 @@ def plot_log(
     if path is not None:
         fig.savefig(Path(path), dpi=110)
     return fig
+
+
+def _joint_motors(log: Any, joints: list[str]) -> list[list[int]] | None:
+    """Per joint, the columns of its motors in ``log.theta`` (``meta["motor_names"]``: the joint's own name, then
+    ``<joint>_…``); None for a log with one motor per joint (the columns are the joints')."""
+    motors = list(log.meta.get("motor_names") or ())
+    if not motors or motors == joints:
+        return None
+    return [[i for i, m in enumerate(motors) if m == j or (m.startswith(j + "_") and m not in joints)] for j in joints]
+
+
+def _position(log: Any, motors: list[list[int]], c: int) -> Any:
+    """Joint c's motor-side position [rad]: its position motor (named as the joint), or its pair's mean."""
+    theta = np.asarray(log.theta)
+    names = list(log.meta.get("motor_names") or ())
+    own = [i for i in motors[c] if names[i] == list(log.joint_names)[c]]
+    return theta[:, own[0]] if own else theta[:, motors[c]].mean(axis=1)
 
 
 def joint_style(k: int, samples: int = 0) -> dict[str, Any]:

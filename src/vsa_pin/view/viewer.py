@@ -472,6 +472,8 @@ class Viewer:
         for name, value in (("theta", theta), ("qbar", qbar), ("q_des", q_des)):
             if value is not None and name in self._viz:
                 x = np.asarray(value, dtype=float)
+                if name == "theta" and x.shape == (r.nm,) and r.nm != r.nq:  # m motors: the ghost at their position coordinates
+                    x = np.asarray(r.position_coordinates(x), dtype=float)
                 self._ghost_q[name] = None if np.isnan(x).any() else r.vector(x, name)
         for name, shown in self.find_visible_ghosts(q, self._ghost_q).items():
             pose = self._ghost_q[name]
@@ -556,7 +558,8 @@ class Viewer:
                 if b > a and total[a:b].max() > 0.0:
                     idx[f] = a + int(np.argmax(total[a:b]))
         anim = meshcat.animation.Animation(default_framerate=fps)
-        sources = {"link": log.q, "theta": log.theta, "qbar": log.qbar, "q_des": log.q_des}
+        theta = log.theta if r.nm == r.nq else np.asarray(r.position_coordinates(log.theta))  # m motors: position coordinates
+        sources = {"link": log.q, "theta": theta, "qbar": log.qbar, "q_des": log.q_des}
         ghosts = [name for name in self._viz if name != "link"]
         step = max(1, len(idx) // MAX_FRAMING_SAMPLES)
         self._frame_camera([np.asarray(log.q[i], dtype=float) for i in [*idx[::step], idx[-1]]])

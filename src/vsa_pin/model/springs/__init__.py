@@ -7,9 +7,10 @@ from .linear import LinearSpring
 from .passive import PassiveJoint
 from .progressive import ProgressiveSpring
 from .table import TableSpring
+from .tension import TensionSpring
 
 SPRING_TYPES: dict[str, type[Spring]] = {
-    cls.kind: cls for cls in (AntagonisticSpring, LinearSpring, PassiveJoint, ProgressiveSpring, TableSpring)
+    cls.kind: cls for cls in (AntagonisticSpring, LinearSpring, PassiveJoint, ProgressiveSpring, TableSpring, TensionSpring)
 }
 """Spring classes by their ``type`` name in a spec file."""
 
@@ -24,4 +25,5 @@ __all__ = [
     "SpringBank",
     "SpringGroup",
     "TableSpring",
+    "TensionSpring",
 ]

@@ -36,6 +36,25 @@ class AntagonisticSpring(Spring):
         object.__setattr__(self, "torque_scale", positive(self.torque_scale, "spring.torque_scale"))
         object.__setattr__(self, "rate", positive(self.rate, "spring.rate"))
 
+    def preload(self, sigma: ArrayLike) -> FloatArray:
+        """P(σ) = 2k (cosh aσ − 1)/a [J]: what the two exponential springs store at φ = 0 beyond V_ψ.
+
+        Their physical potential is (k/a)[cosh(a(φ + σ)) + cosh(a(φ − σ)) − 2] = V_ψ(φ, σ) + P(σ).
+        """
+        k, a = self.torque_scale, self.rate
+        return np.asarray(2.0 * k * (np.cosh(a * np.asarray(sigma, dtype=float)) - 1.0) / a)
+
+    def preload_derivative(self, sigma: ArrayLike) -> FloatArray:
+        """dP/dσ = 2k sinh(aσ) [N m]: the reaction the stiffness motor holds at φ = 0."""
+        return np.asarray(2.0 * self.torque_scale * np.sinh(self.rate * np.asarray(sigma, dtype=float)))
+
+    def sigma_reaction(self, phi: ArrayLike, sigma: ArrayLike) -> FloatArray:
+        """∂U/∂σ = k [sinh(a(φ + σ)) − sinh(a(φ − σ))] = 2k sinh(aσ) cosh(aφ) [N m] of the physical potential
+        (the stiffness motor feels −∂U/∂σ)."""
+        k, a = self.torque_scale, self.rate
+        phi, sigma = np.asarray(phi, dtype=float), np.asarray(sigma, dtype=float)
+        return np.asarray(2.0 * k * np.sinh(a * sigma) * np.cosh(a * phi))
+
     @classmethod
     def group(cls, springs: Sequence[Spring], sigma: ArrayLike) -> SpringGroup:
         k = np.array([s.torque_scale for s in springs])  # type: ignore[attr-defined]

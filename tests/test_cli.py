@@ -121,6 +121,31 @@ def test_init_spec_loads_back(tmp_path, cli):
     assert again.returncode == 1 and "exists; not overwritten" in again.stderr
 
 
+@pytest.mark.parametrize("kind, motors", [("stiffness_motor", ("shoulder", "shoulder_sigma", "elbow")),
+                                           ("pair", ("shoulder_a", "shoulder_b", "elbow"))])
+def test_init_s_commented_stiffness_blocks_load_when_uncommented(tmp_path, cli, kind, motors):
+    """The spec `init` writes has commented stiffness_motor: and pair: entries; uncommented as it says, each loads with its motors."""
+    p = cli("init", str(ROBOTS / "vsa_arm2.urdf"), "-o", str(tmp_path / "arm.yaml"))
+    assert p.returncode == 0, p.stderr
+    lines = (tmp_path / "arm.yaml").read_text().splitlines()
+    start = lines.index("  shoulder:  # revolute, range [-3.3, 3.3], effort 100")
+    assert lines[start + 1] == "    spring: {type: linear, stiffness: 1000}  # [N m/rad]"
+    block = [line for line in lines[start + 2:] if line.startswith("    # ")]
+    other = "pair" if kind == "stiffness_motor" else "stiffness_motor"
+    keep, skipping = [], False
+    for line in block[2:]:  # the two lines of instructions, then the entries
+        body = "    " + line[6:]
+        head = body.strip().split(":")[0]
+        if head in ("stiffness_motor", "pair"):
+            skipping = head == other
+        if not skipping:
+            keep.append(body)
+    edited = lines[: start + 1] + keep + [line for line in lines[start + 2:] if not line.startswith("    # ")]
+    (tmp_path / "edited.yaml").write_text("\n".join(edited) + "\n")
+    robot = vsa_pin.load_robot(tmp_path / "edited.yaml", native=False)
+    assert robot.motor_names == motors and robot.actuator_kinds == (kind, "ordinary") and robot.sigma[0] == 0.1
+
+
 @pytest.mark.parametrize("text, rule", [
     ("", 'the file is empty: a URDF is an XML file whose root element is <robot name="...">'),
     ("<robot/>", 'the <robot> element has no name attribute: write <robot name="my_arm">'),
@@ -165,6 +190,18 @@ def test_check_prints_both_gain_bounds(capsys):
             "no motor position holds it against 3.519 N m)") in capsys.readouterr().out
     assert main(["check", "vsa_arm2", "--q-des", "1,2,3"]) == 1
     assert capsys.readouterr().err == "vsa-pin: error: --q-des needs 2 values, one per joint (shoulder, elbow); got shape (3,)\n"
+
+
+def test_check_says_once_that_65_has_no_gain_bound_with_motor_pairs(capsys):
+    """`vsa-pin check` on a spec with motor pairs prints one line saying (65)'s gain bound is not computed there, and neither bound."""
+    from vsa_pin.cli import main
+
+    assert main(["check", "qbmove_arm2", "--samples", "32"]) == 0
+    bounds = [line for line in capsys.readouterr().out.splitlines() if "gain bound" in line]
+    assert bounds == [
+        "  motor PD (65) gain bound: not computed for robots with stiffness motors or motor pairs (joints shoulder, elbow; "
+        "MotorPDController.minimum_gain() is NaN); the generalised (66) needs no gain bound"
+    ]
 
 
 def test_help_shows_units():

@@ -105,6 +105,42 @@ def test_an_older_log_loads_and_replays_its_robot_s_world(tmp_path):
     assert _objects(made) == {"wall"}
 
 
+# ---------------------------------------------------------------- the joint stiffness
+def test_the_log_keeps_the_joint_stiffness_of_each_sample(backend, tmp_path):
+    """log.stiffness is ∂ψ/∂φ at each sample's θ − q and σ (a central difference of ψ to 1e-6), through a SigmaChange; saved and loaded unchanged."""
+    robot = vsa_pin.load_robot(ROBOTS / "vsa_arm2.yaml")
+    plant = vsa_pin.Plant(robot, 1e-3)
+    plant.reset([0.3, 0.2])
+    log = vsa_pin.simulate(plant, C.LinkSideController(robot, 20.0, 2.0, [0.6, -0.1]), 0.1, 1000.0, progress=False,
+                           events=[vsa_pin.SigmaChange(0.05, [0.05, 0.15])])
+    phi, sigma, h = log.theta - log.q, np.asarray(log.sigma), 1e-6
+    fd = np.array([(robot.spring_torque(p + h, s) - robot.spring_torque(p - h, s)) / (2 * h) for p, s in zip(phi, sigma)])
+    assert log.stiffness.shape == (len(log.t), 2) and np.allclose(log.stiffness, fd, rtol=1e-6)
+    assert not np.allclose(log.stiffness[10], log.stiffness[-1], rtol=1e-2)  # σ changed at 0.05 s, and K with it
+    assert np.array_equal(SimLog.load(log.save(tmp_path / "run")).stiffness, log.stiffness)
+
+
+def test_the_log_s_joint_stiffness_follows_the_pair_s_co_contraction(tmp_path):
+    """On the qbmove-like pair arm log.stiffness is ka[cosh(a(θ_a − q)) + cosh(a(θ_b − q))] per sample (1e-12) as the motors stiffen the joints; a log without it loads with None."""
+    robot = vsa_pin.load_robot(ROBOTS / "qbmove_arm2.yaml", native=False)  # m > n: pure Python
+    plant = vsa_pin.Plant(robot, 1e-3)
+    plant.reset([0.3, 0.2])
+    ctrl = C.LinkSideController(robot, 20.0, 2.0, [0.3, 0.2], sigma_des=0.2, ks=20.0)
+    log = vsa_pin.simulate(plant, ctrl, 0.2, 1000.0, progress=False)
+    k, a = np.array([3.0, 1.5]), 10.0
+    th, q = log.theta, log.q
+    want = k * a * (np.cosh(a * (th[:, [0, 2]] - q)) + np.cosh(a * (th[:, [1, 3]] - q)))
+    assert np.allclose(log.stiffness, want, rtol=1e-12, atol=0.0)
+    assert np.all(log.stiffness[-1] > 1.2 * log.stiffness[0])  # s went from 0.1 towards 0.2: stiffer
+    path = log.save(tmp_path / "run")
+    with np.load(path) as data:
+        arrays = {name: data[name] for name in data.files if name not in ("meta", "stiffness")}
+        meta = json.loads(str(data["meta"]))
+    older = SimLog.load(_write(tmp_path / "older.npz", arrays, meta))
+    assert older.stiffness is None and np.array_equal(older.theta, log.theta)
+    assert SimLog.load(DATA / "pendulum_wall_format5.npz").stiffness is None
+
+
 # ---------------------------------------------------------------- files it cannot write
 def test_save_and_replay_refuse_a_missing_folder_before_any_work(tmp_path):
     """save and to_html name the path and the missing folder (to_html before it needs a robot); a meta value that is not JSON is named and nothing is written."""
@@ -159,6 +195,8 @@ BROKEN = [
     ("by change", lambda a, m: a.update(kp_starts=np.array([0, 30])),
      "kp: is kept by change as starts (2,) and values (1, 2, 2); a log of 11 samples and 2 joints (shoulder, elbow) needs "
      "whole-number starts (changes,) and values (changes, 2, 2)"),
+    ("stiffness", lambda a, m: a.update(stiffness=a["stiffness"][:, :1]),
+     "stiffness: has shape (11, 1); a log of 11 samples and 2 joints (shoulder, elbow) needs (11, 2)"),
     ("starts", lambda a, m: a.update(sigma_starts=np.array([3])), "sigma: is kept by change: its starts must increase from row 0 and stay below 11 (the samples)"),
 ]
 

@@ -72,6 +72,49 @@ def test_actuator_scales_equal_the_spec_edited_by_hand(rng):
         robot.perturbed(stiffness_scale=-1.0)
 
 
+def _via_arm(b_sigma: float = 1.0, b_pair: float = 1.0, d_motor: float = 1.0, d_link: float = 1.0, k: float = 1.0) -> vsa_pin.VSARobot:
+    """The 2-DoF arm with a stiffness motor on the shoulder and a motor pair on the elbow (exponential springs), its
+    stiffness motor's and pair's inertia, the motors' and links' damping and the springs × the given factors."""
+    spring = {"type": "antagonistic", "torque_scale": 10.0 * k, "rate": 5.0}
+    spec = {"urdf": "vsa_arm2.urdf", "defaults": {"motor_inertia": 0.15, "motor_damping": 0.02 * d_motor, "link_damping": 0.05 * d_link,
+                                                  "max_deflection": 0.5, "sigma": 0.1, "spring": spring},
+            "joints": {"shoulder": {"stiffness_motor": {"motor_inertia": 0.01 * b_sigma, "motor_damping": 0.03 * d_motor, "range": [0.0, 0.4]}},
+                       "elbow": {"pair": {"motor_inertia": 0.06 * b_pair, "motor_damping": [0.01 * d_motor, 0.02 * d_motor],
+                                          "range": [-3.0, 3.0]}}}}
+    return vsa_pin.VSARobot.from_dict(spec, base_dir=ROBOTS, native=False)  # m > n: pure Python on either backend
+
+
+def test_motor_scales_reach_the_motors_of_pairs_and_stiffness_motors():
+    """Scaling motor inertia and damping reaches every motor (a stiffness motor's, a pair's), per joint or by motor name; the plant equals the hand-edited spec's bit for bit."""
+    robot = _via_arm()
+    assert robot.motor_names == ("shoulder", "shoulder_sigma", "elbow_a", "elbow_b")
+    heavy = robot.perturbed(motor_inertia_scale={"shoulder_sigma": 3.0, "elbow": 2.0}, damping_scale={"link": 2.0, "motor": 0.5},
+                            stiffness_scale=1.5)
+    edited = _via_arm(b_sigma=3.0, b_pair=2.0, d_motor=0.5, d_link=2.0, k=1.5)
+    assert np.array_equal(heavy.motor_inertia, [0.15, 0.03, 0.12, 0.12]) and np.array_equal(heavy.motor_inertia, edited.motor_inertia)
+    assert np.allclose(heavy.motor_damping, [0.01, 0.015, 0.005, 0.01], rtol=1e-15) and np.array_equal(heavy.link_damping, [0.1, 0.1])
+    assert np.array_equal(robot.perturbed(motor_inertia_scale=[1.0, 3.0, 2.0, 2.0]).motor_inertia, heavy.motor_inertia)  # per motor
+    assert np.array_equal(robot.perturbed(motor_inertia_scale=[1.0, 2.0]).motor_inertia, [0.15, 0.01, 0.12, 0.12])  # per joint
+    assert np.array_equal(robot.motor_inertia, [0.15, 0.01, 0.06, 0.06])  # the original is left as it was
+    theta, q = robot.motors_for([0.3, 0.2]) + [0.02, 0.0, 0.01, -0.01], np.array([0.3, 0.2])
+    assert np.allclose(heavy.elastic_motor_torque(theta, q), 1.5 * robot.elastic_motor_torque(theta, q), rtol=1e-12)
+    assert np.allclose(heavy.joint_stiffness(theta, q), 1.5 * robot.joint_stiffness(theta, q), rtol=1e-12)
+    tau = np.array([0.5, 2.0, -1.0, 1.0])
+    states = []
+    for r in (heavy, edited):
+        plant = vsa_pin.Plant(r, 1e-3)
+        plant.reset(q, theta=theta)
+        for _ in range(20):
+            plant.step(tau)
+        states.append(plant.x.copy())
+    assert np.array_equal(states[0], states[1])
+    with pytest.raises(vsa_pin.UnknownNameError, match=re.escape(
+            "motor_inertia_scale: unknown joint or motor name 'wrist'; joint or motor names are: shoulder, elbow, shoulder_sigma, elbow_a, elbow_b")):
+        robot.perturbed(motor_inertia_scale={"wrist": 2.0})
+    with pytest.raises(vsa_pin.VsaPinError, match=re.escape("motor_inertia_scale must be finite and > 0 (got [1.0, 1.0, -1.0, 1.0])")):
+        robot.perturbed(motor_inertia_scale={"elbow_a": -1.0})
+
+
 def test_mismatched_joints_are_refused():
     """A controller built on another arm's robot is refused, naming both joint lists."""
     arm = vsa_pin.load_robot("vsa_arm2")

@@ -3,6 +3,7 @@ the generalised (66) and (65), the loop, the log and the sensors with m motors."
 
 from __future__ import annotations
 
+import re
 import warnings
 
 import numpy as np
@@ -279,6 +280,26 @@ def test_a_sigma_change_outside_the_motors_range_is_refused_before_the_run(pair)
     ctrl = C.LinkSideController(pair, 20.0, 1.0, Q_PAIR)
     with pytest.raises(vsa_pin.VsaPinError, match=r"sigma is outside the range of the stiffness motors for: elbow = 3.5 \(range \[-3, 3\]\)"):
         run(pair, ctrl, Q_PAIR, 0.01, events=[vsa_pin.SigmaChange(0.005, {"elbow": 3.5})])
+
+
+def test_a_sigma_change_the_stiffness_motor_cannot_hold_at_q_d_is_refused_before_the_run():
+    """A SigmaChange the stiffness motor can hold at q_d runs; after a TargetChange to where the spring's load raises the reaction past its limit it is refused before the first cycle."""
+    block = {"motor_inertia": 0.01, "motor_damping": 0.01, "max_motor_torque": 30.0, "range": [0.0, 0.4]}
+    spec = {"urdf": "vsa_arm2.urdf", "joints": {"shoulder": {"stiffness_motor": block}},
+            "defaults": {"motor_inertia": 0.15, "link_damping": 0.05, "motor_damping": 0.02, "max_deflection": 0.5, "sigma": 0.1,
+                         "spring": {"type": "antagonistic", "torque_scale": 2.0, "rate": 10.0}}}
+    robot = vsa_pin.VSARobot.from_dict(spec, base_dir=ROBOTS, native=False)  # holding σ = 0.25 takes 24.2 N m at q = 0, 40.8 N m at 1.5 rad
+    ctrl = C.LinkSideController(robot, 20.0, 2.0, [0.0, 0.0], sigma_des={"shoulder": 0.1}, ks=10.0)
+    stiffen = vsa_pin.SigmaChange(0.02, {"shoulder": 0.25})
+    log = run(robot, ctrl, np.zeros(2), 0.03, events=[stiffen])
+    assert np.allclose(ctrl.sigma_des, [0.25]) and log.t[-1] == pytest.approx(0.03) and log.meta["stopped"] is None
+    plant = vsa_pin.Plant(robot, 1e-3)
+    plant.reset([0.0, 0.0])
+    with pytest.raises(vsa_pin.StiffnessMotorError, match=re.escape(
+            "SigmaChange(t=0.02, sigma={'shoulder': 0.25}): shoulder_sigma: its torque limit 30 N m cannot move sigma from 0.1 to 0.25 rad")):
+        vsa_pin.simulate(plant, C.LinkSideController(robot, 20.0, 2.0, [0.0, 0.0], ks=10.0), 0.03, 1000.0, progress=False,
+                         events=[vsa_pin.TargetChange(0.01, [1.5, 0.0]), stiffen])
+    assert plant.t == 0.0  # refused before the first cycle
 
 
 def test_the_rest_pose_of_the_generalised_66_is_its_target(pair):

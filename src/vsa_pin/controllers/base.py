@@ -452,16 +452,16 @@ class _StiffnessGoal:
             raise VsaPinError(f"{self.who}: {what} is outside the range of the stiffness motors for: {', '.join(out)}")
         return s
 
-    def check_motors(self, q_des: FloatArray) -> None:
+    def check_motors(self, q_des: FloatArray, s_des: FloatArray | None = None) -> None:
         """Refuse a target a stiffness motor cannot reach or hold with the arm at rest at q_d: its torque limit must
         beat the mechanism's reaction ∂U/∂σ (plus friction) on the way from the initial σ, and hold it at the target
         (:func:`~vsa_pin.dynamics.check_stiffness_motor`); a reference s_d(t) given as a Trajectory is checked at its
-        extremes."""
+        extremes. ``s_des`` checks that target instead of the controller's own (a ``SigmaChange`` still to come)."""
         from ..dynamics.stiffening import check_stiffness_motor, stiffening_reaction
 
         r = self.robot
-        targets = [self.s_des]
-        positions = getattr(self.reference, "positions", None)
+        targets = [self.s_des if s_des is None else np.asarray(s_des, dtype=float)]
+        positions = getattr(self.reference, "positions", None) if s_des is None else None
         if positions is not None:
             rows = np.asarray(positions, dtype=float).reshape(-1, len(self.joints))
             targets += [rows.min(axis=0), rows.max(axis=0)]

@@ -89,6 +89,9 @@ class MotorPDController(_StiffnessControl, Controller):
         positive definite iff K_P ≻ K (K + ∂g/∂q)⁻¹ K − K, whose largest eigenvalue this returns
         (0 if gravity nowhere destabilises). It is the footnote-6 bound ‖K_P + ∂²U/∂θ²‖ > α₃²/α₁
         with the α's taken at x_d; ``robot.check_conditions().gain_bound`` is the global one.
+
+        NaN on a robot with stiffness motors or motor pairs (m > n): the bound is not computed there
+        (``vsa-pin check`` says so).
         """
         if self.via:
             return float("nan")

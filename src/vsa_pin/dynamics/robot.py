@@ -304,9 +304,14 @@ class VSARobot:
         Args:
             mass_scale: Link masses and inertias × this: a scalar, or ``{link: scale}`` (URDF link names).
             payload: A :class:`Payload` (or its fields as a mapping) added rigidly at a frame.
-            stiffness_scale: Spring torques ψ × this, per joint or one for all.
-            motor_inertia_scale: B × this.
-            damping_scale: D_q and D_θ × this, or ``{"link": s, "motor": s}`` for each.
+            stiffness_scale: Spring torques ψ × this, per joint or one for all (a pair's two springs, a stiffness
+                motor's mechanism included: U and its derivatives scale with it).
+            motor_inertia_scale: B × this, for every motor (the motors a ``pair:`` or ``stiffness_motor:`` block
+                adds included): one value, one per joint (all its motors), one per motor (m, in the order of θ),
+                or a mapping by joint name (all its motors) and motor name (``<joint>_sigma``, ``<joint>_a``,
+                ``<joint>_b``: that motor alone, over its joint's entry).
+            damping_scale: D_q and D_θ × this (as ``motor_inertia_scale``; a motor's name scales its D_θ alone),
+                or ``{"link": s, "motor": s}`` for each (``"motor"`` may give one value per motor).
             sigma_offset: σ + this [rad]: the adjusters sit off what they are commanded.
 
         Links that the spec locks are changed before they are merged into the joint that carries them.

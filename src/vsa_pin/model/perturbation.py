@@ -18,6 +18,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..exceptions import UnknownJointError, UnknownNameError, VsaPinError
+from .actuators import motor_names_of
 
 __all__ = ["Payload", "Perturbation", "as_payload", "perturbation_offset"]
 
@@ -98,6 +99,46 @@ def _per_joint(value: Any, names: Sequence[str], what: str) -> FloatArray:
     if what != "sigma_offset" and np.any(out <= 0):
         raise VsaPinError(f"{what} must be > 0 (got {out.tolist()})")
     return out
+
+
+def per_motor(value: Any, joints: Sequence[Any], what: str) -> FloatArray:
+    """A scale per motor (m, in the order of θ) from a scalar, one value per joint (each for all of the joint's
+    motors), one per motor, or a mapping: a joint's name scales all its motors, a motor's own name
+    (``<joint>_sigma``, ``<joint>_a``, ``<joint>_b``) that motor alone, over its joint's entry; others 1."""
+    joint_names = [j.name for j in joints]
+    motors = motor_names_of(joints)
+    owner = [i for i, j in enumerate(joints) for _ in range(1 if j.actuator is None else 2)]
+    n, m = len(joints), len(motors)
+    if isinstance(value, Mapping):
+        if m == n:
+            return _per_joint(value, joint_names, what)
+        for key in value:
+            if key not in motors and key not in joint_names:
+                extra = [name for name in motors if name not in joint_names]
+                raise UnknownNameError(str(key), [*joint_names, *extra], what="joint or motor name", key=what)
+        own = {key: v for key, v in value.items() if key not in joint_names}
+        out = _per_joint({key: v for key, v in value.items() if key not in own}, joint_names, what)[owner]
+        for key, v in own.items():
+            if not _is_number(v):
+                raise VsaPinError(f"{what} of motor '{key}' must be a number (got {v!r})")
+            out[motors.index(key)] = float(v)
+    else:
+        arr = _floats(value)
+        if m > n and arr is not None and arr.shape == (m,):
+            out = arr.astype(float)
+        else:
+            try:
+                out = _per_joint(value, joint_names, what)[owner]
+            except VsaPinError:
+                if m == n:
+                    raise
+                raise VsaPinError(
+                    f"{what} needs a scalar, {n} values (one per joint), {m} values (one per motor: {', '.join(motors)}) "
+                    f"or a {{joint or motor: value}} mapping (got {value!r})"
+                ) from None
+    if not np.all(np.isfinite(out)) or np.any(out <= 0):
+        raise VsaPinError(f"{what} must be finite and > 0 (got {out.tolist()})")
+    return np.asarray(out, dtype=float)
 
 
 @dataclass(frozen=True)
@@ -206,23 +247,47 @@ class Perturbation:
 
     # ------------------------------------------------------------------ actuators
     def edit_joints(self, joints: Sequence[Any], names: Sequence[str]) -> tuple[Any, ...]:
-        """The joints' actuators with springs, motor inertia and damping scaled and σ shifted."""
+        """The joints' actuators with springs, motor inertia and damping scaled and σ shifted.
+
+        The motor scales reach every motor, those a ``pair:`` or ``stiffness_motor:`` block adds included
+        (:func:`per_motor`); the stiffness scale reaches the springs a pair's motors pull through.
+        """
         k = _per_joint(self.stiffness_scale, names, "stiffness_scale")
-        b = _per_joint(self.motor_inertia_scale, names, "motor_inertia_scale")
+        b = per_motor(self.motor_inertia_scale, joints, "motor_inertia_scale")
         damping = self.damping_scale
         if isinstance(damping, Mapping) and set(damping) <= {"link", "motor"} and not set(damping) & set(names):
             d_link = _per_joint(damping.get("link", 1.0), names, "damping_scale.link")
-            d_motor = _per_joint(damping.get("motor", 1.0), names, "damping_scale.motor")
+            d_motor = per_motor(damping.get("motor", 1.0), joints, "damping_scale.motor")
         else:
-            d_link = d_motor = _per_joint(damping, names, "damping_scale")
+            all_motors = motor_names_of(joints)
+            motors = set(all_motors) - set(names)
+            if motors and not isinstance(damping, Mapping) and np.shape(damping) == (len(all_motors),):
+                raise VsaPinError(
+                    f"damping_scale: {len(all_motors)} values are one per motor, and D_q is per joint: give "
+                    "{'link': one value or one per joint, 'motor': one value per motor}"
+                )
+            joint_part = {key: v for key, v in damping.items() if key not in motors} if isinstance(damping, Mapping) else damping
+            d_link = _per_joint(joint_part, names, "damping_scale")  # a motor's name scales that motor alone
+            d_motor = per_motor(damping, joints, "damping_scale")
         offset = _per_joint(self.sigma_offset, names, "sigma_offset")
         out = []
+        first = 0
         for i, j in enumerate(joints):
+            count = 1 if j.actuator is None else 2
+            own = b[first], d_motor[first]  # the joint's own motor: an ordinary one, or a stiffness motor's position motor
+            block = j.actuator
+            if block is not None:
+                added = slice(first + count - block.motors, first + count)  # a pair: both motors; a stiffness motor: σ's
+                block = dataclasses.replace(
+                    block, motor_inertia=tuple(float(x) * float(s) for x, s in zip(block.motor_inertia, b[added])),
+                    motor_damping=tuple(float(x) * float(s) for x, s in zip(block.motor_damping, d_motor[added])),
+                )
             out.append(dataclasses.replace(
-                j, spring=j.spring.scaled(float(k[i])), motor_inertia=j.motor_inertia * float(b[i]),
-                link_damping=j.link_damping * float(d_link[i]), motor_damping=j.motor_damping * float(d_motor[i]),
-                sigma=j.sigma + float(offset[i]),
+                j, spring=j.spring.scaled(float(k[i])), motor_inertia=j.motor_inertia * float(own[0]),
+                link_damping=j.link_damping * float(d_link[i]), motor_damping=j.motor_damping * float(own[1]),
+                sigma=j.sigma + float(offset[i]), actuator=block,
             ))
+            first += count
         return tuple(out)
 
 

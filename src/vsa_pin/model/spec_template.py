@@ -96,6 +96,7 @@ def spec_text(urdf: str, spring: str = "linear", stiffness: float | None = None,
         "  max_deflection: 0.2     # spring range |theta - q| [rad]",
         "joints:",
     ]
+    rotary = next((name for name, joint in movable if joint.type != "prismatic"), None)  # where the commented blocks go
     for name, joint in movable:
         lim = joint.limit
         effort = float(lim.effort) if lim is not None and lim.effort else 0.0
@@ -114,4 +115,24 @@ def spec_text(urdf: str, spring: str = "linear", stiffness: float | None = None,
             )
         else:
             lines.append(f"    spring: {{type: linear, stiffness: {k:.6g}}}  # [{unit}]")
+        if name == rotary:
+            lines += MOVED_STIFFNESS
     return "\n".join(lines) + "\n"
+
+
+MOVED_STIFFNESS = [
+    "    # Stiffness that a motor moves (docs/via.md), on this or any joint: delete the spring line above,",
+    "    # uncomment the spring and sigma lines and ONE of the two blocks (under defaults: for every joint).",
+    "    # spring: {type: antagonistic, torque_scale: 2.0, rate: 10.0}  # [N m], [1/rad]; a pair also takes tension",
+    "    # sigma: 0.1                 # the initial stiffness coordinate s [rad]",
+    "    # stiffness_motor:           # FSJ/VSA-II-like: a second motor <joint>_sigma whose position is sigma",
+    "    #   motor_inertia: 0.01      # B_sigma [kg m^2] (required)",
+    "    #   motor_damping: 0.05      # D_sigma [N m s/rad]",
+    "    #   max_motor_torque: 40.0   # [N m]",
+    "    #   range: [0.0, 0.3]        # sigma [rad] (required)",
+    "    # pair:                      # qbmove-like: motors <joint>_a and <joint>_b, each pulling through one such spring",
+    "    #   motor_inertia: 0.05      # B [kg m^2] of each motor (or [a, b]); default half the joint's",
+    "    #   max_motor_torque: 40.0   # [N m] each",
+    "    #   range: [-3.5, 3.5]       # [rad] each motor (or [[lo_a, hi_a], [lo_b, hi_b]]); s = (theta_a - theta_b)/2",
+]
+"""The commented ``stiffness_motor:`` and ``pair:`` entries ``vsa-pin init`` writes under the first revolute joint."""

@@ -14,6 +14,7 @@ from .events import (
 )
 from .log import (
     CONTACT_ARRAYS,
+    DERIVED_ARRAYS,
     ENERGY_ARRAYS,
     LOG_ARRAYS,
     LOG_FORMAT,
@@ -37,6 +38,7 @@ __all__ = [
     "CHUNK",
     "CONTACT_ARRAYS",
     "DEFAULT_LOG_RATE",
+    "DERIVED_ARRAYS",
     "ENERGY_ARRAYS",
     "Event",
     "GainChange",

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..controllers.base import Gain, stiffness_range
-from ..exceptions import VsaPinError
+from ..exceptions import StiffnessMotorError, VsaPinError
 from ..controllers.trajectory import Trajectory
 
 __all__ = [
@@ -77,6 +77,8 @@ class SigmaChange:
     change sets the controller's stiffness target s_d (``set_stiffness_target``, the controller with a
     stiffness target: :class:`~vsa_pin.controllers.LinkSideController`, :class:`~vsa_pin.controllers.MotorPDController`),
     and the motors take the time and torque to get there; σ of the other joints is set at once, as always.
+    Before the run :func:`~vsa_pin.simulate` checks that the stiffness motors can reach and hold that target at
+    the q_d in force then (:class:`~vsa_pin.StiffnessMotorError` otherwise).
     ``sigma`` is a mapping by joint name, or one value per joint.
     """
 
@@ -106,11 +108,17 @@ def sort_events(events: Iterable[object]) -> tuple[list[GainChange | TargetChang
     return timed, impulses
 
 
-def check_events(timed: Sequence[Any], impulses: Sequence[Impulse], robot: Any, duration: float) -> None:
+def check_events(
+    timed: Sequence[Any], impulses: Sequence[Impulse], robot: Any, duration: float, controller: Any = None
+) -> None:
     """Refuse, before the first cycle, an event whose values or time [s] a run of ``duration`` cannot apply.
 
     Gains must be valid gains (:class:`~vsa_pin.controllers.Gain`), targets finite, σ within
     the springs' range, torques finite, and times within [0, duration] (an impulse: t0 in it).
+    With stiffness motors or motor pairs and the run's ``controller`` given, a ``SigmaChange`` there must
+    also be a stiffness target the controller has, and one its stiffness motors can reach and hold at the
+    q_d in force then, as the controller's constructor checks its ``sigma_des``
+    (:class:`~vsa_pin.StiffnessMotorError` otherwise).
     """
     for ev in [*timed, *impulses]:
         t = ev.t0 if isinstance(ev, Impulse) else ev.t
@@ -147,6 +155,63 @@ def check_events(timed: Sequence[Any], impulses: Sequence[Impulse], robot: Any, 
                 robot.springs.check_sigma(robot.vector(ev.sigma, "sigma", fill=robot.sigma))
         except VsaPinError as e:
             raise VsaPinError(f"{ev!r}: {e}") from None
+    if controller is not None and robot.nm > robot.nq:
+        _check_stiffness_changes(timed, controller, robot)
+
+
+def _check_stiffness_changes(timed: Sequence[Any], controller: Any, robot: Any) -> None:
+    """Each SigmaChange on the stiffness joints, in time order: the controller must have a stiffness target, and its
+    stiffness motors must reach and hold the new s_d at the q_d in force at the change (its q_d, a later
+    TargetChange's, or a reference's q_d(t))."""
+    inner = getattr(controller, "inner", controller)
+    goal = getattr(inner, "goal", None)
+    model = inner.robot
+    q_des = np.asarray(inner.q_des, dtype=float)
+    reference = getattr(inner, "reference", None)
+    s_des: FloatArray | None = None  # the stiffness target in force (the controller's own until a change)
+    for ev in timed:
+        if isinstance(ev, TargetChange):
+            if callable(ev.q_des) and not isinstance(ev.q_des, Mapping):
+                reference = ev.q_des
+            else:
+                reference, q_des = None, model.vector(ev.q_des, "q_des")
+            continue
+        if not isinstance(ev, SigmaChange):
+            continue
+        mine, _ = _split_sigma(ev, robot)
+        if not mine:
+            continue
+        if goal is None or getattr(inner, "set_stiffness_target", None) is None:
+            raise VsaPinError(_no_target(ev, inner, mine))
+        s_des = goal.values({**dict(zip(goal.names, np.asarray(goal.s_des if s_des is None else s_des).tolist())), **mine}, "sigma")
+        at = q_des if reference is None else model.vector(reference(float(ev.t)), "q_des")
+        try:
+            goal.check_motors(np.asarray(at, dtype=float), s_des)
+        except StiffnessMotorError as e:
+            raise StiffnessMotorError(f"{ev!r}: {e}") from None
+
+
+def _split_sigma(event: SigmaChange, robot: Any) -> tuple[dict[str, float], dict[str, float]]:
+    """A SigmaChange's values on the joints with a stiffness motor or a pair (a target for the motors) and on the
+    others (σ set and held; only those it changes where it gives one value per joint)."""
+    stiff = set(int(j) for j in robot.stiffness_joints)
+    names = robot.joint_names
+    if isinstance(event.sigma, Mapping):
+        mine = {k: v for k, v in event.sigma.items() if k in names and names.index(k) in stiff}
+        others = {k: v for k, v in event.sigma.items() if k not in mine}
+    else:
+        values = robot.vector(event.sigma, "sigma")
+        mine = {names[j]: float(values[j]) for j in sorted(stiff)}
+        others = {names[j]: float(values[j]) for j in range(len(names)) if j not in stiff and values[j] != robot.sigma[j]}
+    return mine, others
+
+
+def _no_target(event: SigmaChange, inner: Any, mine: Mapping[str, float]) -> str:
+    """Why a SigmaChange on stiffness joints cannot apply: the controller has no stiffness target."""
+    return (
+        f"{event!r}: joints {', '.join(mine)} have stiffness motors or motor pairs, whose σ the motors move: "
+        f"{type(inner).__name__} has no stiffness target to set (LinkSideController and MotorPDController have)"
+    )
 
 
 def apply_event(event: object, controller: Any, robot: Any) -> None:
@@ -178,22 +243,11 @@ def _stiffness_change(event: SigmaChange, controller: Any, robot: Any) -> None:
     """A SigmaChange on a robot with stiffness motors or motor pairs: the stiffness joints' σ becomes the
     controller's target s_d; the other joints' σ (set and held) is set on the robots as always."""
     inner = getattr(controller, "inner", controller)
-    stiff = set(int(j) for j in robot.stiffness_joints)
-    names = robot.joint_names
-    if isinstance(event.sigma, Mapping):
-        mine = {k: v for k, v in event.sigma.items() if k in names and names.index(k) in stiff}
-        others = {k: v for k, v in event.sigma.items() if k not in mine}
-    else:
-        values = robot.vector(event.sigma, "sigma")
-        mine = {names[j]: float(values[j]) for j in sorted(stiff)}
-        others = {names[j]: float(values[j]) for j in range(len(names)) if j not in stiff and values[j] != robot.sigma[j]}
+    mine, others = _split_sigma(event, robot)
     if mine:
         setter = getattr(inner, "set_stiffness_target", None)
         if setter is None or getattr(inner, "goal", None) is None:
-            raise VsaPinError(
-                f"{event!r}: joints {', '.join(mine)} have stiffness motors or motor pairs, whose σ the motors move: "
-                f"{type(inner).__name__} has no stiffness target to set (LinkSideController and MotorPDController have)"
-            )
+            raise VsaPinError(_no_target(event, inner, mine))
         setter(sigma_des={**dict(zip(inner.goal.names, inner.goal.s_des.tolist())), **mine})
     if others:
         command = robot.vector(others, "sigma", fill=robot.sigma - robot.sigma_offset)

@@ -20,7 +20,7 @@ from ..model.environment import Environment
 from ..exceptions import ConvergenceError, LogFileError, VsaPinError
 from ..dynamics.plant import State
 
-__all__ = ["CONTACT_ARRAYS", "ENERGY_ARRAYS", "LOG_ARRAYS", "LOG_FORMAT", "MEASURED_ARRAYS", "MOTOR_ARRAYS", "PEAK_ARRAYS", "PIECEWISE_ARRAYS", "Piecewise", "SimLog", "TARGET_ARRAYS", "expand_log", "log_energies", "position_map", "sigma_groups"]
+__all__ = ["CONTACT_ARRAYS", "DERIVED_ARRAYS", "ENERGY_ARRAYS", "LOG_ARRAYS", "LOG_FORMAT", "MEASURED_ARRAYS", "MOTOR_ARRAYS", "PEAK_ARRAYS", "PIECEWISE_ARRAYS", "Piecewise", "SimLog", "TARGET_ARRAYS", "expand_log", "log_energies", "position_map", "sigma_groups"]
 
 FloatArray = NDArray[np.float64]
 
@@ -41,6 +41,11 @@ CONTACT_ARRAYS = ("contact_force", "contact_point", "contact_depth", "contact_pe
 force-weighted contact point [m] (samples, objects, 3), world frame; the deepest penetration [m] and
 the largest force magnitude of the cycles the sample stands for [N] (samples, objects)."""
 
+DERIVED_ARRAYS = ("stiffness",)
+"""Computed after the run from the logged states: ``stiffness``, the joint stiffness K(θ, q) = ∂²U/∂q² [N m/rad]
+per sample and joint (``robot.joint_stiffness``; ∂ψ/∂φ(θ − q, σ) with one motor per joint). A log of format 6 or
+older, or one written before it was kept, has none (None)."""
+
 LOG_FORMAT = 7
 """Version of the saved-log format this vsa_pin writes; it reads every version up to it.
 
@@ -53,7 +58,8 @@ and ``meta["contact_objects"]``, ``meta["base"]``; 6: ``meta["environment"]``, t
 spec mappings (:attr:`SimLog.environment`; older logs replay the world of their robot); 7: m motors,
 ``meta["motor_names"]`` naming the columns of ``theta``, ``dtheta``, ``u``, ``tau_m`` and their measured
 signals (older logs: one motor per joint, named as the joint), and ``sigma`` per sample where stiffness
-motors or motor pairs make σ a state (``robot.joint_sigma(θ)``).
+motors or motor pairs make σ a state (``robot.joint_sigma(θ)``), and the joint stiffness ``stiffness``
+(:data:`DERIVED_ARRAYS`; a log of format 7 may lack it).
 """
 
 
@@ -155,6 +161,11 @@ class SimLog:
     ``kd`` in force. Energies ``H`` (39), ``V`` (28) and ``V1`` (11) [J] are computed with
     the motor inertia the controller sees (B_θ under a torque loop).
 
+    ``stiffness`` is the joint stiffness at the link K(θ, q) = ∂²U/∂q² [N m/rad] at each sample, one
+    column per joint (``robot.joint_stiffness`` of the logged θ and q, on the plant's robot: ∂ψ/∂φ at
+    θ − q and the σ in force for an ordinary joint; with a stiffness motor or a pair it follows σ as the
+    motors move it). None for an older log, which did not keep it.
+
     ``deflection_peak`` is the largest |θ − q| [rad] over the cycles a sample stands for
     (``simulate(…, log_rate=…)``); in a log of every cycle, |θ − q| itself.
 
@@ -203,6 +214,7 @@ class SimLog:
     contact_point: FloatArray | None = None
     contact_depth: FloatArray | None = None
     contact_peak: FloatArray | None = None
+    stiffness: FloatArray | None = None
 
     def __post_init__(self) -> None:
         for name in PIECEWISE_ARRAYS:  # full per-sample arrays (older logs, hand-built ones) are kept by change
@@ -286,8 +298,10 @@ class SimLog:
             path = path.with_name(path.name + ".npz")
         _check_writable(path, "the log")
         arrays: dict[str, Any] = {}
-        for name in LOG_ARRAYS + ENERGY_ARRAYS + MEASURED_ARRAYS + PEAK_ARRAYS + CONTACT_ARRAYS:
+        for name in LOG_ARRAYS + ENERGY_ARRAYS + MEASURED_ARRAYS + PEAK_ARRAYS + CONTACT_ARRAYS + DERIVED_ARRAYS:
             value = getattr(self, name)
+            if value is None:  # a derived array the log does not have (an older log's)
+                continue
             if isinstance(value, Piecewise):  # by change: its starts and values
                 arrays[f"{name}_starts"], arrays[f"{name}_values"] = value.starts, value.values
             else:
@@ -351,7 +365,7 @@ class SimLog:
                         arrays[name] = data[name]
                     else:
                         raise LogFileError(path, "missing from the file: every log has it", field=name)
-                arrays.update({name: data[name] for name in MEASURED_ARRAYS + PEAK_ARRAYS + CONTACT_ARRAYS if name in files})
+                arrays.update({name: data[name] for name in MEASURED_ARRAYS + PEAK_ARRAYS + CONTACT_ARRAYS + DERIVED_ARRAYS if name in files})
         except LogFileError:
             raise
         except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile, zlib.error) as e:
@@ -511,7 +525,9 @@ def _check_log(path: Path, arrays: dict[str, Any], meta: Mapping[str, Any], fmt:
             path, f"must be the run's objects ({', '.join(objects) or 'none'}, as in meta.contact_objects) as mappings",
             field="meta.environment",
         )
-    widths: dict[str, tuple[tuple[int, ...], str]] = {name: ((n,), of_joints) for name in LOG_ARRAYS + MEASURED_ARRAYS + PEAK_ARRAYS}
+    widths: dict[str, tuple[tuple[int, ...], str]] = {
+        name: ((n,), of_joints) for name in LOG_ARRAYS + MEASURED_ARRAYS + PEAK_ARRAYS + DERIVED_ARRAYS
+    }
     widths.update({name: ((nm,), of_motors) for name in MOTOR_ARRAYS})
     widths.update({"kp": ((n, n), of_joints), "kd": ((nm, nm), of_motors), **{name: ((), "") for name in ENERGY_ARRAYS}})
     widths.update({"contact_force": ((k, 3), of_objects), "contact_point": ((k, 3), of_objects)})
@@ -542,7 +558,8 @@ def expand_log(
     ext_of: Sequence[tuple[float, float, FloatArray]], period: float,
 ) -> dict[str, FloatArray]:
     """Split the logged states, spread the settings (which change at events) over the samples,
-    and average each impulse over the control periods [tᵢ, tᵢ + period) it overlaps."""
+    and average each impulse over the control periods [tᵢ, tᵢ + period) it overlaps; the springs' link torque
+    ``tau`` and the joint stiffness ``stiffness`` (K = ∂²U/∂q²) of each sample follow from its θ and q."""
     n, m = robot.nq, robot.nm
     out = {"q": x[:, :n], "dq": x[:, n : 2 * n], "theta": x[:, 2 * n : 2 * n + m], "dtheta": x[:, 2 * n + m :]}
     starts = [s[0] for s in settings if s[0] < len(t)]
@@ -560,15 +577,20 @@ def expand_log(
         tau_ext += overlap[:, None] * vec
     out["tau_ext"] = tau_ext
     tau = np.empty((len(t), n))
+    stiffness = np.empty((len(t), n))
     if via:
         out["sigma"] = np.array([robot.joint_sigma(th) for th in out["theta"]]).reshape(len(t), n)
         for k in range(len(t)):
             tau[k] = robot.elastic_link_torque(out["theta"][k], out["q"][k])
-        out["tau"] = tau
+            stiffness[k] = robot.joint_stiffness(out["theta"][k], out["q"][k])
+        out["tau"], out["stiffness"] = tau, stiffness
         return out
     for rows in sigma_groups(robot, out["sigma"]):
-        tau[rows] = robot.spring_bank().torque(out["theta"][rows] - out["q"][rows])
-    out["tau"] = tau
+        bank = robot.spring_bank()
+        phi = out["theta"][rows] - out["q"][rows]
+        tau[rows] = bank.torque(phi)
+        stiffness[rows] = bank.stiffness(phi)  # K = ∂ψ/∂φ (θ − q, σ) = ∂²U/∂q², the joint stiffness at the link
+    out["tau"], out["stiffness"] = tau, stiffness
     return out
 
 

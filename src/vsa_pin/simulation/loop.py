@@ -126,7 +126,7 @@ class _Run:
         robot, n, self.period = self.robot, self.robot.nq, 1.0 / control_rate
         self.cycles = int(round(duration * control_rate))
         self.timed, impulses = sort_events(events)
-        check_events(self.timed, impulses, robot, duration)
+        check_events(self.timed, impulses, robot, duration, controller)
         self.impulses = impulses
         self.feedback = controller if isinstance(controller, TorqueFeedback) else None
         self.inner: Controller = controller.inner if isinstance(controller, TorqueFeedback) else controller

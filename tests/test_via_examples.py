@@ -1,0 +1,68 @@
+"""The claims of the examples on robots with stiffness motors or motor pairs, checked by running the scripts."""
+
+from __future__ import annotations
+
+import re
+import sys
+
+import pytest
+
+from .helpers import ROOT
+
+
+@pytest.fixture
+def example(monkeypatch, capsys):  # type: ignore[no-untyped-def]
+    """Runs examples/SCRIPT ARGS as ``python examples/SCRIPT ARGS`` does, in this process: (exit status, stdout, stderr)."""
+    import runpy
+
+    monkeypatch.syspath_prepend(str(ROOT / "examples"))
+
+    def run(script: str, *args: str) -> tuple[int, str, str]:
+        path = ROOT / "examples" / script
+        monkeypatch.setattr(sys, "argv", [str(path), *args])
+        try:
+            runpy.run_path(str(path), run_name="__main__")
+            code = 0
+        except SystemExit as done:
+            code = done.code if isinstance(done.code, int) else int(done.code is not None)
+        finally:
+            if "matplotlib.pyplot" in sys.modules:
+                sys.modules["matplotlib.pyplot"].close("all")
+        out, err = capsys.readouterr()
+        return code, out, err
+
+    return run
+
+
+def _numbers(pattern: str, text: str) -> list[tuple[float, ...]]:
+    """Every match of ``pattern`` in ``text``, its groups as floats."""
+    return [tuple(float(g) for g in m.groups()) for m in re.finditer(pattern, text)]
+
+
+def test_softening_before_an_impact_at_the_same_speed_lowers_the_impact_and_the_later_force_peak(example, tmp_path):  # type: ignore[no-untyped-def]
+    """examples/via_safety.py: at speeds within 3 %, σ lowered before contact gives a lower impact peak (below the links' own estimate) and a lower later peak than staying stiff."""
+    code, out, err = example("via_safety.py", "--out", str(tmp_path))
+    assert code == 0, err
+    ((t_min, t_soft),) = _numbers(r"T_min = ([\d.]+) ms .*?at t = ([\d.]+) ms", out)
+    ((t_contact,),) = _numbers(r"contact expected at t = ([\d.]+) ms", out)
+    assert 0 < t_min and t_soft == pytest.approx(t_contact - 3 * t_min, abs=0.2)
+    (v_stiff, sigma_stiff), (v_soft, sigma_soft) = _numbers(r"reaches the pad at ([\d.]+) rad/s .*? sigma ([\d.]+), [\d.]+ rad", out)
+    assert v_soft == pytest.approx(v_stiff, rel=0.03)  # the same speed
+    assert sigma_stiff == pytest.approx(0.5, abs=1e-3) and sigma_soft < 0.01  # softened before contact
+    ((low_stiff,), (low_soft,)) = _numbers(r"sigma within \[(-?[\d.]+), [\d.]+\] rad", out)
+    assert low_stiff > 0.45 and low_soft >= 0.0  # the stiff run stays stiff through the impact
+    (impact_stiff, later_stiff), (impact_soft, later_soft) = _numbers(r"impact peak ([\d.]+) N .*?later peak ([\d.]+) N", out)
+    (links_stiff, rigid_stiff), (links_soft, rigid_soft) = _numbers(r"([\d.]+) N with the links alone .*?, ([\d.]+) N with the motors", out)
+    assert impact_soft < 0.9 * impact_stiff and later_soft < 0.75 * later_stiff
+    assert impact_soft < links_soft < rigid_soft  # soft: below a mass of the links alone on the pad
+    assert links_stiff < impact_stiff < rigid_stiff  # stiff: part of the motors' inertia joins the impact
+    assert later_stiff < impact_stiff and later_soft < impact_soft
+    assert (tmp_path / "via_safety.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_via_safety_refuses_a_duration_that_ends_before_the_impact(example, tmp_path):  # type: ignore[no-untyped-def]
+    """examples/via_safety.py with --duration shorter than the contact and its impact: one error line, exit status 2, nothing run."""
+    code, out, err = example("via_safety.py", "--duration", "0.05", "--out", str(tmp_path))
+    assert code == 2 and out == "" and "Traceback" not in err
+    assert err.strip() == ("via_safety.py: error: --duration 0.05: the arm reaches the pad at 75 ms and the impact lasts about "
+                           "0.1 s; give at least 0.2 s (see via_safety.py --help)")

@@ -9,6 +9,7 @@ from __future__ import annotations
 import os
 import re
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -91,6 +92,46 @@ def test_qbar_native_equals_python(name: str, rng: np.random.Generator) -> None:
         warm_a = vsa_pin.solve_qbar(robot, theta + 1e-3, q0=a)
         warm_b = vsa_pin.solve_qbar(pure, theta + 1e-3, q0=b)
         assert warm_a.iterations == warm_b.iterations and np.allclose(warm_a.q, warm_b.q, atol=1e-12)
+
+
+BRANCHED_URDF = """<?xml version="1.0"?>
+<robot name="branched">
+  <link name="base"/>
+  <link name="a"><inertial><origin xyz="0.1 0.05 0.3"/><mass value="2.0"/><inertia ixx="0.02" ixy="0" ixz="0" iyy="0.03" iyz="0" izz="0.01"/></inertial></link>
+  <link name="b"><inertial><origin xyz="0.0 0.2 0.1"/><mass value="1.5"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <link name="c"><inertial><origin xyz="0.3 0.0 -0.1"/><mass value="1.0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <link name="d"><inertial><origin xyz="0.1 0.1 0.2"/><mass value="0.5"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <joint name="turn" type="revolute"><parent link="base"/><child link="a"/><origin xyz="0 0 0.2" rpy="0.3 0 0"/>
+    <axis xyz="0.6 0 0.8"/><limit lower="-2" upper="2" effort="100" velocity="1"/></joint>
+  <joint name="slide" type="prismatic"><parent link="a"/><child link="b"/><origin xyz="0.2 0 0.4" rpy="0 0.5 0.2"/>
+    <axis xyz="0 0.6 0.8"/><limit lower="-0.5" upper="0.5" effort="100" velocity="1"/></joint>
+  <joint name="spin" type="continuous"><parent link="a"/><child link="c"/><origin xyz="0 0.3 0.1" rpy="0 0 0.4"/>
+    <axis xyz="0 1 0"/></joint>
+  <joint name="tip" type="revolute"><parent link="c"/><child link="d"/><origin xyz="0.4 0 0" rpy="0.2 0.1 0"/>
+    <axis xyz="1 0 0"/><limit lower="-2" upper="2" effort="100" velocity="1"/></joint>
+</robot>
+"""
+
+
+def test_qbar_factor_holds_pinocchio_gravity_derivative_on_a_branched_arm(tmp_path: Path, rng: np.random.Generator) -> None:
+    """The kernel's q̄ solve keeps g(q̄) and the factor of ∂g/∂q + K of Pinocchio's algorithms (revolute, unaligned, prismatic, continuous joints on two branches)."""
+    (tmp_path / "branched.urdf").write_text(BRANCHED_URDF)
+    spec = {"urdf": "branched.urdf", "defaults": {"motor_inertia": 0.05, "spring": {"type": "linear", "stiffness": 400.0}}}
+    robot = vsa_pin.VSARobot.from_dict(spec, base_dir=tmp_path)
+    assert robot.backend == "native" and list(robot.model.parents) == [0, 0, 1, 1, 3]
+    solver = load_kernel().QbarSolver(robot.kernel)
+    data = robot.model.createData()
+    for q in random_configurations(robot, 5, rng, margin=0.1):
+        theta = robot.motor_position_for(q) + 0.05 * rng.normal(size=robot.nq)
+        solver.solve(theta, q, 1e-10, 0.0, 50)
+        assert solver.converged and solver.has_factor
+        qc = robot.configuration(solver.q)
+        g = pin.computeGeneralizedGravity(robot.model, data, qc)
+        dg = pin.computeGeneralizedGravityDerivatives(robot.model, data, qc)
+        assert np.abs(dg).max() > 1.0  # every kind of joint loads the others
+        U = solver.factor
+        assert np.allclose(solver.gravity, g, rtol=0, atol=1e-12 * (1.0 + np.abs(g).max()))
+        assert np.allclose(U.T @ U - np.diag(solver.stiffness), dg, rtol=0, atol=1e-11 * (1.0 + np.abs(dg).max()))
 
 
 def test_link_side_compute_native_equals_python(rng: np.random.Generator) -> None:

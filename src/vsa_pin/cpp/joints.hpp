@@ -39,8 +39,13 @@ struct PinModel {
 };
 
 struct PinData {
-  explicit PinData(const PinModel &model) : d(model.m) {}
+  explicit PinData(const PinModel &model)
+      : d(model.m), subtree_mass(model.m.njoints), first_moment(model.m.njoints), turned_gravity(model.m.njoints) {}
   pin::DataTpl<double, 0, JointCollection> d;
+  // gravity.cpp's work space for dg/dq, per joint: the mass [kg] of the bodies it carries, their first moment
+  // sum m c about the base origin [kg m], and gravity's vector crossed with the joint's axis [m/s^2]
+  std::vector<double> subtree_mass;
+  std::vector<Eigen::Vector3d> first_moment, turned_gravity;
 };
 
 }  // namespace vsa

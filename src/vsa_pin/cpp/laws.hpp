@@ -140,7 +140,8 @@ class CartesianLaw : public Law {
     if (!solver.link_side_core(m.th, m.dth, qd.data(), zero.data(), Kd.data(), tol, rtol, max_iter, u)) return false;
     task.gradient(solver.q.data(), w.data());
     if (!w.allFinite()) return false;
-    Eigen::Map<Vec>(u, n) -= solver.k.cwiseProduct(solver.llt.solve(w));
+    solver.llt.solve_in_place(w.data());
+    Eigen::Map<Vec>(u, n) -= solver.k.cwiseProduct(w);
     return true;
   }
   const double *qbar() const override { return solver.q.data(); }

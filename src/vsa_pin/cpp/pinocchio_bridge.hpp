@@ -83,7 +83,8 @@ int joint_count(const PinModel &model);  // Pinocchio's njoints (the root includ
 void link_jerk(const PinModel &model, PinData &data, const Vec &qc, const Vec &v, const Vec &a, const Vec &tau_dot,
                Vec &jerk);
 
-// gravity.cpp: g(q) [N m], and g with dg/dq into G (G is overwritten; returns g)
+// gravity.cpp: g(q) [N m], and g with dg/dq [N m/rad] into G (G is overwritten; returns g): Pinocchio's
+// computeGeneralizedGravity, and g with dg/dq from the masses and centres of mass (gravity.cpp)
 const Vec &gravity(const PinModel &model, PinData &data, const Vec &qc);
 const Vec &gravity_and_derivative(const PinModel &model, PinData &data, const Vec &qc, Mat &G);
 

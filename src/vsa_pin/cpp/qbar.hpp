@@ -1,6 +1,7 @@
 // vsa_pin._kernel: the Newton solver of q-bar (61) and the link-side controller (66) around it.
 #pragma once
 #include "robot.hpp"
+#include "small_cholesky.hpp"
 
 // Newton's method on f_q(q) = g(q) - psi(theta - q) (61), keeping the last solution, its
 // Cholesky factor of d2U/dq2 = dg/dq + K (62) and theta for warm starts and J_qbar (25).
@@ -8,16 +9,16 @@ class QbarSolver {
  public:
   explicit QbarSolver(std::shared_ptr<Robot> robot)
       : r(std::move(robot)), data(vsa::new_data(*r->model)), n(r->n), qc(r->nq), q(Vec::Zero(n)), q_new(n), theta(n),
-        G(Mat::Zero(n, n)), A(n, n), g(n), tau(n), k(n), F(n), dq(n), phi(n), e(n), llt(n) {}
+        G(Mat::Zero(n, n)), A(n, n), g(n), tau(n), k(n), F(n), dq(n), phi(n), e(n), w(n), llt(n) {}
 
   std::shared_ptr<Robot> r;
   vsa::DataPtr data;
   int n;
   Vec qc, q, q_new, theta;
   Mat G, A;
-  Vec g, tau, k, F, dq, phi, e;
+  Vec g, tau, k, F, dq, phi, e, w;
   const Vec *grav = nullptr;  // g at the last evaluation (held in data)
-  Eigen::LLT<Mat> llt;
+  SmallCholesky llt;  // of G + K at q when have_factor
   bool have_factor = false;  // a converged solve left its factor (warm start, J_qbar)
   bool solved = false;       // q holds a solve's result
   int iterations = 0;
@@ -45,12 +46,11 @@ class QbarSolver {
     double res = evaluate(q);
     int it = 0;
     while (res > tol + rtol * scale && it < n_max && res < INFINITY) {
-      A = G;
-      A.diagonal() += k;
-      llt.compute(A);
-      if (llt.info() == Eigen::Success) {
-        dq = llt.solve(F);
+      if (llt.compute(G, k)) {
+        llt.solve(F, dq);
       } else {  // not positive definite here: (7) fails at q
+        A = G;
+        A.diagonal() += k;
         Eigen::FullPivLU<Mat> lu(A);
         if (!lu.isInvertible()) break;
         dq = lu.solve(F);
@@ -77,18 +77,15 @@ class QbarSolver {
     converged = res <= threshold;
     solved = true;
     have_factor = false;
-    if (converged) {
-      A = G;
-      A.diagonal() += k;
-      llt.compute(A);
-      have_factor = llt.info() == Eigen::Success;
-    }
+    if (converged) have_factor = llt.compute(G, k);
   }
 
   // q <- the first-order prediction qbar + J_qbar (theta_new - theta) if a factor is kept
   void predict_into_q(const double *theta_new) {
-    Eigen::Map<const Vec> th(theta_new, n);
-    if (have_factor) q += llt.solve(k.cwiseProduct(th - theta));
+    if (!have_factor) return;
+    for (int j = 0; j < n; ++j) w[j] = k[j] * (theta_new[j] - theta[j]);
+    llt.solve_in_place(w.data());
+    q += w;
   }
 
   // solve(theta, q0, tol, rtol, max_iter): Newton from q0; returns (iterations, residual)
@@ -128,9 +125,20 @@ class QbarSolver {
       uu.setConstant(NAN);
       return false;
     }
-    Eigen::Map<const Eigen::Matrix<double, -1, -1, Eigen::RowMajor>> Kp(kp, n, n), Kd(kd, n, n);
-    e = q - Eigen::Map<const Vec>(qd, n);
-    uu = g - k.cwiseProduct(llt.solve(Kp * e)) - Kd * Eigen::Map<const Vec>(dth, n);
+    for (int j = 0; j < n; ++j) e[j] = q[j] - qd[j];
+    for (int i = 0; i < n; ++i) {  // w = K_P e, K_P row by row
+      const double *ki = kp + static_cast<std::ptrdiff_t>(i) * n;
+      double s = 0.0;
+      for (int j = 0; j < n; ++j) s += ki[j] * e[j];
+      w[i] = s;
+    }
+    llt.solve_in_place(w.data());  // J_qbar^T K_P e = K (dg/dq + K)^-1 K_P e (25)
+    for (int i = 0; i < n; ++i) {
+      const double *ki = kd + static_cast<std::ptrdiff_t>(i) * n;
+      double s = 0.0;
+      for (int j = 0; j < n; ++j) s += ki[j] * dth[j];
+      uu[i] = g[i] - k[i] * w[i] - s;
+    }
     return true;
   }
 
@@ -140,7 +148,7 @@ class QbarSolver {
   py::object factor_py() const {
     if (!have_factor) return py::none();
     py::array_t<double, py::array::f_style> U({n, n});
-    Eigen::Map<Mat>(U.mutable_data(), n, n) = llt.matrixU();
+    llt.upper(U.mutable_data());
     return U;
   }
 };

@@ -13,4 +13,8 @@ double potential_energy(const PinModel &model, PinData &data, const Vec &qc) {
   return pin::computePotentialEnergy(model.m, data.d, qc);
 }
 
+double potential_energy_after_kinetic(const PinModel &model, PinData &data) {
+  return pin::computePotentialEnergy(model.m, data.d);  // on the placements kinetic_energy's forward kinematics left
+}
+
 }  // namespace vsa

@@ -91,6 +91,9 @@ const Vec &gravity_and_derivative(const PinModel &model, PinData &data, const Ve
 // energy.cpp: link kinetic energy 1/2 v^T M v and gravity potential [J]
 double kinetic_energy(const PinModel &model, PinData &data, const Vec &qc, const Vec &v);
 double potential_energy(const PinModel &model, PinData &data, const Vec &qc);
+// energy.cpp: the gravity potential [J] at the configuration of the last kinetic_energy call on `data` (no second
+// forward kinematics; the same value as potential_energy there)
+double potential_energy_after_kinetic(const PinModel &model, PinData &data);
 
 // frames.cpp: the placement of frame `frame` in the base frame at qc (forward kinematics; pin.framesForwardKinematics)
 Placement frame_placement(const PinModel &model, PinData &data, const Vec &qc, int frame);

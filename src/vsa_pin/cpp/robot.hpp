@@ -248,7 +248,7 @@ class Robot {
     return copy_of(vsa::gravity(*model, *data, qc));
   }
 
-  // link kinetic energy 1/2 dq^T M(q) dq and gravity potential V_g(q) [J] per row of Q, DQ
+  // link kinetic energy 1/2 dq^T M(q) dq and gravity potential V_g(q) [J] per row of Q, DQ (one forward kinematics a row)
   py::tuple link_energies(const Array &Q, const Array &DQ) const {
     if (Q.ndim() != 2 || Q.shape(1) != n || DQ.ndim() != 2 || DQ.shape(0) != Q.shape(0) || DQ.shape(1) != n)
       throw std::invalid_argument("q and dq need one row of " + std::to_string(n) + " values per sample");
@@ -261,7 +261,7 @@ class Robot {
       configuration(Q.data() + i * n, qc);
       v_i = Eigen::Map<const Vec>(DQ.data() + i * n, n);
       t[i] = vsa::kinetic_energy(*model, *data, qc, v_i);
-      v[i] = vsa::potential_energy(*model, *data, qc);
+      v[i] = vsa::potential_energy_after_kinetic(*model, *data);
     }
     return py::make_tuple(T, V);
   }

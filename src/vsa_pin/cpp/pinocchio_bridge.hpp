@@ -83,13 +83,17 @@ int joint_count(const PinModel &model);  // Pinocchio's njoints (the root includ
 void link_jerk(const PinModel &model, PinData &data, const Vec &qc, const Vec &v, const Vec &a, const Vec &tau_dot,
                Vec &jerk);
 
-// gravity.cpp: g(q) [N m], and g with dg/dq into G (G is overwritten; returns g)
+// gravity.cpp: g(q) [N m], and g with dg/dq [N m/rad] into G (G is overwritten; returns g): Pinocchio's
+// computeGeneralizedGravity, and g with dg/dq from the masses and centres of mass (gravity.cpp)
 const Vec &gravity(const PinModel &model, PinData &data, const Vec &qc);
 const Vec &gravity_and_derivative(const PinModel &model, PinData &data, const Vec &qc, Mat &G);
 
 // energy.cpp: link kinetic energy 1/2 v^T M v and gravity potential [J]
 double kinetic_energy(const PinModel &model, PinData &data, const Vec &qc, const Vec &v);
 double potential_energy(const PinModel &model, PinData &data, const Vec &qc);
+// energy.cpp: the gravity potential [J] at the configuration of the last kinetic_energy call on `data` (no second
+// forward kinematics; the same value as potential_energy there)
+double potential_energy_after_kinetic(const PinModel &model, PinData &data);
 
 // frames.cpp: the placement of frame `frame` in the base frame at qc (forward kinematics; pin.framesForwardKinematics)
 Placement frame_placement(const PinModel &model, PinData &data, const Vec &qc, int frame);

@@ -1,4 +1,4 @@
-"""Shared fixtures: both backends, the shipped Panda spec, a Panda with every spring type, a seeded RNG.
+"""Shared fixtures: both backends, the shipped Panda spec, a Panda with every spring type, a seeded RNG, an example script run in-process.
 
 A module whose results depend on the backend marks itself
 ``pytestmark = pytest.mark.usefixtures("backend")``: each of its tests then runs on the
@@ -14,6 +14,7 @@ The browser tests share one worker, so one Chromium renders at a time.
 from __future__ import annotations
 
 import os
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -24,7 +25,7 @@ import vsa_pin
 from vsa_pin.backends import available_backends, default_backend, set_default_backend
 
 from .browser import ARGS, PATIENCE_MS, chromium_path, require_browser
-from .helpers import DATA, ROBOTS
+from .helpers import DATA, ROBOTS, ROOT
 
 HAVE_KERNEL = "native" in available_backends()
 if not HAVE_KERNEL and os.environ.get("VSA_PIN_REQUIRE_NATIVE"):
@@ -113,3 +114,27 @@ def browser():  # type: ignore[no-untyped-def]
         b.new_page = patient_page  # type: ignore[method-assign]
         yield b
         b.close()
+
+
+@pytest.fixture
+def example(monkeypatch, capsys):  # type: ignore[no-untyped-def]
+    """Runs examples/SCRIPT ARGS as ``python examples/SCRIPT ARGS`` does, in this process: (exit status, stdout, stderr)."""
+    import runpy
+
+    monkeypatch.syspath_prepend(str(ROOT / "examples"))
+
+    def run(script: str, *args: str) -> tuple[int, str, str]:
+        path = ROOT / "examples" / script
+        monkeypatch.setattr(sys, "argv", [str(path), *args])
+        try:
+            runpy.run_path(str(path), run_name="__main__")
+            code = 0
+        except SystemExit as done:
+            code = done.code if isinstance(done.code, int) else int(done.code is not None)
+        finally:
+            if "matplotlib.pyplot" in sys.modules:
+                sys.modules["matplotlib.pyplot"].close("all")
+        out, err = capsys.readouterr()
+        return code, out, err
+
+    return run

@@ -12,30 +12,6 @@ import pytest
 from .helpers import ROOT
 
 
-@pytest.fixture
-def example(monkeypatch, capsys):  # type: ignore[no-untyped-def]
-    """Runs examples/SCRIPT ARGS as ``python examples/SCRIPT ARGS`` does, in this process: (exit status, stdout, stderr)."""
-    import runpy
-
-    monkeypatch.syspath_prepend(str(ROOT / "examples"))
-
-    def run(script: str, *args: str) -> tuple[int, str, str]:
-        path = ROOT / "examples" / script
-        monkeypatch.setattr(sys, "argv", [str(path), *args])
-        try:
-            runpy.run_path(str(path), run_name="__main__")
-            code = 0
-        except SystemExit as done:
-            code = done.code if isinstance(done.code, int) else int(done.code is not None)
-        finally:
-            if "matplotlib.pyplot" in sys.modules:
-                sys.modules["matplotlib.pyplot"].close("all")
-        out, err = capsys.readouterr()
-        return code, out, err
-
-    return run
-
-
 def readme_commands() -> list[str]:
     text = (ROOT / "README.md").read_text()
     block = text.split("```bash\n", 1)[1].split("```", 1)[0]

@@ -518,6 +518,9 @@ class VSARobot:
     def at_sigma(self, sigma: VectorLike) -> Iterator[VSARobot]:
         """Within the block the robot's σ [rad] is ``sigma``; the previous σ is restored after."""
         saved = self._sigma
+        if np.array_equal(self.vector(sigma, "sigma", fill=saved), saved):  # already there: nothing to prepare or restore
+            yield self
+            return
         self.sigma = sigma
         try:
             yield self

@@ -260,22 +260,11 @@ class ElasticModel:
 
     def link_torque(self, theta: FloatArray, q: FloatArray, bank: Any) -> FloatArray:
         """τ_s = −∂U/∂q [N m] (n per row): what the springs apply to the links."""
-        out = np.array(bank.torque(self._phi(theta, q)), dtype=float)
-        if self.via.size:
-            a, b = self._strands(theta, q)
-            out[..., self.via] = a[0] + b[0]
-        return out
+        return self.evaluate(theta, q, bank)[0]
 
     def motor_torque(self, theta: FloatArray, q: FloatArray, bank: Any) -> FloatArray:
         """∂U/∂θ [N m] (m per row): the torque the springs demand of each motor."""
-        out = np.zeros(np.shape(theta))
-        tau = bank.torque(self._phi(theta, q))
-        out[..., self.pos[self.ordinary]] = tau[..., self.ordinary]
-        if self.via.size:
-            a, b = self._strands(theta, q)
-            out[..., self.i1] = a[0] * self.ca[:, 0] + b[0] * self.cb[:, 0]
-            out[..., self.i2] = a[0] * self.ca[:, 1] + b[0] * self.cb[:, 1]
-        return out
+        return self.evaluate(theta, q, bank)[1]
 
     def evaluate(self, theta: FloatArray, q: FloatArray, bank: Any) -> tuple[FloatArray, FloatArray]:
         """(−∂U/∂q (n), ∂U/∂θ (m)) [N m] in one pass: the plant's hot path."""

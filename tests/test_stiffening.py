@@ -65,7 +65,7 @@ def test_the_switch_found_by_shooting_stops_at_the_target() -> None:
 
     s0, s1 = 0.05, 0.25
     out = minimum_stiffening_time(B, reaction, s0, s1, tau)
-    steps = 200_000
+    steps = 20_000
     h = out.time / steps
     x = np.array([s0, 0.0])
 

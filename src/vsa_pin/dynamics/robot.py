@@ -32,6 +32,7 @@ from ..model.actuators import ActuatorLayout, ElasticModel
 from ..model.perturbation import Payload, Perturbation, as_payload, perturbation_offset
 from ..model.spec import JointSpec, VSASpec, load_spec
 from ..model.springs import PassiveJoint, PreparedBank, SpringBank
+from ..model.stops import stop_potential, stop_torque
 from ..model.urdf import RobotDescription, build_model, joint_kind, resolve_urdf
 
 if TYPE_CHECKING:
@@ -467,13 +468,7 @@ class VSARobot:
 
     def end_stop_torque(self, q: FloatArray, dq: FloatArray) -> FloatArray:
         """τ [N m] of the end stops: −max(0, k δ + d δ̇) past the upper limit by δ, +max(0, k δ − d q̇) below the lower."""
-        k, d = np.asarray(self.end_stop_stiffness), np.asarray(self.end_stop_damping)
-        on = k > 0  # joints without stops may have infinite limits: never touch them
-        past = np.where(on, q - np.where(on, self.upper_limit, 0.0), 0.0)
-        short = np.where(on, np.where(on, self.lower_limit, 0.0) - q, 0.0)
-        over = np.maximum(0.0, k * past + d * dq) * (past > 0)
-        under = np.maximum(0.0, k * short - d * dq) * (short > 0)
-        return np.where(on, under - over, 0.0)
+        return stop_torque(q, dq, self.lower_limit, self.upper_limit, self.end_stop_stiffness, self.end_stop_damping)
 
     def motor_stop_potential(self, theta: ArrayLike) -> FloatArray:
         """Σ ½ k δ² [J] of the motors' range stops (δ how far a motor is past its ``range``), per row of θ (m)."""
@@ -481,9 +476,7 @@ class VSARobot:
 
     def end_stop_potential(self, q: FloatArray) -> float:
         """Σ ½ k δ² [J] of the end stops' springs, δ how far q is past a limit."""
-        k = np.asarray(self.end_stop_stiffness)
-        past = np.where(k > 0, np.maximum(q - self.upper_limit, 0.0) + np.maximum(self.lower_limit - q, 0.0), 0.0)
-        return float(0.5 * np.sum(k * past**2))
+        return float(stop_potential(q, self.lower_limit, self.upper_limit, self.end_stop_stiffness))
 
     def kinetic_energy(self, q: VectorLike, dq: VectorLike) -> float:
         """Link kinetic energy ½ q̇ᵀ M(q) q̇ [J]."""

@@ -20,6 +20,7 @@ from .spec import (
     parse_spring,
 )
 from .spec_template import spec_text
+from .stops import stop_potential, stop_torque
 from .urdf import (
     ERD_PREFIX,
     JOINT_KINDS,
@@ -69,4 +70,6 @@ __all__ = [
     "resolve_urdf",
     "shipped_arms",
     "spec_text",
+    "stop_potential",
+    "stop_torque",
 ]

@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 
 from ..exceptions import SpecError
 from .springs.tension import tendon
+from .stops import stop_potential, stop_torque
 
 __all__ = ["ActuatorLayout", "ElasticModel", "motor_names_of"]
 
@@ -95,7 +96,7 @@ class ActuatorLayout:
             def torque(v: Any) -> float:
                 return urdf if v == "urdf" else float(v)
 
-            if j.kind == "ordinary":
+            def joint_motor(driven: bool, j: Any = j) -> None:  # a motor with the joint's own values, no range
                 inertia.append(j.motor_inertia)
                 damping.append(j.motor_damping)
                 limit.append(torque(j.max_motor_torque))
@@ -104,19 +105,14 @@ class ActuatorLayout:
                 upper.append(math.inf)
                 k_stop.append(0.0)
                 d_stop.append(0.0)
-                actuated.append(bool(j.motor))
+                actuated.append(driven)
+
+            if j.kind == "ordinary":
+                joint_motor(bool(j.motor))
                 continue
             b = j.actuator
             if j.kind == "stiffness_motor":  # the position motor takes the joint's own values
-                inertia.append(j.motor_inertia)
-                damping.append(j.motor_damping)
-                limit.append(torque(j.max_motor_torque))
-                friction.append(j.motor_friction)
-                lower.append(-math.inf)
-                upper.append(math.inf)
-                k_stop.append(0.0)
-                d_stop.append(0.0)
-                actuated.append(True)
+                joint_motor(True)
             for c in range(b.motors):
                 inertia.append(b.motor_inertia[c])
                 damping.append(b.motor_damping[c])
@@ -176,22 +172,12 @@ class ActuatorLayout:
         return bool(self.stiffness_joints.size)
 
     def stop_torque(self, theta: FloatArray, dtheta: FloatArray) -> FloatArray:
-        """τ [N m] of the motors' range stops: −max(0, k δ + d θ̇) past the upper end by δ, +max(0, k δ − d θ̇) below the lower."""
-        k, d = self.motor_stop_stiffness, self.motor_stop_damping
-        on = k > 0
-        past = np.where(on, theta - np.where(on, self.motor_upper, 0.0), 0.0)
-        short = np.where(on, np.where(on, self.motor_lower, 0.0) - theta, 0.0)
-        over = np.maximum(0.0, k * past + d * dtheta) * (past > 0)
-        under = np.maximum(0.0, k * short - d * dtheta) * (short > 0)
-        return np.where(on, under - over, 0.0)
+        """τ [N m] of the motors' range stops (:func:`~vsa_pin.model.stops.stop_torque`)."""
+        return stop_torque(theta, dtheta, self.motor_lower, self.motor_upper, self.motor_stop_stiffness, self.motor_stop_damping)
 
     def stop_potential(self, theta: FloatArray) -> FloatArray:
         """Σ ½ k δ² [J] of the range stops' springs (δ how far a motor is past its range), per row of ``theta``."""
-        k = self.motor_stop_stiffness
-        on = k > 0
-        past = np.where(on, np.maximum(theta - np.where(on, self.motor_upper, 0.0), 0.0)
-                        + np.maximum(np.where(on, self.motor_lower, 0.0) - theta, 0.0), 0.0)
-        return np.asarray(0.5 * np.sum(k * past**2, axis=-1))
+        return stop_potential(theta, self.motor_lower, self.motor_upper, self.motor_stop_stiffness)
 
 
 class ElasticModel:

@@ -43,28 +43,36 @@ class LoopLaw:
     controller it runs. ``kind`` is one of :data:`LAW_KINDS`:
 
     * ``"link_side"`` (66): ``solver`` (the controller's :class:`QbarSolver`), ``q_des``, ``kp``, ``kd``
-      (n × n), ``tol``, ``rtol``, ``max_iter`` of the q̄ solve;
-    * ``"motor_pd"`` (65): ``g_des`` g(q_d) [N m], ``theta_des`` θ_d [rad], ``kp``, ``kd``;
+      (n × n), ``tol``, ``rtol``, ``max_iter`` of the q̄ solve; on a robot with m > n motors the generalised (66),
+      ``kd`` m × m, with ``s_des`` s_d [rad] (m − n values, or one row per cycle) and ``ks`` K_S (m − n values);
+    * ``"motor_pd"`` (65): ``g_des`` g(q_d) [N m], ``theta_des`` θ_d [rad], ``kp``, ``kd``; with m > n motors
+      ``g_des`` ∂U/∂θ(θ_d, q_d) and ``theta_des`` θ_d (m), ``kp`` the motor-space stiffness Pᵀ K_P P + Sᵀ K_S S and
+      ``kd`` (m × m);
     * ``"link_pd"`` (67): ``q_des``, ``kp``, ``kd`` (g(q) on the controller's model);
     * ``"cartesian"`` (the Cartesian impedance): ``solver``, ``task`` (its
       :meth:`~vsa_pin.controllers.CartesianImpedanceController.task_setting`), ``kd``, ``tol``, ``rtol``,
       ``max_iter``;
-    * ``"python"``: ``command(cycle, t, q, dq, theta, dtheta) -> u`` [N m], or None where it raised (a
+    * ``"python"``: ``command(cycle, t, q, dq, theta, dtheta) -> u`` [N m] (m values), or None where it raised (a
       controller's own ``compute``, called back from the loop);
     * ``"link_damping"``: ``inner`` (the inner controller's :class:`LoopLaw`), ``damping`` D_L (n × n),
       ``inv_b_eta`` 1/B_η.
 
     A setting given per cycle (a reference q_d(t)) has one row per cycle of the stretch. ``q_des`` [rad] is the
-    target the log shows: one row per cycle, or one for all.
+    target the log shows: one row per cycle, or one for all; ``stiffness`` (s_d rows or row, K_S) the stiffness
+    target and gain the log shows on a robot with stiffness motors or motor pairs (None elsewhere).
     """
 
     kind: str
     setting: dict[str, Any] = field(default_factory=dict)
     q_des: FloatArray | None = None
+    stiffness: tuple[FloatArray, FloatArray] | None = None
 
 
 class QbarSolver(ABC):
     """Globalised Newton on f_q(q) = g(q) − ψ(θ − q, σ) (61), keeping its last solution.
+
+    With m > n motors it solves the general (61), g(q) + ∂U/∂q(θ, q) = 0, θ of m values (|θⱼ| below then
+    stands for the joint's position coordinate).
 
     A solve stops when max|f_q| ≤ ``tol`` + ``rtol`` · s [N m], s = maxⱼ kⱼ(|θⱼ| + |qⱼ|) + |τⱼ|
     the scale of the spring torques' round-off (stiff springs cannot do better than about
@@ -97,9 +105,14 @@ class QbarSolver(ABC):
     @abstractmethod
     def link_side(
         self, theta: FloatArray, dtheta: FloatArray, q_des: FloatArray, kp: Any, kd: Any, tol: float, rtol: float,
-        max_iter: int,
+        max_iter: int, s_des: FloatArray | None = None, ks: FloatArray | None = None,
     ) -> tuple[FloatArray, int, float]:
         """(66): u = g(q̄) − J_q̄ᵀ K_P (q̄ − q_d) − K_D θ̇ [N m], q̄ warm-started from the kept solution.
+
+        On a robot with stiffness motors or motor pairs (m > n) the generalised (66),
+        u = ∂U/∂θ(θ, q̄) − J_q̄ᵀ K_P (q̄ − q_d) − (∂s/∂θ)ᵀ K_S (s − s_d) − K_D θ̇ (m values), with ``s_des``
+        s_d [rad] and ``ks`` K_S [N m/rad] (m − n values each, diagonal K_S) required, J_q̄ = −H⁻¹ ∂²U/∂q∂θ;
+        the solve then also keeps ``coupling`` ∂²U/∂q∂θ (n × m) at q̄.
 
         ``kp``, ``kd`` are :class:`~vsa_pin.controllers.Gain` s. Returns (u, iterations,
         residual); u is NaN where the solve did not converge.

@@ -43,8 +43,13 @@ class CompiledQbarSolver(QbarSolver):
 
     def link_side(
         self, theta: FloatArray, dtheta: FloatArray, q_des: FloatArray, kp: Any, kd: Any, tol: float, rtol: float,
-        max_iter: int,
+        max_iter: int, s_des: FloatArray | None = None, ks: FloatArray | None = None,
     ) -> tuple[FloatArray, int, float]:
+        if s_des is not None and ks is not None:  # the generalised (66): m > n motors
+            return self.raw.link_side_many(
+                theta, dtheta, q_des, kp.matrix, kd.matrix, np.ascontiguousarray(s_des, dtype=float),
+                np.ascontiguousarray(ks, dtype=float), tol, rtol, max_iter,
+            )
         return self.raw.link_side(theta, dtheta, q_des, kp.matrix, kd.matrix, tol, rtol, max_iter)
 
     def forget(self) -> None:
@@ -114,12 +119,13 @@ class CompiledBackend(Backend):
         return (None if dq is None else kin), v_g
 
     def make_law(self, law: LoopLaw) -> Any:
-        k, s, n = load_kernel(), law.setting, self.robot.nq
+        k, s, n, m = load_kernel(), law.setting, self.robot.nq, self.robot.nm
         if law.kind == "link_side":
             solver = cast(CompiledQbarSolver, s["solver"]).raw
-            return k.LinkSideLaw(solver, _rows(s["q_des"]), s["kp"], s["kd"], s["tol"], s["rtol"], s["max_iter"])
+            many = {"s_des": _rows(s["s_des"]), "ks": _rows(s["ks"])} if m > n else {}
+            return k.LinkSideLaw(solver, _rows(s["q_des"]), s["kp"], s["kd"], s["tol"], s["rtol"], s["max_iter"], **many)
         if law.kind == "motor_pd":
-            return k.MotorPDLaw(n, _rows(s["g_des"]), _rows(s["theta_des"]), s["kp"], s["kd"])
+            return k.MotorPDLaw(n, _rows(s["g_des"]), _rows(s["theta_des"]), s["kp"], s["kd"], m)
         if law.kind == "link_pd":
             return k.LinkPDLaw(self.kernel, _rows(s["q_des"]), s["kp"], s["kd"])
         if law.kind == "cartesian":
@@ -129,7 +135,7 @@ class CompiledBackend(Backend):
             core = k.LinkDamping(self.kernel, _rows(s["damping"]), _rows(s["inv_b_eta"]))
             return k.LinkDampingLaw(self.make_law(s["inner"]), core)
         if law.kind == "python":
-            return k.PythonLaw(n, s["command"])
+            return k.PythonLaw(n, s["command"], m)
         raise NotImplementedError(f"the compiled loop has no law {law.kind!r}")
 
     def run_loop(

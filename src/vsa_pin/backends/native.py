@@ -26,7 +26,7 @@ from ..model.springs import PreparedBank
 
 __all__ = [
     "CHECK_TOLERANCE", "KERNEL_SPRINGS", "NativeUnavailable", "build_kernel", "cartesian_task", "check_kernel", "load_kernel",
-    "set_contacts", "set_springs",
+    "set_contacts", "set_layout", "set_springs",
 ]
 
 KERNEL_SPRINGS = {"linear": 0, "progressive": 1, "antagonistic": 2, "passive": 3, "table": 4}
@@ -87,13 +87,37 @@ def _axis(model: pin.Model, joint_id: int, kind: str) -> np.ndarray:
     return np.ascontiguousarray(s[:3] if kind == "prismatic" else s[3:])
 
 
-def set_springs(kernel: Any, bank: PreparedBank) -> None:
-    """Load the springs of ``bank`` (prepared at some σ) into ``kernel``."""
-    params = bank.kernel_parameters()
-    if params is None:
-        raise NativeUnavailable(f"a spring type it does not evaluate; it knows: {', '.join(sorted(KERNEL_SPRINGS))}")
-    for j, (kind, p) in enumerate(params):
+def set_springs(kernel: Any, bank: PreparedBank, skip: Any = ()) -> None:
+    """Load the springs of ``bank`` (prepared at some σ) into ``kernel``.
+
+    ``skip``: joints whose springs the kernel takes from the motor layout instead (the joints with a stiffness motor or
+    a motor pair, :func:`set_layout`); they get no ordinary spring.
+    """
+    skipped = {int(j) for j in np.asarray(skip, dtype=np.intp).ravel()}
+    params: list[Any] = [None] * bank.n
+    for g, idx in bank.groups:
+        joints = np.arange(bank.n)[idx].tolist()
+        if all(j in skipped for j in joints):
+            continue
+        got = g.kernel_parameters()
+        if got is None:
+            raise NativeUnavailable(f"a spring type it does not evaluate; it knows: {', '.join(sorted(KERNEL_SPRINGS))}")
+        for j, p in zip(joints, got):
+            params[j] = p
+    for j, item in enumerate(params):
+        kind, p = ("passive", []) if j in skipped or item is None else item
         kernel.set_spring(j, KERNEL_SPRINGS[kind], np.asarray(p, dtype=float))
+
+
+def set_layout(kernel: Any, robot: Any) -> None:
+    """Load the robot's motors (m of them) into ``kernel``: which joints have a stiffness motor or a motor pair, their
+    springs (:class:`~vsa_pin.model.actuators.ElasticModel`: k, a, tension-only or not) and the motors' ranges."""
+    layout, elastic = robot._layout, robot._elastic
+    codes = {"ordinary": 0, "stiffness_motor": 1, "pair": 2}
+    kernel.set_layout(
+        np.array([codes[k] for k in layout.kinds], dtype=float), np.ascontiguousarray(elastic.k, dtype=float),
+        np.ascontiguousarray(elastic.a, dtype=float), np.asarray(elastic.tension, dtype=float),
+    )
 
 
 def set_contacts(kernel: Any, model: Any) -> None:
@@ -149,6 +173,9 @@ def build_kernel(robot: Any) -> Any:
             model.names[i],
         )
     kernel.set_gravity(np.ascontiguousarray(model.gravity.linear))
+    many = bool(getattr(robot, "has_stiffness_motors", False))
+    if many:  # m > n motors: the layout first, it sets m
+        set_layout(kernel, robot)
     kernel.set_motors(
         np.ascontiguousarray(robot.inverse_motor_inertia, dtype=float),
         np.ascontiguousarray(robot.link_damping, dtype=float),
@@ -160,7 +187,12 @@ def build_kernel(robot: Any) -> Any:
     kernel.set_end_stops(*(np.ascontiguousarray(a, dtype=float) for a in (
         robot.lower_limit, robot.upper_limit, robot.end_stop_stiffness, robot.end_stop_damping
     )))
-    set_springs(kernel, robot.spring_bank())
+    if many:
+        layout = robot._layout
+        kernel.set_motor_stops(*(np.ascontiguousarray(a, dtype=float) for a in (
+            layout.motor_lower, layout.motor_upper, layout.motor_stop_stiffness, layout.motor_stop_damping
+        )))
+    set_springs(kernel, robot.spring_bank(), robot.stiffness_joints if many else ())
     check_kernel(kernel, robot)
     return kernel
 

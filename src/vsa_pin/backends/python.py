@@ -166,11 +166,12 @@ class PythonQbarSolver(QbarSolver):
 
     def link_side(
         self, theta: FloatArray, dtheta: FloatArray, q_des: FloatArray, kp: Any, kd: Any, tol: float, rtol: float,
-        max_iter: int,
+        max_iter: int, s_des: FloatArray | None = None, ks: FloatArray | None = None,
     ) -> tuple[FloatArray, int, float]:
         if getattr(self.robot, "has_stiffness_motors", False):
-            raise VsaPinError("the solver's fused (66) is for one motor per joint; with stiffness motors or pairs "
-                              "LinkSideController computes the generalised (66)")
+            if s_des is None or ks is None:
+                raise VsaPinError("the generalised (66) on a robot with stiffness motors or motor pairs needs s_des and ks")
+            return self.link_side_general(theta, dtheta, q_des, kp, kd, tol, rtol, max_iter, s_des, ks)
         if not self.solved:
             q = np.array(theta, dtype=float)
         elif self.factor is not None:  # first-order prediction q̄ + J_q̄ (θ − θ_prev)
@@ -183,6 +184,33 @@ class PythonQbarSolver(QbarSolver):
         e = self.q - q_des
         u = self.gravity - self.stiffness * _lapack().dpotrs(self.factor, kp @ e)[0] - kd @ dtheta
         return u, self.iterations, self.residual
+
+    def link_side_general(
+        self, theta: FloatArray, dtheta: FloatArray, q_des: FloatArray, kp: Any, kd: Any, tol: float, rtol: float,
+        max_iter: int, s_des: FloatArray, ks: FloatArray,
+    ) -> tuple[FloatArray, int, float]:
+        """The generalised (66) for any m (the kernel's ``link_side_many``): with H = ∂g/∂q + ∂²U/∂q² at q̄,
+        u = ∂U/∂θ(θ, q̄) + (∂²U/∂q∂θ)ᵀ H⁻¹ K_P (q̄ − q_d) − K_D θ̇ − (∂s/∂θ)ᵀ K_S (s − s_d) [N m] (m),
+        q̄ by :meth:`_newton_many` warm-started at the first-order prediction q̄ + J_q̄ (θ − θ_prev).
+        Returns (u, iterations, residual); u is NaN where the solve did not converge."""
+        robot = self.robot
+        theta = np.asarray(theta, dtype=float)
+        if not self.solved:
+            q = np.array(robot.position_coordinates(theta), dtype=float)
+        elif self.factor is not None and self.coupling is not None:  # J_q̄ Δθ = −H⁻¹ ∂²U/∂q∂θ Δθ
+            q = self.q + _lapack().dpotrs(self.factor, -(self.coupling @ (theta - self.theta)))[0]
+        else:
+            q = self.q.copy()
+        self._newton_many(theta, q, tol, rtol, max_iter)
+        if not self.converged or self.factor is None or self.coupling is None:
+            return np.full(len(theta), np.nan), self.iterations, self.residual
+        bank = robot.spring_bank() if self._fixed_bank is None else self._fixed_bank
+        pull = _lapack().dpotrs(self.factor, kp @ (self.q - q_des))[0]  # H⁻¹ K_P e
+        u = robot._elastic.motor_torque(theta, self.q, bank) + self.coupling.T @ pull - kd @ dtheta
+        if len(s_des):
+            S = robot.stiffness_map
+            u = u - S.T @ (np.asarray(ks, dtype=float) * (S @ theta - s_des))
+        return np.asarray(u, dtype=float), self.iterations, self.residual
 
     def _newton(self, theta: FloatArray, q: FloatArray, tol: float, rtol: float, n_max: int) -> None:
         """Globalised Newton from q: the hot path of (66), few NumPy calls per iteration.

@@ -23,9 +23,6 @@ def _compiled(robot: Any) -> Backend:
 BACKENDS: dict[str, Callable[[Any], Backend]] = {"native": _compiled, "python": PythonBackend}
 """Backend name → factory ``f(robot) -> Backend``, fastest first."""
 
-MANY_MOTORS = "stiffness motors or motor pairs: the compiled kernel runs them in a later release"
-"""Why a robot with more motors than joints (m > n) runs in pure Python."""
-
 SLOWDOWN = "the compiled kernel runs (66) about 5x and the plant about 4x faster"
 
 _default: list[str | None] = [os.environ.get("VSA_PIN_BACKEND") or None]
@@ -74,8 +71,6 @@ def select_backend(robot: Any, native: bool | None = None) -> tuple[Backend, str
     if name not in (None, "native"):
         set_default_backend(name)  # raises, naming the valid ones
     try:
-        if getattr(robot, "has_stiffness_motors", False):
-            raise NativeUnavailable(MANY_MOTORS)
         return BACKENDS["native"](robot), ""
     except NativeUnavailable as e:
         if name == "native":

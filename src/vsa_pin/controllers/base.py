@@ -511,6 +511,20 @@ class _StiffnessGoal:
         elif self.wanted is not None and (self.q_at is None or not np.array_equal(self.q_at, q_des)):
             self.solve(q_des)
 
+    def rows(self, times: FloatArray | None, q_des: FloatArray) -> FloatArray:
+        """s_d [rad] at each of ``times`` [s] (the run's time) with q_d [rad] there (one row, or one per time), one row
+        each, as :meth:`track` cycle by cycle leaves it; the fixed target (one row) where s_d does not move."""
+        moving = self.reference is not None or self.stiffness_reference is not None or (
+            self.wanted is not None and np.ndim(q_des) == 2
+        )
+        if times is None or not moving:
+            return self.s_des.copy()
+        out = np.empty((len(times), len(self.joints)))
+        for k, t in enumerate(np.asarray(times, dtype=float)):
+            self.track(float(t), q_des[k] if np.ndim(q_des) == 2 else q_des)
+            out[k] = self.s_des
+        return out
+
     def stiffness_at(self, q_des: FloatArray, s: FloatArray) -> FloatArray:
         """K(θ, q_d) = ∂²U/∂q² [N m/rad] of the stiffness joints with the arm held at rest at q_d with s."""
         r = self.robot

@@ -30,92 +30,6 @@ from .base import Controller, FloatArray, Measurements, _StiffnessControl, _Stif
 __all__ = ["LinkSideController"]
 
 
-class ViaQbar:
-    """q̄(θ) of a robot with m motors: the q solving g(q) + ∂U/∂q(θ, q) = 0 (the general (61)), by Newton's
-    method on f(q) = g(q) − τ_s(θ, q) with Jacobian H = ∂g/∂q + ∂²U/∂q² (62), warm-started from the last solve,
-    globalised by backtracking on ½‖f‖²; and J_q̄ = −H⁻¹ ∂²U/∂q∂θ (n×m).
-
-    Attributes:
-        q: q̄ [rad] of the last solve (None before the first).
-        hessian: H [N m/rad] at q̄ (n×n), for J_q̄.
-        converged: Whether the last solve reached its tolerance.
-        residual: max |f(q̄)| [N m] of the last solve.
-    """
-
-    def __init__(self, robot: Any) -> None:
-        self.robot = robot
-        self.q: FloatArray | None = None
-        self.hessian: FloatArray | None = None
-        self.converged = False
-        self.residual = float("nan")
-        self.iterations = 0
-        self._last: tuple[FloatArray, FloatArray] | None = None
-
-    def forget(self) -> None:
-        """Drop the warm start."""
-        self.q = None
-        self.hessian = None
-        self._last = None
-
-    def predict(self, theta: FloatArray) -> FloatArray | None:
-        """The first-order prediction q̄ + J_q̄ (θ − θ_last) [rad] from the last solve and its coupling (None without)."""
-        if self._last is None or self.q is None or self.hessian is None:
-            return self.q
-        theta_last, coupling = self._last
-        return np.asarray(self.q - np.linalg.solve(self.hessian, coupling @ (theta - theta_last)))
-
-    def keep(self, theta: FloatArray, coupling: FloatArray) -> None:
-        """Keep θ and ∂²U/∂q∂θ at the last q̄, for the next solve's prediction."""
-        self._last = (np.array(theta, dtype=float), coupling)
-
-    def solve(self, theta: FloatArray, q0: FloatArray | None = None, tol: float = 1e-10, rtol: float = RTOL,
-              max_iter: int = NEWTON_MAX_ITER) -> FloatArray:
-        """q̄ [rad] at motor positions θ [rad] (m), from ``q0`` (default: the last q̄, else the position coordinates)."""
-        r = self.robot
-        theta = np.asarray(theta, dtype=float)
-        if q0 is None:
-            q0 = self.predict(theta)
-        if q0 is None:
-            q0 = np.asarray(r.position_coordinates(theta), dtype=float)
-        q = np.array(q0, dtype=float)
-
-        def residual(q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-            g = r.gravity(q)
-            tau = np.asarray(r.elastic_link_torque(theta, q), dtype=float)
-            return g - tau, g, tau
-
-        f, g, tau = residual(q)
-        self.iterations = 0
-        converged = False
-        for it in range(max_iter + 1):
-            scale = float(np.max(np.abs(tau)) + np.max(np.abs(g))) if len(q) else 0.0
-            worst = float(np.max(np.abs(f))) if len(q) else 0.0
-            H = r.gravity_jacobian(q) + np.diag(np.asarray(r.joint_stiffness(theta, q), dtype=float))
-            if worst <= tol + rtol * scale:
-                converged = True
-                break
-            if it == max_iter:
-                break
-            step = np.linalg.solve(H, f)
-            norm0, a = float(f @ f), 1.0
-            for _ in range(30):  # backtracking on ½‖f‖²
-                trial = q - a * step
-                f_t, g_t, tau_t = residual(trial)
-                if np.all(np.isfinite(f_t)) and float(f_t @ f_t) < norm0:
-                    break
-                a *= 0.5
-            q, f, g, tau = trial, f_t, g_t, tau_t
-            self.iterations += 1
-        self.q, self.hessian, self.converged, self.residual = q, H, converged, float(np.max(np.abs(f))) if len(q) else 0.0
-        return q
-
-    def jacobian(self, theta: FloatArray) -> FloatArray:
-        """J_q̄ = −H⁻¹ ∂²U/∂q∂θ (n×m) at the last q̄."""
-        if self.q is None or self.hessian is None:
-            raise ConvergenceError("J_q̄ needs a q̄ solve first")
-        return np.asarray(-np.linalg.solve(self.hessian, self.robot.elastic_coupling(theta, self.q)))
-
-
 class LinkSideController(_StiffnessControl, Controller):
     """u = g(q̄) − J_q̄ᵀ K_P (q̄ − q_d) − K_D θ̇ (66), q̄ = q̄(θ) solving (61) every cycle.
 
@@ -131,8 +45,10 @@ class LinkSideController(_StiffnessControl, Controller):
     On a robot with stiffness motors or motor pairs (m > n) it is the generalised (66) (module doc):
     u = ∂U/∂θ(θ, q̄) − J_q̄ᵀ K_P (q̄ − q_d) − (∂s/∂θ)ᵀ K_S (s − s_d) − K_D θ̇, J_q̄ (n×m), K_D m×m,
     the Lyapunov function V = H + V_c with V_c = −U(θ, q̄) − V_g(q̄) + ½|q̄ − q_d|²_KP + ½|s − s_d|²_KS
-    (:meth:`shaping_energy`). It runs in Python on every backend (:meth:`loop_law` is None there).
-    A ``SigmaChange`` on such a robot changes the stiffness target s_d (:meth:`set_stiffness_target`).
+    (:meth:`shaping_energy`). The q̄ solve of the general (61) and the law are the robot's backend's, as for (66)
+    (:meth:`~vsa_pin.backends.QbarSolver.link_side` with s_d and K_S), and the compiled loop runs it (:meth:`loop_law`,
+    s_d one row per cycle along a stiffness reference). A ``SigmaChange`` on such a robot changes the stiffness
+    target s_d (:meth:`set_stiffness_target`).
 
     Args:
         kd: K_D [N m s/rad] on θ̇: a scalar, one value per motor, a mapping by motor name or an m×m matrix.
@@ -147,8 +63,8 @@ class LinkSideController(_StiffnessControl, Controller):
         rtol: Its relative tolerance, of the springs' torque scale (:func:`~vsa_pin.solve_qbar`).
 
     Attributes:
-        last: The :class:`~vsa_pin.QbarResult` of the last cycle (None before the first; None with m > n).
-        solver: The backend's solver of (61) that this controller warm-starts (a :class:`ViaQbar` with m > n).
+        last: The :class:`~vsa_pin.QbarResult` of the last cycle (None before the first).
+        solver: The backend's solver of (61) that this controller warm-starts (the general (61) with m > n).
     """
 
     equation = "(66)"
@@ -163,11 +79,10 @@ class LinkSideController(_StiffnessControl, Controller):
         self.goal: _StiffnessGoal | None = None
         self.via = has_stiffness_motors(robot)
         if self.via:
-            self.solver: Any = ViaQbar(robot)
             self.goal = _StiffnessGoal(robot, type(self).__name__, sigma_des, ks, stiffness_des)
         else:
             refuse_stiffness(robot, type(self).__name__, sigma_des, ks, stiffness_des)
-            self.solver = robot.engine.qbar_solver()
+        self.solver: QbarSolver = robot.engine.qbar_solver()
         super().__init__(robot, kp, kd, q_des)
         if self.goal is not None:
             self.goal.check_motors(self.q_des)
@@ -187,25 +102,28 @@ class LinkSideController(_StiffnessControl, Controller):
             self.goal.track(t, self.q_des)
 
     def loop_law(self, times: FloatArray | None = None) -> LoopLaw | None:
-        if self.via or not self._law_is(LinkSideController):
+        if not self._law_is(LinkSideController):
             return None
         q_des = self.target_rows(times)
-        return LoopLaw("link_side", {
+        setting = {
             "solver": self.solver, "q_des": q_des, "kp": self.kp.matrix, "kd": self.kd.matrix, "tol": self.tol,
             "rtol": self.rtol, "max_iter": NEWTON_MAX_ITER,
-        }, q_des)
+        }
+        goal = self.goal
+        if goal is None:
+            return LoopLaw("link_side", setting, q_des)
+        s_des, ks = goal.rows(times, q_des), goal.ks.copy()  # s_d per cycle along a stiffness reference
+        return LoopLaw("link_side", {**setting, "s_des": s_des, "ks": ks}, q_des, (s_des, ks))
 
     @property
     def last(self) -> QbarResult | None:
-        if self.via:
-            return None
         return solver_result(self.solver) if self.solver.solved else None
 
     def compute(self, state: Measurements) -> FloatArray:
-        if self.via:
-            return self._compute_via(state)
+        goal = self.goal
         u, _, _ = self.solver.link_side(
-            state.theta, state.dtheta, self.q_des, self.kp, self.kd, self.tol, self.rtol, NEWTON_MAX_ITER
+            state.theta, state.dtheta, self.q_des, self.kp, self.kd, self.tol, self.rtol, NEWTON_MAX_ITER,
+            *(() if goal is None else (goal.s_des, goal.ks)),
         )
         if not self.solver.converged:
             raise not_converged(solver_result(self.solver), self.tol, self.rtol)
@@ -213,38 +131,27 @@ class LinkSideController(_StiffnessControl, Controller):
             raise ConvergenceError("J_q̄ needs a converged Newton solve")
         return u
 
-    def compute_general(self, state: Measurements, solver: ViaQbar | None = None) -> FloatArray:
+    def compute_general(self, state: Measurements, solver: Any = None) -> FloatArray:
         """u [N m] (m) of the generalised (66) evaluated on the robot's elastic potential U(θ, q), for any m:
-        u = ∂U/∂θ(θ, q̄) − J_q̄ᵀ K_P (q̄ − q_d) − (∂s/∂θ)ᵀ K_S (s − s_d) − K_D θ̇, q̄ by :class:`ViaQbar`.
+        u = ∂U/∂θ(θ, q̄) − J_q̄ᵀ K_P (q̄ − q_d) − (∂s/∂θ)ᵀ K_S (s − s_d) − K_D θ̇, by the reference
+        :meth:`~vsa_pin.backends.PythonQbarSolver.link_side_general`.
 
-        :meth:`compute` is this law where m > n; with one motor per joint it equals (66) (∂U/∂θ(θ, q̄) = g(q̄))
-        and :meth:`compute` runs (66) on the robot's backend. ``solver``: the :class:`ViaQbar` to warm-start
-        (default the controller's own where m > n, a fresh one otherwise).
+        :meth:`compute` is this law where m > n (on the robot's backend); with one motor per joint it equals (66)
+        (∂U/∂θ(θ, q̄) = g(q̄)). ``solver``: the :class:`~vsa_pin.backends.PythonQbarSolver` to warm-start (default a
+        fresh one).
         """
-        if solver is None:
-            solver = self.solver if self.via else ViaQbar(self.robot)
-        return self._general(state, solver)
+        from ..backends.python import PythonQbarSolver
 
-    def _compute_via(self, state: Measurements) -> FloatArray:
-        return self._general(state, self.solver)
-
-    def _general(self, state: Measurements, solver: ViaQbar) -> FloatArray:
-        """The generalised (66) on m motors."""
-        r, goal = self.robot, self.goal
-        theta = np.asarray(state.theta, dtype=float)
-        q = solver.solve(theta, None, self.tol, self.rtol, NEWTON_MAX_ITER)
+        solver = PythonQbarSolver(self.robot) if solver is None else solver
+        goal = self.goal
+        empty = np.zeros(0)
+        u, _, _ = solver.link_side_general(
+            np.asarray(state.theta, dtype=float), np.asarray(state.dtheta, dtype=float), self.q_des, self.kp, self.kd,
+            self.tol, self.rtol, NEWTON_MAX_ITER, empty if goal is None else goal.s_des, empty if goal is None else goal.ks,
+        )
         if not solver.converged:
-            raise ConvergenceError(
-                f"q̄ (61) did not converge at θ = {np.round(theta, 6).tolist()}: residual {solver.residual:.3g} N m after "
-                f"{solver.iterations} Newton steps"
-            )
-        coupling = np.asarray(r.elastic_coupling(theta, q), dtype=float)  # ∂²U/∂q∂θ (n×m)
-        solver.keep(theta, coupling)
-        hessian = solver.hessian
-        assert hessian is not None  # set by the solve
-        pull = np.linalg.solve(hessian, self.kp @ (q - self.q_des))  # H⁻¹ K_P e: −J_q̄ᵀ K_P e = ∂²U/∂θ∂q H⁻¹ K_P e
-        u = np.asarray(r.elastic_motor_torque(theta, q), dtype=float) + coupling.T @ pull - self.kd @ state.dtheta
-        return u if goal is None else np.asarray(u - goal.force(theta))
+            raise not_converged(solver_result(solver), self.tol, self.rtol)
+        return u
 
     def shaping_energy(
         self, theta: FloatArray, qbar: FloatArray, kp: FloatArray, q_des: FloatArray, s_des: FloatArray, ks: FloatArray
@@ -263,8 +170,6 @@ class LinkSideController(_StiffnessControl, Controller):
 
     @property
     def qbar(self) -> FloatArray | None:
-        if self.via:
-            return self.solver.q
         return self.solver.q if self.solver.solved else None
 
     def error(self) -> FloatArray:

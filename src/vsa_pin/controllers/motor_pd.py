@@ -126,11 +126,24 @@ class MotorPDController(_StiffnessControl, Controller):
         return self.g_des - self.kp @ (state.theta - self.theta_des) - self.kd @ state.dtheta
 
     def loop_law(self, times: FloatArray | None = None) -> LoopLaw | None:
-        if self.via or not self._law_is(MotorPDController):
+        if not self._law_is(MotorPDController):
             return None
         self.follow_model()
         r = self.robot
         q_des = self.target_rows(times)
+        if self.goal is not None:  # m > n: θ_d = motors_for(q_d, s_d) and its springs' torques, per cycle where they move
+            goal = self.goal
+            s_des = goal.rows(times, q_des)
+            if q_des.ndim == 2 or s_des.ndim == 2:
+                count = len(q_des) if q_des.ndim == 2 else len(s_des)
+                qs = np.broadcast_to(q_des, (count, r.nq))
+                ss = np.broadcast_to(s_des, (count, len(goal.joints)))
+                theta_des = np.array([r.motors_for(qs[k], ss[k]) for k in range(count)], dtype=float)
+                g_des = np.array([r.elastic_motor_torque(theta_des[k], qs[k]) for k in range(count)], dtype=float)
+            else:
+                g_des, theta_des = self.g_des, self.theta_des
+            setting = {"g_des": g_des, "theta_des": theta_des, "kp": self._stiff, "kd": self.kd.matrix}
+            return LoopLaw("motor_pd", setting, q_des, (s_des, goal.ks.copy()))
         if q_des.ndim == 2:  # along a reference: g(q_d) and θ_d of each cycle (θ_d holds q_d: ψ(θ_d − q_d) = g(q_d))
             g_des = np.array([r.gravity(q) for q in q_des])
             theta_des = q_des + r.deflection_for(g_des)

@@ -28,14 +28,15 @@
 class Integrator {
  public:
   explicit Integrator(std::shared_ptr<Robot> robot)
-      : r(std::move(robot)), data(vsa::new_data(*r->model)), n(r->n), qc(r->nq), tau(n), k(n), phi(n), link(n), v(n),
-        k1(4 * n), k2(4 * n), k3(4 * n), k4(4 * n), k5(4 * n), x(4 * n), xs(4 * n), xn(4 * n),
-        cached_tm(n), cached_ext(n) {}
+      : r(std::move(robot)), data(vsa::new_data(*r->model)), n(r->n), m(r->m), nx(2 * n + 2 * m), qc(r->nq), tau(n), k(n),
+        phi(n), link(n), v(n), motor_t(m), k1(nx), k2(nx), k3(nx), k4(nx), k5(nx), x(nx), xs(nx), xn(nx), cached_tm(m),
+        cached_ext(n) {}
 
   std::shared_ptr<Robot> r;
   vsa::DataPtr data;
-  int n;
+  int n, m, nx;  // joints, motors, state size 2 n + 2 m
   Vec qc, tau, k, phi, link, v;
+  Vec motor_t;  // m > n: the springs' torque on each motor, dU/dtheta
   Vec k1, k2, k3, k4, k5, x, xs, xn;
   Vec cached_tm, cached_ext;
   std::vector<vsa::JointMotion> motion;  // contact: the joints' placements and velocities
@@ -47,6 +48,10 @@ class Integrator {
 
   // xdot at s: the plant's right-hand side (53)-(55)
   void rhs(const Vec &s, Vec &d) {
+    if (r->many) {
+      rhs_many(s, d);
+      return;
+    }
     const double *q = s.data(), *dq = q + n, *th = q + 2 * n, *dth = q + 3 * n;
     for (int j = 0; j < n; ++j) phi[j] = th[j] - q[j];
     r->spring_eval(phi.data(), tau.data(), k.data());
@@ -67,6 +72,36 @@ class Integrator {
     finish(s, d, ddq, dth);
   }
 
+  // xdot with m > n motors (PythonIntegrator._make_many_rhs): x = (q, dq, theta, dtheta) of 2 n + 2 m,
+  // M q'' + C q' + g = -dU/dq + tau_ext - D_q q' (+ end stops, contact), B theta'' = tau_m - dU/dtheta - D_theta theta'
+  // - friction + range stops
+  void rhs_many(const Vec &s, Vec &d) {
+    const double *q = s.data(), *dq = q + n, *th = q + 2 * n, *dth = th + m;
+    r->elastic(th, q, tau.data(), motor_t.data(), k.data());
+    for (int j = 0; j < n; ++j) link[j] = tau[j] - r->d_q[j] * dq[j] + (ext ? ext[j] : 0.0);
+    if (r->stops)
+      for (int j = 0; j < n; ++j) link[j] += r->end_stop(j, q[j], dq[j]);
+    r->configuration(q, qc);
+    v = s.segment(n, n);
+    if (r->touches) {
+      vsa::kinematics(*r->model, *data, qc, v, motion);
+      wrench.assign(motion.size(), vsa::Wrench::Zero());
+      vsa::contact_wrenches(*r->contacts, motion, true, &wrench, nullptr, scratch);
+      d.segment(n, n) = vsa::aba_with_wrenches(*r->model, *data, qc, v, link, wrench);
+    } else {
+      d.segment(n, n) = vsa::aba(*r->model, *data, qc, v, link);
+    }
+    d.segment(0, n) = s.segment(n, n);
+    d.segment(2 * n, m) = s.segment(2 * n + m, m);
+    for (int i = 0; i < m; ++i) {
+      double motor = motor_t[i] + r->d_th[i] * dth[i];
+      if (r->rubs)
+        motor += r->friction[i] * std::tanh(dth[i] / std::hypot(FRICTION_VELOCITY, r->friction[i] * FRICTION_TIME * r->inv_b[i]));
+      if (r->ranges) motor -= r->range_stop(i, th[i], dth[i]);
+      d[2 * n + m + i] = tm[i] - motor * r->inv_b[i];
+    }
+  }
+
   // the rest of xdot once q'' is known
   void finish(const Vec &s, Vec &d, const Vec &ddq, const double *dth) {
     d.segment(0, n) = s.segment(n, n);
@@ -81,7 +116,7 @@ class Integrator {
   }
 
   void bind(const Array &tm_b, const py::object &tau_ext, Array &ext_arr) {
-    tm = in(tm_b, n, "tau_m");
+    tm = in(tm_b, m, "tau_m");
     ext = optional_in(tau_ext, ext_arr, n, "tau_ext");
   }
 
@@ -91,7 +126,7 @@ class Integrator {
   Array rhs_py(const Array &x_, const Array &tm_b, py::object tau_ext) {
     Array ext_arr;
     bind(tm_b, tau_ext, ext_arr);
-    xs = Eigen::Map<const Vec>(in(x_, 4 * n, "x"), 4 * n);
+    xs = Eigen::Map<const Vec>(in(x_, nx, "x"), nx);
     rhs(xs, k5);
     cached = false;  // k5 held the next sub-step's k1
     return copy_of(k5);
@@ -101,7 +136,7 @@ class Integrator {
   Array fixed(const Array &x_, const Array &tm_b, py::object tau_ext, double h, int substeps) {
     Array ext_arr;
     bind(tm_b, tau_ext, ext_arr);
-    x = Eigen::Map<const Vec>(in(x_, 4 * n, "x"), 4 * n);
+    x = Eigen::Map<const Vec>(in(x_, nx, "x"), nx);
     fixed_core(h, substeps);
     return x_out();
   }
@@ -129,7 +164,7 @@ class Integrator {
                      double atol, double rtol, int budget) {
     Array ext_arr;
     bind(tm_b, tau_ext, ext_arr);
-    x = Eigen::Map<const Vec>(in(x_, 4 * n, "x"), 4 * n);
+    x = Eigen::Map<const Vec>(in(x_, nx, "x"), nx);
     int accepted = 0, rejected = 0;
     double left = 0.0;
     const double h_ctl = adaptive_core(dt, h_, atol, rtol, accepted, rejected, budget, left);
@@ -140,13 +175,13 @@ class Integrator {
   // in left_out, the part of dt the budget left undone (0 when complete or non-finite)
   double adaptive_core(double dt, double h_ctl, double atol, double rtol, int &accepted, int &rejected, int budget,
                        double &left_out) {
-    Eigen::Map<const Vec> tmv(tm, n);
+    Eigen::Map<const Vec> tmv(tm, m);
     const bool reuse = cached && cached_version == r->version && (ext != nullptr) == cached_has_ext &&
                        (ext == nullptr || Eigen::Map<const Vec>(ext, n) == cached_ext);
     if (!reuse) {
       rhs(x, k1);
     } else if (!(tmv == cached_tm)) {  // the last stage at this x: tau_m / B enters the motor rows alone, and linearly
-      for (int j = 0; j < n; ++j) k1[3 * n + j] += tm[j] - cached_tm[j];
+      for (int j = 0; j < m; ++j) k1[2 * n + m + j] += tm[j] - cached_tm[j];
     }
     double left = dt;
     bool finite = true;
@@ -168,7 +203,7 @@ class Integrator {
       xn = x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4);
       rhs(xn, k5);
       double err = 0.0;
-      for (int i = 0; i < 4 * n; ++i) {
+      for (int i = 0; i < nx; ++i) {
         const double v = std::abs(k4[i] - k5[i]) / (atol + rtol * std::abs(xn[i]));
         if (std::isnan(v)) {
           err = NAN;
@@ -218,12 +253,12 @@ class Integrator {
   // What the controller reads at log row `row` (sensors.py): Q(x[row - d] + bias + noise), velocities
   // exact or filtered differences of the read positions; writes the true tau and the reading to their logs
   struct Reading {
-    const double *sd = nullptr, *step = nullptr, *bias = nullptr;  // (5, n): q, dq, theta, dtheta, tau
-    const double *normals = nullptr;                               // (cycles, 5, n) standard normals, or none
+    const double *sd = nullptr, *step = nullptr, *bias = nullptr;  // (5, w), w = max(n, m): q, dq, theta, dtheta, tau
+    const double *normals = nullptr;                               // (cycles, 5, w) standard normals, or none
     int delay = 0;
     bool difference = false;
     double alpha = 0.0, period = 0.0;
-    double *tau_log = nullptr, *meas = nullptr;  // (rows, n) true tau, (rows, 5, n) readings
+    double *tau_log = nullptr, *meas = nullptr;  // (rows, m) true tau on the motors, (rows, 5, w) readings
     Array keep[6];
   };
 
@@ -239,22 +274,23 @@ class Integrator {
     if (sensors.is_none()) return s;
     const py::tuple t = sensors.cast<py::tuple>();
     if (t.size() != 9) throw std::invalid_argument("sensors needs (noise, step, bias, delay, difference, alpha, normals, tau_log, meas_log)");
-    s.sd = block(t[0], s.keep[0], 5, n, "sensor noise");
-    s.step = block(t[1], s.keep[1], 5, n, "sensor step");
-    s.bias = block(t[2], s.keep[2], 5, n, "sensor bias");
+    const int w = m;  // m >= n
+    s.sd = block(t[0], s.keep[0], 5, w, "sensor noise");
+    s.step = block(t[1], s.keep[1], 5, w, "sensor step");
+    s.bias = block(t[2], s.keep[2], 5, w, "sensor bias");
     s.delay = t[3].cast<int>();
     s.difference = t[4].cast<bool>();
     s.alpha = t[5].cast<double>();
     if (!t[6].is_none()) {
       s.keep[3] = t[6].cast<Array>();
-      if (s.keep[3].ndim() != 3 || s.keep[3].shape(0) < cycles || s.keep[3].shape(1) != 5 || s.keep[3].shape(2) != n ||
+      if (s.keep[3].ndim() != 3 || s.keep[3].shape(0) < cycles || s.keep[3].shape(1) != 5 || s.keep[3].shape(2) != w ||
           !(s.keep[3].flags() & py::array::c_style))
-        throw std::invalid_argument("sensor normals need (cycles, 5, n)");
+        throw std::invalid_argument("sensor normals need (cycles, 5, max(n, m))");
       s.normals = s.keep[3].data();
     }
     py::array_t<double> tl = t[7].cast<py::array_t<double>>(), ml = t[8].cast<py::array_t<double>>();
-    if (tl.ndim() != 2 || tl.shape(0) < rows_needed || tl.shape(1) != n || !(tl.flags() & py::array::c_style) ||
-        ml.ndim() != 3 || ml.shape(0) < rows_needed || ml.shape(1) != 5 || ml.shape(2) != n || !(ml.flags() & py::array::c_style))
+    if (tl.ndim() != 2 || tl.shape(0) < rows_needed || tl.shape(1) != m || !(tl.flags() & py::array::c_style) ||
+        ml.ndim() != 3 || ml.shape(0) < rows_needed || ml.shape(1) != 5 || ml.shape(2) != w || !(ml.flags() & py::array::c_style))
       throw std::invalid_argument("sensor logs too short");
     s.tau_log = tl.mutable_data();
     s.meas = ml.mutable_data();
@@ -264,37 +300,50 @@ class Integrator {
   }
 
   // the reading at `row`, the done-th cycle of this call (x is the true state there)
-  void read(Reading &s, py::ssize_t row, int done, const py::array_t<double> &X) {
-    for (int j = 0; j < n; ++j) phi[j] = x[2 * n + j] - x[j];
+  // the springs' torque on each motor at x into tau_m (n with one motor per joint: tau; m: motor_t)
+  const double *motor_torque_at(const Vec &s) {
+    if (r->many) {
+      r->elastic(s.data() + 2 * n, s.data(), tau.data(), motor_t.data(), k.data());
+      return motor_t.data();
+    }
+    for (int j = 0; j < n; ++j) phi[j] = s[2 * n + j] - s[j];
     r->spring_eval(phi.data(), tau.data(), k.data());
-    std::copy(tau.data(), tau.data() + n, s.tau_log + row * n);
+    return tau.data();
+  }
+
+  void read(Reading &s, py::ssize_t row, int done, const py::array_t<double> &X) {
+    const int w = m;  // each signal's row holds max(n, m) = m entries, its first widths[k] used
+    const double *now = motor_torque_at(x);
+    std::copy(now, now + m, s.tau_log + row * m);
     const py::ssize_t src = std::max<py::ssize_t>(row - s.delay, 0);
-    const double *xs_ = X.data(src, 0), *ts = s.tau_log + src * n;
-    const double *nrm = s.normals ? s.normals + static_cast<std::ptrdiff_t>(done) * 5 * n : nullptr;
-    double *m = s.meas + row * 5 * n;
-    const double *prev = row > 0 ? m - 5 * n : nullptr;
-    auto put = [&](int sig, const double *truth) {
-      for (int j = 0; j < n; ++j) {
-        const int i = sig * n + j;
+    const double *xs_ = X.data(src, 0), *ts = s.tau_log + src * m;
+    const double *nrm = s.normals ? s.normals + static_cast<std::ptrdiff_t>(done) * 5 * w : nullptr;
+    double *mm = s.meas + row * 5 * w;
+    const double *prev = row > 0 ? mm - 5 * w : nullptr;
+    auto put = [&](int sig, const double *truth, int size) {
+      for (int j = 0; j < size; ++j) {
+        const int i = sig * w + j;
         double v = truth[j] + s.bias[i];
         if (nrm) v = v + s.sd[i] * nrm[i];
         if (s.step[i] > 0.0) v = std::nearbyint(v / s.step[i]) * s.step[i];  // half to even, as NumPy
-        m[i] = v;
+        mm[i] = v;
       }
     };
-    put(0, xs_);          // q
-    put(2, xs_ + 2 * n);  // theta
-    put(4, ts);           // tau
+    put(0, xs_, n);          // q
+    put(2, xs_ + 2 * n, m);  // theta
+    put(4, ts, m);           // tau
     if (s.difference) {
-      for (int pos : {0, 2})
-        for (int j = 0; j < n; ++j) {
-          const int ip = pos * n + j, iv = (pos + 1) * n + j;
-          if (!prev) m[iv] = 0.0;
-          else m[iv] = s.alpha * prev[iv] + (1.0 - s.alpha) * ((m[ip] - prev[ip]) / s.period);
+      for (int pos : {0, 2}) {
+        const int size = pos == 0 ? n : m;
+        for (int j = 0; j < size; ++j) {
+          const int ip = pos * w + j, iv = (pos + 1) * w + j;
+          if (!prev) mm[iv] = 0.0;
+          else mm[iv] = s.alpha * prev[iv] + (1.0 - s.alpha) * ((mm[ip] - prev[ip]) / s.period);
         }
+      }
     } else {
-      put(1, xs_ + n);
-      put(3, xs_ + 3 * n);
+      put(1, xs_ + n, n);
+      put(3, xs_ + 2 * n + m, m);
     }
   }
 
@@ -303,21 +352,22 @@ class Integrator {
                      py::array_t<bool> over_, py::array_t<double> X, py::array_t<double> U, py::array_t<double> TM,
                      py::array_t<double> QB, py::ssize_t row0, py::object sensors) {
     // the controller's robot is its model (nominal), this one the plant (true): the same joints
-    if (law.n != n) throw std::invalid_argument("the controller and the plant must have the same joints");
+    if (law.n != n || law.m != m) throw std::invalid_argument("the controller and the plant must have the same joints and motors");
     if (law.rows() != 1 && law.rows() < cycles)
       throw std::invalid_argument("the controller's reference needs one row per cycle of the stretch");
     const double *limit = in(limit_, n, "limit");
     const bool *over = over_.data();
     Array ratio_arr, ext_arr;
-    const double *ratio = optional_in(ratio_, ratio_arr, n, "ratio");
+    const double *ratio = optional_in(ratio_, ratio_arr, m, "ratio");
     ext = optional_in(tau_ext, ext_arr, n, "tau_ext");
     for (auto *a : {&X, &U, &TM, &QB})
       if (a->ndim() != 2 || !(a->flags() & py::array::c_style) || a->shape(0) < row0 + cycles)
         throw std::invalid_argument("log arrays too short");
     Reading reading = reading_of(sensors, cycles, row0 + cycles);
     if (reading.tau_log) reading.period = period;
-    x = Eigen::Map<const Vec>(in(x0, 4 * n, "x"), 4 * n);
-    Vec u(n), tmv(n), tm_b(n), x_prev(4 * n);
+    x = Eigen::Map<const Vec>(in(x0, nx, "x"), nx);
+    Vec u(m), tmv(m), tm_b(m), x_prev(nx), pos(n);
+    const int w = m;  // the readings' row width, max(n, m)
     tm = tm_b.data();
     int accepted = 0, rejected = 0, status = DONE, done = 0;
     {
@@ -326,40 +376,36 @@ class Integrator {
     py::gil_scoped_release unlocked;
     for (; done < cycles; ++done) {
       const py::ssize_t row = row0 + done;
-      std::copy(x.data(), x.data() + 4 * n, X.mutable_data(row, 0));
-      Measured m;
-      m.t = t0 + done * period;
-      m.q = x.data();
-      m.dq = x.data() + n;
-      m.th = x.data() + 2 * n;
-      m.dth = x.data() + 3 * n;
+      std::copy(x.data(), x.data() + nx, X.mutable_data(row, 0));
+      Measured ms;
+      ms.t = t0 + done * period;
+      ms.q = x.data();
+      ms.dq = x.data() + n;
+      ms.th = x.data() + 2 * n;
+      ms.dth = x.data() + 2 * n + m;
       const double *tau_read = nullptr;
       if (reading.tau_log) {  // the controller reads the sensors, not the plant
         read(reading, row, done, X);
-        const double *meas = reading.meas + row * 5 * n;
-        m.q = meas;
-        m.dq = meas + n;
-        m.th = meas + 2 * n;
-        m.dth = meas + 3 * n;
-        tau_read = meas + 4 * n;
+        const double *meas = reading.meas + row * 5 * w;
+        ms.q = meas;
+        ms.dq = meas + w;
+        ms.th = meas + 2 * w;
+        ms.dth = meas + 3 * w;
+        tau_read = meas + 4 * w;
       }
-      if (!law.command(m, done, u.data())) {
+      if (!law.command(ms, done, u.data())) {
         status = LAW_FAILED;
         break;
       }
       if (ratio) {  // (56): tau_m = B B_theta^-1 u + (I - B B_theta^-1) tau, tau as read
-        if (!tau_read) {
-          for (int j = 0; j < n; ++j) phi[j] = x[2 * n + j] - x[j];
-          r->spring_eval(phi.data(), tau.data(), k.data());
-          tau_read = tau.data();
-        }
-        for (int j = 0; j < n; ++j) tmv[j] = ratio[j] * u[j] + (1.0 - ratio[j]) * tau_read[j];
+        if (!tau_read) tau_read = motor_torque_at(x);
+        for (int j = 0; j < m; ++j) tmv[j] = ratio[j] * u[j] + (1.0 - ratio[j]) * tau_read[j];
       } else {
         tmv = u;
       }
       tmv = tmv.cwiseMax(-r->tau_max).cwiseMin(r->tau_max);  // the drive saturates
-      std::copy(u.data(), u.data() + n, U.mutable_data(row, 0));
-      std::copy(tmv.data(), tmv.data() + n, TM.mutable_data(row, 0));
+      std::copy(u.data(), u.data() + m, U.mutable_data(row, 0));
+      std::copy(tmv.data(), tmv.data() + m, TM.mutable_data(row, 0));
       if (const double *qb = law.qbar()) std::copy(qb, qb + n, QB.mutable_data(row, 0));
       tm_b = tmv.cwiseProduct(r->inv_b);
       x_prev = x;
@@ -374,8 +420,9 @@ class Integrator {
         stop = true;
         status = STEP_BUDGET;
       }
+      if (r->many) r->positions(x.data() + 2 * n, pos.data());  // the position coordinate's deflection
       for (int j = 0; j < n && !stop; ++j) {
-        if ((std::abs(x[2 * n + j] - x[j]) > limit[j]) != over[j]) {
+        if ((std::abs((r->many ? pos[j] : x[2 * n + j]) - x[j]) > limit[j]) != over[j]) {
           stop = true;
           status = DEFLECTION_LIMIT;
         }
@@ -415,6 +462,9 @@ PYBIND11_MODULE(_kernel, m) {
       .def("set_motors", &Robot::set_motors)
       .def("set_limits", &Robot::set_limits)
       .def("set_end_stops", &Robot::set_end_stops)
+      .def("set_layout", &Robot::set_layout, py::arg("kinds"), py::arg("k"), py::arg("a"), py::arg("tension"))
+      .def("set_motor_stops", &Robot::set_motor_stops)
+      .def("elastic", &Robot::elastic_py)
       .def("set_spring", &Robot::set_spring)
       .def("springs", &Robot::springs_py)
       .def("gravity", &Robot::gravity_py)
@@ -425,11 +475,13 @@ PYBIND11_MODULE(_kernel, m) {
       .def("set_contacts", &Robot::set_contacts)
       .def("contact_rows", &Robot::contact_rows)
       .def("add_frame", &Robot::add_frame, py::arg("name"), py::arg("joint"), py::arg("placement"))
-      .def_property_readonly("nq", [](const Robot &r) { return r.n; });
+      .def_property_readonly("nq", [](const Robot &r) { return r.n; })
+      .def_property_readonly("nm", [](const Robot &r) { return r.m; });
   py::class_<QbarSolver>(m, "QbarSolver")
       .def(py::init<std::shared_ptr<Robot>>())
       .def("solve", &QbarSolver::solve)
       .def("link_side", &QbarSolver::link_side)
+      .def("link_side_many", &QbarSolver::link_side_many)
       .def("forget", &QbarSolver::forget)
       .def_property_readonly("q", [](const QbarSolver &s) { return copy_of(s.q); })
       .def_property_readonly("gravity", [](const QbarSolver &s) { return copy_of(s.g); })
@@ -442,7 +494,8 @@ PYBIND11_MODULE(_kernel, m) {
       .def_readonly("converged", &QbarSolver::converged)
       .def_readonly("scale", &QbarSolver::scale)
       .def_readonly("solved", &QbarSolver::solved)
-      .def_readonly("has_factor", &QbarSolver::have_factor);
+      .def_readonly("has_factor", &QbarSolver::have_factor)
+      .def_property_readonly("coupling", &QbarSolver::coupling_py);
   py::class_<Integrator>(m, "Integrator")
       .def(py::init<std::shared_ptr<Robot>>())
       .def("rhs", &Integrator::rhs_py)
@@ -455,12 +508,13 @@ PYBIND11_MODULE(_kernel, m) {
            py::arg("u_log"), py::arg("tau_m_log"), py::arg("qbar_log"), py::arg("row"), py::arg("sensors") = py::none());
   py::class_<Law, std::shared_ptr<Law>>(m, "Law").def_property_readonly("rows", &Law::rows);
   py::class_<LinkSideLaw, Law, std::shared_ptr<LinkSideLaw>>(m, "LinkSideLaw")
-      .def(py::init<QbarSolver &, const Array &, const Array &, const Array &, double, double, int>(), py::arg("solver"),
-           py::arg("q_des"), py::arg("kp"), py::arg("kd"), py::arg("tol"), py::arg("rtol"), py::arg("max_iter"),
-           py::keep_alive<1, 2>());
+      .def(py::init<QbarSolver &, const Array &, const Array &, const Array &, double, double, int, const py::object &,
+                    const py::object &>(),
+           py::arg("solver"), py::arg("q_des"), py::arg("kp"), py::arg("kd"), py::arg("tol"), py::arg("rtol"), py::arg("max_iter"),
+           py::arg("s_des") = py::none(), py::arg("ks") = py::none(), py::keep_alive<1, 2>());
   py::class_<MotorPDLaw, Law, std::shared_ptr<MotorPDLaw>>(m, "MotorPDLaw")
-      .def(py::init<int, const Array &, const Array &, const Array &, const Array &>(), py::arg("n"), py::arg("g_des"),
-           py::arg("theta_des"), py::arg("kp"), py::arg("kd"));
+      .def(py::init<int, const Array &, const Array &, const Array &, const Array &, int>(), py::arg("n"), py::arg("g_des"),
+           py::arg("theta_des"), py::arg("kp"), py::arg("kd"), py::arg("m") = -1);
   py::class_<LinkPDLaw, Law, std::shared_ptr<LinkPDLaw>>(m, "LinkPDLaw")
       .def(py::init<std::shared_ptr<Robot>, const Array &, const Array &, const Array &>(), py::arg("robot"), py::arg("q_des"),
            py::arg("kp"), py::arg("kd"));
@@ -470,7 +524,7 @@ PYBIND11_MODULE(_kernel, m) {
   py::class_<LinkDampingLaw, Law, std::shared_ptr<LinkDampingLaw>>(m, "LinkDampingLaw")
       .def(py::init<std::shared_ptr<Law>, LinkDamping &>(), py::arg("inner"), py::arg("core"), py::keep_alive<1, 3>());
   py::class_<PythonLaw, Law, std::shared_ptr<PythonLaw>>(m, "PythonLaw")
-      .def(py::init<int, py::object>(), py::arg("n"), py::arg("command"));
+      .def(py::init<int, py::object, int>(), py::arg("n"), py::arg("command"), py::arg("m") = -1);
   py::class_<CartesianTask>(m, "CartesianTask")
       .def(py::init(&CartesianTask::from_py), py::arg("robot"), py::arg("frame"), py::arg("x_des"), py::arg("k_e"),
            py::arg("posture"), py::arg("q_n"))

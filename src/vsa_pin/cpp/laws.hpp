@@ -49,7 +49,7 @@ inline Mat matrix_of(const Array &a, int n, const char *what) {
 
 class Law {
  public:
-  explicit Law(int n_) : n(n_) {}
+  explicit Law(int n_, int m_ = -1) : n(n_), m(m_ < 0 ? n_ : m_) {}
   virtual ~Law() = default;
   // u [N m] for what the controller read at cycle `cycle` of the stretch; false where it cannot
   // be computed (a q-bar solve failed, or a Python law raised): the loop stops before that cycle
@@ -58,24 +58,42 @@ class Law {
   virtual const double *qbar() const { return nullptr; }
   // the rows of a reference this law needs (1: a fixed setting); the stretch may not be longer
   virtual int rows() const { return 1; }
-  const int n;
+  const int n;  // joints
+  const int m;  // motors: the size of u
 };
 
-// (66): u = g(qbar) - J_qbar^T K_P (qbar - q_d) - K_D dtheta (controllers/link_side.py)
+// (66): u = g(qbar) - J_qbar^T K_P (qbar - q_d) - K_D dtheta (controllers/link_side.py); with m > n motors the
+// generalised (66), u = dU/dtheta(theta, qbar) - J_qbar^T K_P (qbar - q_d) - (ds/dtheta)^T K_S (s - s_d) - K_D dtheta,
+// s_d one row per cycle or one for all, K_S (m - n values)
 class LinkSideLaw : public Law {
  public:
-  LinkSideLaw(QbarSolver &s, const Array &q_des, const Array &kp, const Array &kd, double tol_, double rtol_, int max_iter_)
-      : Law(s.n), solver(s), qd(q_des, s.n, "q_des"), Kp(matrix_of(kp, s.n, "kp")), Kd(matrix_of(kd, s.n, "kd")),
-        tol(tol_), rtol(rtol_), max_iter(max_iter_) {}
-  bool command(const Measured &m, int cycle, double *u) override {
-    return solver.link_side_core(m.th, m.dth, qd.at(cycle), Kp.data(), Kd.data(), tol, rtol, max_iter, u);
+  LinkSideLaw(QbarSolver &s, const Array &q_des, const Array &kp, const Array &kd, double tol_, double rtol_, int max_iter_,
+              const py::object &s_des, const py::object &ks_)
+      : Law(s.n, s.m), solver(s), qd(q_des, s.n, "q_des"), Kp(matrix_of(kp, s.n, "kp")), Kd(matrix_of(kd, s.m, "kd")),
+        tol(tol_), rtol(rtol_), max_iter(max_iter_) {
+    const int v = static_cast<int>(s.r->via.size());
+    if (s.r->many) {
+      if (s_des.is_none() || ks_.is_none()) throw std::invalid_argument("the generalised (66) needs s_des and ks");
+      sd = Rows(s_des.cast<Array>(), v, "s_des");
+      Array k = ks_.cast<Array>();
+      ks.assign(in(k, v, "ks"), k.data() + v);
+      if (sd.count() != 1 && qd.count() != 1 && sd.count() != qd.count())
+        throw std::invalid_argument("s_des and q_des need as many rows");
+    }
+  }
+  bool command(const Measured &ms, int cycle, double *u) override {
+    if (m != n)
+      return solver.link_side_many_core(ms.th, ms.dth, qd.at(cycle), Kp.data(), Kd.data(), sd.at(cycle), ks.data(), tol,
+                                        rtol, max_iter, u);
+    return solver.link_side_core(ms.th, ms.dth, qd.at(cycle), Kp.data(), Kd.data(), tol, rtol, max_iter, u);
   }
   const double *qbar() const override { return solver.q.data(); }
-  int rows() const override { return qd.count(); }
+  int rows() const override { return std::max(qd.count(), m != n ? sd.count() : 1); }
 
  private:
   QbarSolver &solver;
-  Rows qd;
+  Rows qd, sd;
+  std::vector<double> ks;
   Eigen::Matrix<double, -1, -1, Eigen::RowMajor> Kp, Kd;  // row by row, as link_side_core reads them
   double tol, rtol;
   int max_iter;
@@ -84,15 +102,16 @@ class LinkSideLaw : public Law {
 // (65): u = g(q_d) - K_P (theta - theta_d) - K_D dtheta, g(q_d) and theta_d given (controllers/motor_pd.py)
 class MotorPDLaw : public Law {
  public:
-  MotorPDLaw(int n_, const Array &g_des, const Array &theta_des, const Array &kp, const Array &kd)
-      : Law(n_), g(g_des, n_, "g_des"), thd(theta_des, n_, "theta_des"), Kp(matrix_of(kp, n_, "kp")),
-        Kd(matrix_of(kd, n_, "kd")), e(n_) {
+  // m > n motors (m_): g_des the springs' motor torque at (theta_d, q_d), K_P the motor-space stiffness (m x m)
+  MotorPDLaw(int n_, const Array &g_des, const Array &theta_des, const Array &kp, const Array &kd, int m_)
+      : Law(n_, m_), g(g_des, m, "g_des"), thd(theta_des, m, "theta_des"), Kp(matrix_of(kp, m, "kp")),
+        Kd(matrix_of(kd, m, "kd")), e(m) {
     if (g.count() != thd.count()) throw std::invalid_argument("g_des and theta_des need as many rows");
   }
-  bool command(const Measured &m, int cycle, double *u) override {
+  bool command(const Measured &ms, int cycle, double *u) override {
     const double *gd = g.at(cycle), *td = thd.at(cycle);
-    for (int j = 0; j < n; ++j) e[j] = m.th[j] - td[j];
-    Eigen::Map<Vec>(u, n) = Eigen::Map<const Vec>(gd, n) - Kp * e - Kd * Eigen::Map<const Vec>(m.dth, n);
+    for (int j = 0; j < m; ++j) e[j] = ms.th[j] - td[j];
+    Eigen::Map<Vec>(u, m) = Eigen::Map<const Vec>(gd, m) - Kp * e - Kd * Eigen::Map<const Vec>(ms.dth, m);
     return true;
   }
   int rows() const override { return g.count(); }
@@ -185,18 +204,18 @@ class LinkDampingLaw : public Law {
 // where it raised (the Python side keeps the error and raises it after the stretch).
 class PythonLaw : public Law {
  public:
-  PythonLaw(int n_, py::object fn) : Law(n_), command_fn(std::move(fn)) {}
-  bool command(const Measured &m, int cycle, double *u) override {
+  PythonLaw(int n_, py::object fn, int m_) : Law(n_, m_), command_fn(std::move(fn)) {}
+  bool command(const Measured &ms, int cycle, double *u) override {
     py::gil_scoped_acquire gil;
-    auto arr = [&](const double *v) {
-      Array a = out(n);
-      std::copy(v, v + n, a.mutable_data());
+    auto arr = [&](const double *v, int size) {
+      Array a = out(size);
+      std::copy(v, v + size, a.mutable_data());
       return a;
     };
-    py::object r = command_fn(cycle, m.t, arr(m.q), arr(m.dq), arr(m.th), arr(m.dth));
+    py::object r = command_fn(cycle, ms.t, arr(ms.q, n), arr(ms.dq, n), arr(ms.th, m), arr(ms.dth, m));
     if (r.is_none()) return false;
     const Array a = r.cast<Array>();
-    std::copy(in(a, n, "u"), a.data() + n, u);
+    std::copy(in(a, m, "u"), a.data() + m, u);
     return true;
   }
   py::object command_fn;

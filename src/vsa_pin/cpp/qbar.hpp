@@ -8,15 +8,19 @@
 class QbarSolver {
  public:
   explicit QbarSolver(std::shared_ptr<Robot> robot)
-      : r(std::move(robot)), data(vsa::new_data(*r->model)), n(r->n), qc(r->nq), q(Vec::Zero(n)), q_new(n), theta(n),
-        G(Mat::Zero(n, n)), A(n, n), g(n), tau(n), k(n), F(n), dq(n), phi(n), e(n), w(n), llt(n) {}
+      : r(std::move(robot)), data(vsa::new_data(*r->model)), n(r->n), m(r->m), qc(r->nq), q(Vec::Zero(n)), q_new(n),
+        theta(m), G(Mat::Zero(n, n)), A(n, n), g(n), tau(n), k(n), F(n), dq(n), phi(n), e(n), w(n), motor(m), c1(n), c2(n),
+        abs_pos(n), llt(n) {}
 
   std::shared_ptr<Robot> r;
   vsa::DataPtr data;
-  int n;
+  int n, m;  // joints, motors
   Vec qc, q, q_new, theta;
   Mat G, A;
   Vec g, tau, k, F, dq, phi, e, w;
+  Vec motor;     // m > n: dU/dtheta at the last evaluation (m)
+  Vec c1, c2;    // m > n: d2U/dq dtheta of each joint on its first and second motor at the last converged solve
+  Vec abs_pos;   // m > n: |the position coordinates| of theta, for the round-off scale
   const Vec *grav = nullptr;  // g at the last evaluation (held in data)
   SmallCholesky llt;  // of G + K at q when have_factor
   bool have_factor = false;  // a converged solve left its factor (warm start, J_qbar)
@@ -31,6 +35,13 @@ class QbarSolver {
   double evaluate(const Vec &x) {
     r->configuration(x.data(), qc);
     grav = &vsa::gravity_and_derivative(*r->model, *data, qc, G);
+    if (r->many) {  // the general (61): g(q) + dU/dq(theta, q) = 0 (PythonQbarSolver._newton_many)
+      r->elastic(theta.data(), x.data(), tau.data(), motor.data(), k.data());
+      F = *grav - tau;
+      scale = 0.0;
+      for (int j = 0; j < n; ++j) scale = std::max(scale, k[j] * (abs_pos[j] + std::abs(x[j])) + std::abs(tau[j]));
+      return F.cwiseAbs().maxCoeff();
+    }
     phi = theta - x;
     r->spring_eval(phi.data(), tau.data(), k.data());
     F = *grav - tau;
@@ -43,6 +54,10 @@ class QbarSolver {
   // Solve from the start already in q; the same steps as PythonQbarSolver._newton. It stops
   // at max|f_q| <= tol + rtol * scale: rtol covers the round-off of stiff springs, k |theta| eps.
   void newton(double tol, double rtol, int n_max) {
+    if (r->many) {
+      r->positions(theta.data(), abs_pos.data());
+      abs_pos = abs_pos.cwiseAbs();
+    }
     double res = evaluate(q);
     int it = 0;
     while (res > tol + rtol * scale && it < n_max && res < INFINITY) {
@@ -78,11 +93,25 @@ class QbarSolver {
     solved = true;
     have_factor = false;
     if (converged) have_factor = llt.compute(G, k);
+    if (converged && r->many) r->elastic(theta.data(), q.data(), tau.data(), motor.data(), k.data(), c1.data(), c2.data());
   }
 
   // q <- the first-order prediction qbar + J_qbar (theta_new - theta) if a factor is kept
   void predict_into_q(const double *theta_new) {
     if (!have_factor) return;
+    if (r->many) {  // J_qbar dtheta = -H^-1 d2U/dq dtheta dtheta
+      for (int j : r->ordinary) {
+        const int f = r->first[j];
+        w[j] = -(c1[j] * (theta_new[f] - theta[f]));
+      }
+      for (const Strands &s : r->via) {
+        const int f = s.i1;
+        w[s.joint] = -(c1[s.joint] * (theta_new[f] - theta[f]) + c2[s.joint] * (theta_new[f + 1] - theta[f + 1]));
+      }
+      llt.solve_in_place(w.data());
+      q += w;
+      return;
+    }
     for (int j = 0; j < n; ++j) w[j] = k[j] * (theta_new[j] - theta[j]);
     llt.solve_in_place(w.data());
     q += w;
@@ -90,9 +119,9 @@ class QbarSolver {
 
   // solve(theta, q0, tol, rtol, max_iter): Newton from q0; returns (iterations, residual)
   py::tuple solve(const Array &theta_, const Array &q0, double tol, double rtol, int max_iter) {
-    const double *th = in(theta_, n, "theta");
+    const double *th = in(theta_, m, "theta");
     q = Eigen::Map<const Vec>(in(q0, n, "q0"), n);
-    theta = Eigen::Map<const Vec>(th, n);
+    theta = Eigen::Map<const Vec>(th, m);
     newton(tol, rtol, max_iter);
     return py::make_tuple(iterations, residual);
   }
@@ -107,10 +136,72 @@ class QbarSolver {
     return py::make_tuple(u, iterations, residual);
   }
 
-  const double *gain(const Array &K, const char *what) const {
-    if (K.ndim() != 2 || K.shape(0) != n || K.shape(1) != n)
-      throw std::invalid_argument(std::string(what) + " must be a " + std::to_string(n) + "x" + std::to_string(n) + " matrix");
+  const double *gain(const Array &K, const char *what, int size = -1) const {
+    if (size < 0) size = n;
+    if (K.ndim() != 2 || K.shape(0) != size || K.shape(1) != size)
+      throw std::invalid_argument(std::string(what) + " must be a " + std::to_string(size) + "x" + std::to_string(size) + " matrix");
     return K.data();
+  }
+
+  // the generalised (66) with m > n motors: (u, iterations, residual), K_D m x m, s_d and K_S (diagonal) m - n values
+  py::tuple link_side_many(const Array &theta_, const Array &dtheta_, const Array &q_des, const Array &kp, const Array &kd,
+                           const Array &s_des, const Array &ks, double tol, double rtol, int max_iter) {
+    Array u = out(m);
+    const auto v = static_cast<Eigen::Index>(r->via.size());
+    link_side_many_core(in(theta_, m, "theta"), in(dtheta_, m, "dtheta"), in(q_des, n, "q_des"), gain(kp, "kp"),
+                        gain(kd, "kd", m), in(s_des, v, "s_des"), in(ks, v, "ks"), tol, rtol, max_iter, u.mutable_data());
+    return py::make_tuple(u, iterations, residual);
+  }
+
+  // u = dU/dtheta(theta, qbar) - J_qbar^T K_P (qbar - q_d) - (ds/dtheta)^T K_S (s - s_d) - K_D dtheta into u (m);
+  // -J_qbar^T K_P e = (d2U/dq dtheta)^T H^-1 K_P e, H = dg/dq + d2U/dq2 (LinkSideController, PythonQbarSolver)
+  bool link_side_many_core(const double *th, const double *dth, const double *qd, const double *kp, const double *kd,
+                           const double *sd, const double *ks, double tol, double rtol, int max_iter, double *u) {
+    if (solved) {
+      predict_into_q(th);
+    } else {
+      r->positions(th, q.data());
+    }
+    theta = Eigen::Map<const Vec>(th, m);
+    newton(tol, rtol, max_iter);
+    Eigen::Map<Vec> uu(u, m);
+    if (!converged || !have_factor) {
+      uu.setConstant(NAN);
+      return false;
+    }
+    for (int j = 0; j < n; ++j) e[j] = q[j] - qd[j];
+    for (int i = 0; i < n; ++i) {  // w = K_P e, K_P row by row
+      const double *ki = kp + static_cast<std::ptrdiff_t>(i) * n;
+      double s = 0.0;
+      for (int j = 0; j < n; ++j) s += ki[j] * e[j];
+      w[i] = s;
+    }
+    llt.solve_in_place(w.data());  // H^-1 K_P e
+    // motor (dU/dtheta at qbar) was left by the solve's last evaluation, at qbar
+    for (int i = 0; i < m; ++i) uu[i] = motor[i];
+    for (int j : r->ordinary) uu[r->first[j]] += c1[j] * w[j];
+    for (std::size_t c = 0; c < r->via.size(); ++c) {
+      const Strands &s = r->via[c];
+      uu[s.i1] += c1[s.joint] * w[s.joint];
+      uu[s.i1 + 1] += c2[s.joint] * w[s.joint];
+    }
+    for (int i = 0; i < m; ++i) {
+      const double *ki = kd + static_cast<std::ptrdiff_t>(i) * m;
+      double s = 0.0;
+      for (int j = 0; j < m; ++j) s += ki[j] * dth[j];
+      uu[i] -= s;
+    }
+    for (std::size_t c = 0; c < r->via.size(); ++c) {  // the stiffness spring (ds/dtheta)^T K_S (s - s_d)
+      const Strands &s = r->via[c];
+      const double f = ks[c] * (r->stiffness_coordinate(s, th) - sd[c]);
+      if (s.pair) {
+        uu[s.i1] -= 0.5 * f;
+        uu[s.i1 + 1] -= -0.5 * f;
+      } else {
+        uu[s.i1 + 1] -= 1.0 * f;
+      }
+    }
+    return true;
   }
 
   // (66) into u; false (u = NaN) when the solve did not converge or left no factor
@@ -143,6 +234,19 @@ class QbarSolver {
   }
 
   void forget() { solved = have_factor = false; }
+
+  // d2U/dq dtheta (n x m) at the last converged solve with m > n motors (None otherwise), as PythonQbarSolver's
+  py::object coupling_py() const {
+    if (!r->many || !have_factor) return py::none();
+    py::array_t<double> C({static_cast<py::ssize_t>(n), static_cast<py::ssize_t>(m)});
+    std::fill(C.mutable_data(), C.mutable_data() + C.size(), 0.0);
+    for (int j : r->ordinary) C.mutable_data()[j * m + r->first[j]] = c1[j];
+    for (const Strands &s : r->via) {
+      C.mutable_data()[s.joint * m + s.i1] = c1[s.joint];
+      C.mutable_data()[s.joint * m + s.i1 + 1] = c2[s.joint];
+    }
+    return C;
+  }
 
   // the upper Cholesky factor U (A = U^T U), column-major as LAPACK's dpotrf leaves it
   py::object factor_py() const {

@@ -13,9 +13,17 @@ class Robot {
   std::vector<char> continuous;   // per joint: a (cos, sin) pair in Pinocchio
   bool any_continuous = false;
   std::vector<Spring> springs;
-  Vec inv_b, d_q, d_th;           // 1/B (0 for joints without a motor), D_q, D_theta
-  Vec tau_max, friction;          // |tau_m| limit [N m] (inf: none), motor Coulomb friction [N m]
+  // the motors (model/actuators.py): m >= n, each joint's motors consecutive; m == n for ordinary joints only
+  int m = 0;                      // motors
+  bool many = false;              // m > n: stiffness motors or motor pairs (the general VIA model)
+  std::vector<int> first;         // per joint, its first motor (the one an ordinary spring reads)
+  std::vector<int> ordinary;      // the joints with one motor
+  std::vector<Strands> via;       // the joints with two motors (a stiffness motor or a pair), in joint order
+  Vec inv_b, d_q, d_th;           // 1/B (0 for motors that are not driven) (m), D_q (n), D_theta (m)
+  Vec tau_max, friction;          // |tau_m| limit [N m] (inf: none), motor Coulomb friction [N m] (m)
   bool rubs = false;              // some motor has friction
+  Vec m_lower, m_upper, m_stop_k, m_stop_d;  // the motors' ranges and their compliant stops (k = 0: none) (m)
+  bool ranges = false;
   Vec lower, upper, stop_k, stop_d;  // position limits and the end stops' stiffness and damping (0: none)
   bool stops = false;
   vsa::ContactSetPtr contacts;    // the arm's collision shapes against the environment (contact.py), or none
@@ -69,7 +77,8 @@ class Robot {
   // per row of X = (q, dq, theta, dtheta) and per object, base frame: total force on the arm, force-weighted
   // point (NaN: none), deepest penetration; and the contact energy (Backend.contact_rows)
   py::tuple contact_rows(const Array &X) const {
-    if (X.ndim() != 2 || X.shape(1) != 4 * n) throw std::invalid_argument("x needs rows of " + std::to_string(4 * n) + " values");
+    const int nx = 2 * n + 2 * m;
+    if (X.ndim() != 2 || X.shape(1) != nx) throw std::invalid_argument("x needs rows of " + std::to_string(nx) + " values");
     const auto m = X.shape(0);
     const py::ssize_t k = contacts ? vsa::object_count(*contacts) : 0;
     py::array_t<double> F({m, k, py::ssize_t(3)}), P({m, k, py::ssize_t(3)}), D({m, k});
@@ -84,7 +93,7 @@ class Robot {
     std::vector<vsa::JointMotion> motion;
     vsa::ContactScratch scratch;
     for (py::ssize_t i = 0; i < m; ++i) {
-      const double *row = X.data() + i * 4 * n;
+      const double *row = X.data() + i * nx;
       configuration(row, qc);
       v = Eigen::Map<const Vec>(row + n, n);
       vsa::kinematics(*model, *data, qc, v, motion);
@@ -116,11 +125,10 @@ class Robot {
     ++n;
     nq = vsa::config_size(*model);
     springs.resize(n);
-    inv_b = Vec::Zero(n);
+    set_motor_count(n);
+    first.push_back(n - 1);
+    ordinary.push_back(n - 1);
     d_q = Vec::Zero(n);
-    d_th = Vec::Zero(n);
-    tau_max = Vec::Constant(n, INFINITY);
-    friction = Vec::Zero(n);
     lower = Vec::Constant(n, -INFINITY);
     upper = Vec::Constant(n, INFINITY);
     stop_k = Vec::Zero(n);
@@ -139,18 +147,163 @@ class Robot {
     vsa::set_gravity(*model, Eigen::Vector3d(v[0], v[1], v[2]));
   }
 
+  // m motors' vectors at their defaults (no motor, no limit, no range)
+  void set_motor_count(int m_) {
+    m = m_;
+    many = m > n;
+    inv_b = Vec::Zero(m);
+    d_th = Vec::Zero(m);
+    tau_max = Vec::Constant(m, INFINITY);
+    friction = Vec::Zero(m);
+    rubs = false;
+    m_lower = Vec::Constant(m, -INFINITY);
+    m_upper = Vec::Constant(m, INFINITY);
+    m_stop_k = Vec::Zero(m);
+    m_stop_d = Vec::Zero(m);
+    ranges = false;
+  }
+
+  // the motor layout (ActuatorLayout, ElasticModel), after the joints: per joint its kind (0 ordinary, 1 stiffness
+  // motor, 2 pair) and, for a joint with two motors, its springs' k [N m] (the exponential torque scale, or the
+  // tension stiffness [N m/rad^2]), rate a [1/rad] and whether they are tension-only; resets the motors' values
+  void set_layout(const py::handle &kinds_, const Array &k_, const Array &a_, const py::handle &tension_) {
+    ++version;
+    const std::vector<double> kinds = values_of(kinds_), tension = values_of(tension_);
+    if (static_cast<int>(kinds.size()) != n) throw std::invalid_argument("the layout needs one kind per joint");
+    first.clear();
+    ordinary.clear();
+    via.clear();
+    int motors = 0, r = 0;
+    const auto count = static_cast<py::ssize_t>(std::count_if(kinds.begin(), kinds.end(), [](double v) { return v != 0.0; }));
+    const double *kk = in(k_, count, "k"), *aa = in(a_, count, "a");
+    if (static_cast<py::ssize_t>(tension.size()) != count) throw std::invalid_argument("tension needs one flag per two-motor joint");
+    for (int j = 0; j < n; ++j) {
+      first.push_back(motors);
+      const int kind = static_cast<int>(kinds[j]);
+      if (kind == 0) {
+        ordinary.push_back(j);
+        motors += 1;
+        continue;
+      }
+      if (kind != 1 && kind != 2) throw std::invalid_argument("unknown motor kind " + std::to_string(kind));
+      Strands s;
+      s.joint = j;
+      s.i1 = motors;
+      s.k = kk[r];
+      s.a = aa[r];
+      s.tension = tension[r] != 0.0;
+      s.pair = kind == 2;
+      if (s.pair) {  // c_a = (1, 0), c_b = (0, 1)
+        s.ca0 = 1.0, s.ca1 = 0.0, s.cb0 = 0.0, s.cb1 = 1.0;
+      } else {       // c_a = (1, 1), c_b = (1, -1)
+        s.ca0 = 1.0, s.ca1 = 1.0, s.cb0 = 1.0, s.cb1 = -1.0;
+      }
+      via.push_back(s);
+      ++r;
+      motors += 2;
+    }
+    set_motor_count(motors);
+  }
+
   void set_motors(const Array &inv_b_, const Array &d_q_, const Array &d_th_) {
     ++version;
-    inv_b = Eigen::Map<const Vec>(in(inv_b_, n, "inv_b"), n);
+    inv_b = Eigen::Map<const Vec>(in(inv_b_, m, "inv_b"), m);
     d_q = Eigen::Map<const Vec>(in(d_q_, n, "link_damping"), n);
-    d_th = Eigen::Map<const Vec>(in(d_th_, n, "motor_damping"), n);
+    d_th = Eigen::Map<const Vec>(in(d_th_, m, "motor_damping"), m);
   }
 
   void set_limits(const Array &tau_max_, const Array &friction_) {
     ++version;
-    tau_max = Eigen::Map<const Vec>(in(tau_max_, n, "max_motor_torque"), n);
-    friction = Eigen::Map<const Vec>(in(friction_, n, "motor_friction"), n);
+    tau_max = Eigen::Map<const Vec>(in(tau_max_, m, "max_motor_torque"), m);
+    friction = Eigen::Map<const Vec>(in(friction_, m, "motor_friction"), m);
     rubs = (friction.array() != 0.0).any();
+  }
+
+  // the motors' ranges [lo, hi] [rad] and their compliant stops k [N m/rad], d [N m s/rad] (model/stops.py)
+  void set_motor_stops(const Array &lower_, const Array &upper_, const Array &k_, const Array &d_) {
+    ++version;
+    m_lower = Eigen::Map<const Vec>(in(lower_, m, "motor_lower"), m);
+    m_upper = Eigen::Map<const Vec>(in(upper_, m, "motor_upper"), m);
+    m_stop_k = Eigen::Map<const Vec>(in(k_, m, "motor_stop_stiffness"), m);
+    m_stop_d = Eigen::Map<const Vec>(in(d_, m, "motor_stop_damping"), m);
+    ranges = (m_stop_k.array() > 0.0).any();
+  }
+
+  // the range stop's torque on motor i at theta, dtheta (ActuatorLayout.stop_torque)
+  inline double range_stop(int i, double th, double dth) const {
+    const double k = m_stop_k[i];
+    if (!(k > 0.0)) return 0.0;
+    if (th > m_upper[i]) return -std::max(0.0, k * (th - m_upper[i]) + m_stop_d[i] * dth);
+    if (th < m_lower[i]) return std::max(0.0, k * (m_lower[i] - th) - m_stop_d[i] * dth);
+    return 0.0;
+  }
+
+  // the position coordinate of joint j at motor positions th [rad]: theta, the position motor, or the pair's mean
+  inline double position(int j, const double *th) const {
+    const int f = first[j];
+    if (!many) return th[f];
+    for (const Strands &s : via)
+      if (s.joint == j && s.pair) return 0.5 * th[f] + 0.5 * th[f + 1];
+    return th[f];
+  }
+
+  // the position coordinates of every joint into p (n)
+  inline void positions(const double *th, double *p) const {
+    if (!many) {
+      std::copy(th, th + n, p);
+      return;
+    }
+    for (int j : ordinary) p[j] = th[first[j]];
+    for (const Strands &s : via) p[s.joint] = s.pair ? 0.5 * th[s.i1] + 0.5 * th[s.i1 + 1] : th[s.i1];
+  }
+
+  // the elastic model (ElasticModel.evaluate, joint_stiffness, coupling): at motor positions th (m) and links q (n),
+  // link = -dU/dq (n), motor = dU/dtheta (m), kq = d2U/dq2 (n); c1, c2 (n, or null) the coupling d2U/dq dtheta of
+  // each joint on its first and (two-motor joints) second motor
+  inline void elastic(const double *th, const double *q, double *link, double *motor, double *kq, double *c1 = nullptr,
+                      double *c2 = nullptr) const {
+    for (int j : ordinary) {
+      const int f = first[j];
+      double tau, k;
+      springs[j].eval(th[f] - q[j], tau, k);
+      link[j] = tau;
+      motor[f] = tau;
+      kq[j] = k;
+      if (c1) c1[j] = -k;
+      if (c2) c2[j] = 0.0;
+    }
+    for (const Strands &s : via) {
+      const int j = s.joint, f = s.i1;
+      const double t1 = th[f], t2 = th[f + 1];
+      const double pa = s.ca0 * t1 + s.ca1 * t2 - q[j], pb = s.cb0 * t1 + s.cb1 * t2 - q[j];
+      double ta, ka, tb, kb, ua, ub;
+      s.strand(pa, 1.0, ta, ka, ua);
+      s.strand(pb, -1.0, tb, kb, ub);
+      link[j] = ta + tb;
+      motor[f] = ta * s.ca0 + tb * s.cb0;
+      motor[f + 1] = ta * s.ca1 + tb * s.cb1;
+      kq[j] = ka + kb;
+      if (c1) c1[j] = -(ka * s.ca0 + kb * s.cb0);
+      if (c2) c2[j] = -(ka * s.ca1 + kb * s.cb1);
+    }
+  }
+
+  // U(theta, q) [J] of the two-motor joints (the ordinary springs' potential is not in the kernel)
+  inline double via_potential(const double *th, const double *q) const {
+    double u = 0.0;
+    for (const Strands &s : via) {
+      const int j = s.joint, f = s.i1;
+      double ta, ka, tb, kb, ua, ub;
+      s.strand(s.ca0 * th[f] + s.ca1 * th[f + 1] - q[j], 1.0, ta, ka, ua);
+      s.strand(s.cb0 * th[f] + s.cb1 * th[f + 1] - q[j], -1.0, tb, kb, ub);
+      u += ua + ub;
+    }
+    return u;
+  }
+
+  // the stiffness coordinates s (m - n): the stiffness motor's position, or the pair's half difference
+  inline double stiffness_coordinate(const Strands &s, const double *th) const {
+    return s.pair ? 0.5 * th[s.i1] - 0.5 * th[s.i1 + 1] : th[s.i1 + 1];
   }
 
   void set_end_stops(const Array &lower_, const Array &upper_, const Array &k_, const Array &d_) {
@@ -239,6 +392,22 @@ class Robot {
     Array kk = out(n);
     spring_eval2(p, tau.data(), k.data(), kk.mutable_data());
     return kk;
+  }
+
+  // (link, motor, K, coupling (n x m), U of the two-motor joints) at theta (m), q (n): ElasticModel's terms
+  py::tuple elastic_py(const Array &theta, const Array &q) const {
+    const double *th = in(theta, m, "theta"), *qq = in(q, n, "q");
+    Array link = out(n), motor = out(m), kq = out(n);
+    Vec c1(n), c2(n);
+    elastic(th, qq, link.mutable_data(), motor.mutable_data(), kq.mutable_data(), c1.data(), c2.data());
+    py::array_t<double> C({static_cast<py::ssize_t>(n), static_cast<py::ssize_t>(m)});
+    std::fill(C.mutable_data(), C.mutable_data() + C.size(), 0.0);
+    for (int j : ordinary) C.mutable_data()[j * m + first[j]] = c1[j];
+    for (const Strands &s : via) {
+      C.mutable_data()[s.joint * m + s.i1] = c1[s.joint];
+      C.mutable_data()[s.joint * m + s.i1 + 1] = c2[s.joint];
+    }
+    return py::make_tuple(link, motor, kq, C, via_potential(th, qq));
   }
 
   Array gravity_py(const Array &q) const {

@@ -65,4 +65,28 @@ struct Spring {
   }
 };
 
+// The two springs ("strands") of a joint with two motors (model/actuators.py): phi_s = c_s . theta_j - q_j,
+// the exponential psi = k sinh(a phi), or the tendon that only pulls (springs/tension.py: sign +1 the agonist)
+struct Strands {
+  int joint = 0, i1 = 0;  // the joint and its first motor
+  double k = 0.0, a = 1.0;
+  bool tension = false, pair = false;
+  double ca0 = 1.0, ca1 = 0.0, cb0 = 0.0, cb1 = 1.0;
+
+  // one strand's torque [N m], stiffness [N m/rad] and potential [J] at phi [rad]
+  inline void strand(double phi, double sign, double &tau, double &stiff, double &pot) const {
+    if (tension) {
+      const double x = std::max(sign * phi, 0.0);
+      tau = sign * k * x * x;
+      stiff = 2.0 * k * x;
+      pot = k * x * x * x / 3.0;
+      return;
+    }
+    const double x = a * phi;
+    tau = k * std::sinh(x);
+    stiff = k * a * std::cosh(x);
+    pot = k / a * (std::cosh(x) - 1.0);
+  }
+};
+
 }  // namespace

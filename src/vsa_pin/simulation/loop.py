@@ -235,6 +235,8 @@ class _Run:
         if law is None:  # the controller's own compute, called back from the loop
             law = LoopLaw("python", {"command": self._python_command(i, r)}, inner.q_des)
         rec.q_des[r : r + count] = law.q_des
+        if law.stiffness is not None and self.stiffness_rows is not None:  # the stiffness target and K_S of each cycle, for V
+            self.stiffness_rows[0][i : i + count], self.stiffness_rows[1][i : i + count] = law.stiffness
         done, status = self.robot.engine.run_loop(
             self.plant, self.model.engine.make_law(law), count, float(self.log_t[i]), external_torque(self.ext_of, self.log_t[i]),
             self.ratio, (rec.x, rec.u, rec.tau_m, rec.qbar), r, self.reading,
@@ -246,6 +248,8 @@ class _Run:
         """The backend loop's call into the controller's own ``compute`` for the cycles from i0 (buffer rows from r0)."""
         inner, log_t, t0, n = self.inner, self.log_t, self.t0, self.robot.nm
         compute, tracks, rec = inner.compute, inner.reference is not None, self.rec
+        goal, stiffness_rows = getattr(inner, "goal", None), self.stiffness_rows
+        tracks = tracks or (goal is not None and (goal.reference is not None or goal.stiffness_reference is not None))
 
         def command(cycle: int, t: float, q: FloatArray, dq: FloatArray, theta: FloatArray, dtheta: FloatArray) -> FloatArray | None:
             s = State(log_t[i0 + cycle], q, dq, theta, dtheta)
@@ -257,6 +261,8 @@ class _Run:
             except BaseException as e:  # kept, and raised by the loop once the plant has the state reached
                 self.failure = (e, s)
                 return None
+            if stiffness_rows is not None and goal is not None:  # the stiffness target and K_S of this cycle, for V
+                stiffness_rows[0][i0 + cycle], stiffness_rows[1][i0 + cycle] = goal.s_des, goal.ks
             qb = inner.qbar
             if qb is not None:
                 rec.qbar[r0 + cycle] = qb
@@ -463,12 +469,15 @@ def _fill_qbar(robot: Any, sigma: FloatArray, theta: FloatArray, qbar: FloatArra
     missing: NDArray[np.bool_] = np.asarray(np.isnan(qbar).any(axis=1))
     if not missing.any():
         return
-    if robot.nm > robot.nq:  # m motors: σ is a state, the general (61)
-        from ..controllers.link_side import ViaQbar
-
-        via = ViaQbar(robot)
+    if robot.nm > robot.nq:  # m motors: σ is a state, the general (61) on the robot's backend
+        solver = robot.engine.qbar_solver()
+        q = None
         for k in np.flatnonzero(missing):
-            qbar[k] = via.solve(np.ascontiguousarray(theta[k]))
+            th = np.ascontiguousarray(theta[k], dtype=float)
+            start = np.asarray(robot.position_coordinates(th), dtype=float) if q is None else q
+            solver.solve(th, start, 1e-10, RTOL, NEWTON_MAX_ITER)
+            q = np.array(solver.q)
+            qbar[k] = q
         return
     for rows in sigma_groups(robot, np.asarray(sigma)):
         solver = robot.engine.qbar_solver()  # at this σ

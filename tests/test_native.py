@@ -10,6 +10,7 @@ import os
 import re
 import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -44,11 +45,8 @@ def _pair(name: str) -> tuple[vsa_pin.VSARobot, vsa_pin.VSARobot]:
 
 @pytest.mark.parametrize("name", SPECS)
 def test_rebuilt_model_matches_pinocchio(name: str, rng: np.random.Generator) -> None:
-    """The kernel's rebuilt model gives Pinocchio's g(q), ABA and energies on every shipped spec; one with more motors than joints runs in Python and says why."""
+    """The kernel's rebuilt model gives Pinocchio's g(q), ABA and energies on every shipped spec (those with stiffness motors or pairs too)."""
     robot, _ = _pair(name)
-    if robot.nm > robot.nq:
-        assert robot.backend == "python" and robot.native_reason.startswith("stiffness motors or motor pairs"), robot.native_reason
-        return
     assert robot.backend == "native"
     k = robot.kernel
     Q = random_configurations(robot, 5, rng, margin=0.0)
@@ -431,3 +429,129 @@ def test_an_own_controller_raising_in_the_compiled_loop_raises_as_in_python() ->
             vsa_pin.simulate(plant, Failing(robot, 400.0, 5.0, Q0), 0.2, progress=False)
         out.append((plant.t, plant.x.copy()))
     assert out[0][0] == out[1][0] and np.allclose(out[0][1], out[1][1], atol=1e-9)
+
+
+# ---------------------------------------------------------------------------------------------------- m > n motors
+def _via_robots() -> dict[str, Any]:
+    from .test_via_model import KINDS
+
+    return KINDS
+
+
+@pytest.mark.parametrize("kind", ["stiffness_motor", "pair_exponential", "pair_tension", "mixed"])
+def test_kernel_elastic_terms_match_the_elastic_model(kind: str, rng: np.random.Generator) -> None:
+    """The kernel's −∂U/∂q, ∂U/∂θ, ∂²U/∂q², ∂²U/∂q∂θ and the two-motor joints' U equal ElasticModel's to 1e-12 at random points."""
+    robot = _via_robots()[kind]()
+    assert robot.backend == "native" and robot.kernel.nm == robot.nm
+    for _ in range(20):
+        q = rng.uniform(-1.0, 1.0, robot.nq)
+        theta = robot.motors_for(q, rng.uniform(0.05, 0.35, robot.nm - robot.nq)) + rng.uniform(-0.3, 0.3, robot.nm)
+        link, motor, k, coupling, potential = robot.kernel.elastic(theta, q)
+        refs = (robot.elastic_link_torque(theta, q), robot.elastic_motor_torque(theta, q), robot.joint_stiffness(theta, q),
+                robot.elastic_coupling(theta, q))
+        for got, ref in zip((link, motor, k, coupling), refs):
+            assert np.allclose(got, ref, rtol=1e-12, atol=1e-12 * (1.0 + np.abs(ref).max()))
+        assert potential == pytest.approx(robot.elastic_potential(theta, q), rel=1e-12, abs=1e-12)  # every joint has two motors
+
+
+def _counting(monkeypatch: pytest.MonkeyPatch) -> list[int]:
+    """The cycles each call of the compiled loop runs (CompiledBackend.run_loop, counted)."""
+    from vsa_pin.backends.compiled import CompiledBackend
+
+    runs: list[int] = []
+    compiled = CompiledBackend.run_loop
+    monkeypatch.setattr(CompiledBackend, "run_loop", lambda self, *a: runs.append(a[2]) or compiled(self, *a))
+    return runs
+
+
+VIA_FIELDS = ("q", "dq", "theta", "dtheta", "u", "tau_m", "qbar", "q_des", "sigma", "H", "V", "theta_meas", "tau_meas")
+
+
+def _via_robot(spec: str, native: bool) -> vsa_pin.VSARobot:
+    """robots/qbmove_arm2.yaml (exponential pairs), or the 2-DoF arm with a stiffness motor on each joint and 4 N m drives."""
+    if spec == "qbmove_arm2":
+        return vsa_pin.load_robot(ROBOTS / "qbmove_arm2.yaml", native=native)
+    from .test_via_model import arm, stiffness_motor
+
+    return vsa_pin.VSARobot(arm(stiffness_motor(), stiffness_motor(), max_motor_torque=4.0).spec, native=native)
+
+
+def _via_log(robot: vsa_pin.VSARobot, controller: Any, over: float, sensors: Any = None, events: Any = (),
+             duration: float = 0.3) -> vsa_pin.SimLog:
+    """A run from rest at q = (0.3, 0.2) with the initial σ, the first stiffness motor started ``over`` [rad] past it."""
+    plant = vsa_pin.Plant(robot, 1e-3, on_deflection="ignore")
+    q0 = np.array([0.3, 0.2])
+    theta = np.array(robot.motors_for(q0), dtype=float)
+    if over:
+        theta[robot.motor_names.index(f"{robot.joint_names[0]}_sigma")] += over
+    plant.reset(q0, theta=theta)
+    return vsa_pin.simulate(plant, controller, duration, 1000.0, events=list(events), sensors=sensors, progress=False)
+
+
+@pytest.mark.parametrize("spec", ["qbmove_arm2", "stiffness_motor"])
+def test_generalised_66_compiled_loop_equals_python(spec: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The generalised (66) with a push, a stiffness target change, a range stop reached, saturating drives and delayed
+    noisy sensors: the compiled loop runs most cycles and logs what Python logs (1e-8)."""
+    runs = _counting(monkeypatch)
+    sens = vsa_pin.Sensors(noise={"q": 1e-4, "theta": 1e-4, "dtheta": 1e-3, "tau": 0.01}, delay=1, seed=4)
+    over = 0.05 if spec == "stiffness_motor" else 0.0  # the σ motor starts past its range [0, 0.4]: its stop pushes back
+    logs = []
+    for native in (True, False):
+        robot = _via_robot(spec, native)
+        assert robot.backend == ("native" if native else "python")
+        joint = robot.joint_names[int(robot.stiffness_joints[0])]
+        events = [vsa_pin.Impulse(0.05, 0.08, np.array([1.5, -1.0])), vsa_pin.SigmaChange(0.15, {joint: 0.3})]
+        ctrl = C.LinkSideController(robot, 30.0, 0.3, [0.4, 0.1], sigma_des=0.2, ks=2.0)
+        logs.append(_via_log(robot, ctrl, over, sens, events))
+    assert sum(runs) > 0.9 * 300  # most cycles ran in the compiled loop
+    a, b = logs
+    for f in VIA_FIELDS:
+        assert np.allclose(getattr(a, f), getattr(b, f), rtol=0, atol=1e-8), f
+    assert np.all(np.isfinite(a.V)) and not np.allclose(a.sigma[-1], a.sigma[0])
+    if spec == "stiffness_motor":
+        assert a.meta["saturated_cycles"] > 0  # the drives saturated
+        assert np.max(a.theta[:, 1]) > 0.4  # the σ motor was past its range: the stop acted
+
+
+class _OwnMotorHold(C.Controller):
+    """A user's own law on m motors: a motor PD about the motor pose holding q_d at the initial σ."""
+
+    def _target_changed(self) -> None:
+        self.theta_des = np.asarray(self.robot.motors_for(self.q_des), dtype=float)
+        self.g_des = np.asarray(self.robot.elastic_motor_torque(self.theta_des, self.q_des), dtype=float)
+
+    def compute(self, state):  # type: ignore[no-untyped-def]
+        return self.g_des - 200.0 * (state.theta - self.theta_des) - self.kd @ state.dtheta
+
+
+@pytest.mark.parametrize("kind", ["motor_pd", "motor_pd_reference", "link_side_reference", "own", "own_feedback"])
+def test_controllers_on_m_motors_run_in_the_compiled_loop_as_in_python(kind: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """(65) generalised (± a stiffness reference s_d(t)), (66) along s_d(t), a user's own m-motor law (± (56)), with a
+    push and a model error: the compiled loop runs most cycles and logs what Python logs (1e-8)."""
+    runs = _counting(monkeypatch)
+
+    def sweep(t: float) -> list[float]:
+        return [0.15 + 0.5 * t, 0.25 - 0.3 * t]
+
+    laws = {
+        "motor_pd": lambda r: C.MotorPDController(r, 150.0, 1.0, [0.4, 0.1], sigma_des=0.2, ks=20.0),
+        "motor_pd_reference": lambda r: C.MotorPDController(r, 150.0, 1.0, [0.4, 0.1], sigma_des=sweep, ks=20.0),
+        "link_side_reference": lambda r: C.LinkSideController(r, 30.0, 0.3, [0.4, 0.1], sigma_des=sweep, ks=2.0),
+        "own": lambda r: _OwnMotorHold(r, 0.0, 1.0, [0.4, 0.1]),
+        "own_feedback": lambda r: C.TorqueFeedback(_OwnMotorHold(r, 0.0, 1.0, [0.4, 0.1]), 0.5 * np.asarray(r.motor_inertia)),
+    }
+    logs = []
+    for native in (True, False):
+        nominal = _via_robot("stiffness_motor", native)
+        truth = nominal.perturbed(mass_scale=1.1)
+        logs.append(_via_log(truth, laws[kind](nominal), 0.0, events=[vsa_pin.Impulse(0.05, 0.08, np.array([1.5, -1.0]))],
+                             duration=0.2))
+    assert sum(runs) > 0.9 * 200
+    a, b = logs
+    for f in ("q", "dq", "theta", "dtheta", "u", "tau_m", "qbar", "q_des", "sigma", "H"):
+        assert np.allclose(getattr(a, f), getattr(b, f), rtol=0, atol=1e-8), f
+    assert np.all(np.isfinite(a.qbar))
+    if kind == "link_side_reference":  # V at the logged s_d(t) of each cycle
+        assert np.all(np.isfinite(a.V)) and np.allclose(a.V, b.V, rtol=0, atol=1e-8)
+    if kind.endswith("reference"):
+        assert not np.allclose(a.sigma[-1], a.sigma[0], atol=0.02)  # the stiffness followed s_d(t)

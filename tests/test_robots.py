@@ -15,12 +15,7 @@ pytestmark = pytest.mark.usefixtures("backend")  # each test runs on both backen
 FAILING = {"pendulum_soft", "acrobot", "chain_right"}  # the paper's k < mgl pendulum and acrobot, shipped to show (7) failing
 SPECS = sorted(p.stem for p in ROBOTS.glob("*.yaml"))
 MANY_MOTORS = {p.stem for p in ROBOTS.glob("*.yaml") if "pair:" in p.read_text() or "stiffness_motor:" in p.read_text()}
-"""Specs with stiffness motors or motor pairs (m > n): the compiled kernel does not run them yet."""
-
-
-def _python_only(name: str, backend: str) -> None:
-    if backend == "native" and name in MANY_MOTORS:
-        pytest.skip("the compiled kernel does not run robots with stiffness motors or motor pairs yet")
+"""Specs with stiffness motors or motor pairs (m > n)."""
 
 
 def pose(robot: vsa_pin.VSARobot) -> np.ndarray:
@@ -34,7 +29,6 @@ def pose(robot: vsa_pin.VSARobot) -> np.ndarray:
 @pytest.mark.parametrize("name", SPECS)
 def test_spec_loads_and_checks(name, backend):
     """The spec loads, and check_conditions reports (7), (8) as the spec's comment says."""
-    _python_only(name, backend)
     robot = vsa_pin.load_robot(ROBOTS / f"{name}.yaml")
     rep = robot.check_conditions()
     assert rep.ok is (name not in FAILING), str(rep)
@@ -43,14 +37,13 @@ def test_spec_loads_and_checks(name, backend):
 @pytest.mark.parametrize("name", [s for s in SPECS if s not in FAILING])
 def test_link_side_controller_holds_a_pose(name, backend):
     """(66) at K_P = 20 N m/rad brings the arm from 0.02 rad away to the pose and holds it (≤ 1e-3 rad)."""
-    _python_only(name, backend)
     robot = vsa_pin.load_robot(ROBOTS / f"{name}.yaml")
     q_des = np.clip(pose(robot), *robot.sampling_range())
     kd = 2.0 * np.sqrt(np.asarray(robot.motor_inertia) * 20.0) + 0.5 * np.asarray(robot.motor_inertia)
     ctrl = C.LinkSideController(robot, kp=20.0, kd=kd, q_des=q_des)
     plant = vsa_pin.Plant(robot, 1e-3, on_deflection="record")
     plant.reset(q_des + 0.02)
-    seconds = 5.0 if name in MANY_MOTORS else 15.0  # those run in pure Python; they are within 1e-3 rad by 5 s
+    seconds = 5.0 if name in MANY_MOTORS else 15.0  # those are within 1e-3 rad by 5 s
     log = vsa_pin.simulate(plant, ctrl, seconds, 1000.0, progress=False)
     assert np.max(np.abs(log.q[-1] - q_des)) <= 1e-3
     assert not log.meta["plant_events"]

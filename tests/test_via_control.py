@@ -113,10 +113,15 @@ def test_generalised_66_with_one_motor_per_joint_is_66(backend):
     assert ctrl.loop_law() is not None  # the compiled loop still runs (66) there
 
 
-def test_the_generalised_law_has_no_compiled_loop_law_with_m_motors(pair):
-    """With m > n the loop calls compute each cycle (loop_law is None) for both generalised laws."""
-    assert C.LinkSideController(pair, 20.0, 1.0, Q_PAIR, sigma_des=0.2).loop_law() is None
-    assert C.MotorPDController(pair, 200.0, 5.0, Q_PAIR, sigma_des=0.2).loop_law() is None
+def test_the_generalised_laws_state_their_loop_law_with_m_motors(pair):
+    """With m > n both generalised laws state a loop law: (66) with s_d and K_S, (65) with θ_d, ∂U/∂θ(θ_d, q_d) and m × m gains."""
+    law = C.LinkSideController(pair, 20.0, 1.0, Q_PAIR, sigma_des=0.2, ks=3.0).loop_law()
+    assert law is not None and law.kind == "link_side" and law.setting["kd"].shape == (4, 4)
+    assert law.setting["s_des"].tolist() == [0.2, 0.2] and law.setting["ks"].tolist() == [3.0, 3.0]
+    pd = C.MotorPDController(pair, 200.0, 5.0, Q_PAIR, sigma_des=0.2)
+    law = pd.loop_law()
+    assert law is not None and law.kind == "motor_pd" and law.setting["kp"].shape == (4, 4)
+    assert np.array_equal(law.setting["theta_des"], pd.theta_des) and np.array_equal(law.setting["g_des"], pd.g_des)
 
 
 def test_generalised_65_holds_the_motor_pose_of_the_target(pair):

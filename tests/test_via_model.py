@@ -338,9 +338,10 @@ def run_energy(plant: vsa_pin.Plant, steps: int) -> np.ndarray:
 
 
 @pytest.mark.parametrize("kind", sorted(KINDS))
-def test_without_damping_and_input_h_is_conserved(kind: str):
-    """With no damping and no input, H (every motor, U, the range stops) stays constant to integrator tolerance."""
+def test_without_damping_and_input_h_is_conserved(kind: str, backend: str):
+    """With no damping and no input, H (every motor, U, the range stops) stays constant to integrator tolerance, on both backends' plants."""
     robot = KINDS[kind]()
+    assert robot.backend == backend
     plant = vsa_pin.Plant(robot, 2e-3, atol=1e-11, rtol=1e-11)
     plant.reset(Q0 + [0.05, -0.05])
     energy = run_energy(plant, 60)
@@ -349,8 +350,8 @@ def test_without_damping_and_input_h_is_conserved(kind: str):
 
 
 @pytest.mark.parametrize("kind", sorted(KINDS))
-def test_with_damping_h_never_rises(kind: str):
-    """With link, motor, friction and stop damping and no input, H never rises from one step to the next."""
+def test_with_damping_h_never_rises(kind: str, backend: str):
+    """With link, motor, friction and stop damping and no input, H never rises from one step to the next, on both backends' plants."""
     robot = {"stiffness_motor": lambda: arm(stiffness_motor(True, motor_friction=0.05), stiffness_motor(True), damped=True),
              "pair_exponential": lambda: arm(pair(damped=True, motor_friction=0.05), pair(damped=True), damped=True),
              "pair_tension": lambda: arm(pair(TENSION, True), pair(TENSION, True), damped=True),
@@ -508,34 +509,17 @@ def test_sigma_cannot_be_set_on_a_joint_a_motor_moves():
     assert robot.sigma.tolist() == [0.1, 0.2]
 
 
-def test_robots_with_more_motors_than_joints_run_in_python():
-    """select_backend picks pure Python for m > n and says why; native=True (or a native default) refuses it with that reason."""
-    robot = KINDS["mixed"]()
-    assert robot.backend == "python"
-    if robot.native_reason != "pure Python was asked for":
-        assert robot.native_reason == "stiffness motors or motor pairs: the compiled kernel runs them in a later release"
-    spec = robot.spec
-    with pytest.raises(NativeUnavailable, match="stiffness motors or motor pairs: the compiled kernel runs them in a later release"):
-        vsa_pin.VSARobot(spec, native=True)
-    before = vsa_pin.backends.default_backend()
-    vsa_pin.backends.set_default_backend("native")
-    try:
-        with pytest.raises(NativeUnavailable, match="stiffness motors or motor pairs"):
-            vsa_pin.VSARobot(spec)
-    finally:
-        vsa_pin.backends.set_default_backend(before)
-    warned = vsa_pin.backends.registry._warned[0]
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        vsa_pin.backends.registry._warned[0] = False  # the warning is given once a process: let it come again
-        try:
-            fresh = vsa_pin.VSARobot(spec, native=None) if before is None else None
-        finally:
-            vsa_pin.backends.registry._warned[0] = warned
-    if fresh is not None:
-        assert fresh.backend == "python"
-        assert fresh.native_reason == "stiffness motors or motor pairs: the compiled kernel runs them in a later release"
-        assert any(issubclass(w.category, PurePythonWarning) and "stiffness motors or motor pairs" in str(w.message) for w in caught)
+def test_robots_with_more_motors_than_joints_run_compiled():
+    """select_backend runs m > n on the compiled kernel where it is built (no refusal, no warning), and native=True asks for it."""
+    if "native" not in vsa_pin.backends.available_backends():
+        pytest.skip("vsa_pin._kernel was not built (pure-Python install)")
+    spec = KINDS["mixed"]().spec
+    robot = vsa_pin.VSARobot(spec, native=True)
+    assert robot.backend == "native" and robot.native_reason == ""
+    assert robot.kernel.nm == robot.nm > robot.nq
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", PurePythonWarning)
+        assert vsa_pin.VSARobot(spec, native=None).backend == ("native" if vsa_pin.backends.default_backend() != "python" else "python")
 
 
 @pytest.mark.parametrize("kind", sorted(KINDS))

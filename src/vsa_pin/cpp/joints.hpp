@@ -46,6 +46,8 @@ struct PinData {
   // sum m c about the base origin [kg m], and gravity's vector crossed with the joint's axis [m/s^2]
   std::vector<double> subtree_mass;
   std::vector<Eigen::Vector3d> first_moment, turned_gravity;
+  // aba.cpp's copy of each body's spatial inertia as a 6x6 matrix (the model's inertias do not change once built)
+  std::vector<Eigen::Matrix<double, 6, 6>> inertia_matrix;
 };
 
 }  // namespace vsa

@@ -104,21 +104,33 @@ class Recorder:
         if last and (hi - 1) % stride:
             index[-1] += 1  # the final sample off the stride: a sample of its own
         x = self.x[r0:r1]
+        # the samples' first cycles: index never decreases, so each sample's peak is one reduceat
+        starts = np.flatnonzero(np.diff(index, prepend=-1))
+        at = index[starts]
         if self.positions is None:
-            np.maximum.at(self.peak, index, np.abs(x[:, 2 * n : 3 * n] - x[:, :n]))
+            deflection = np.abs(x[:, 2 * n : 3 * n] - x[:, :n])
         else:  # m motors: the deflection of each joint's position coordinate
-            np.maximum.at(self.peak, index, np.abs(x[:, 2 * n : 2 * n + self.m] @ self.positions.T - x[:, :n]))
+            deflection = np.abs(x[:, 2 * n : 2 * n + self.m] @ self.positions.T - x[:, :n])
+        if len(starts) == len(index):  # a sample per cycle (a log of every cycle): slices, no reduction
+            at = slice(int(index[0]), int(index[-1]) + 1)
+            self.peak[at] = np.maximum(self.peak[at], deflection)
+        else:
+            self.peak[at] = np.maximum(self.peak[at], np.maximum.reduceat(deflection, starts))
         keep = (cycles % stride == 0) | (last & (cycles == hi - 1))
         if self._contact_rows is not None:  # every cycle's contact, for the peaks between kept samples
             force, point, depth, energy = self._contact_rows(x)
-            np.maximum.at(self.contact["contact_peak"], index, np.linalg.norm(force, axis=2))
+            peak = self.contact["contact_peak"]
+            peak[at] = np.maximum(peak[at], np.maximum.reduceat(np.linalg.norm(force, axis=2), starts))
             at = index[keep]
             for name, value in (("contact_force", force), ("contact_point", point), ("contact_depth", depth), ("contact_energy", energy)):
                 self.contact[name][at] = value[keep]
         if self.limit is not None:
             applied = self.tau_m[r0 : r1 - 1] if last else self.tau_m[r0:r1]
             self.saturated += int(np.sum(np.any(np.abs(applied) >= self.limit * (1 - 1e-12), axis=1)))
-        rows, at = np.flatnonzero(keep) + r0, index[keep]
+        if keep.all() and len(starts) == len(index):  # every cycle kept, one sample each: contiguous rows
+            rows, at = slice(r0, r1), slice(int(index[0]), int(index[-1]) + 1)
+        else:
+            rows, at = np.flatnonzero(keep) + r0, index[keep]
         for name, buf in (("x", self.x), ("u", self.u), ("tau_m", self.tau_m), ("qbar", self.qbar), ("q_des", self.q_des)):
             target = self.out[name]
             if target is not None:

@@ -192,15 +192,18 @@ def test_check_prints_both_gain_bounds(capsys):
     assert capsys.readouterr().err == "vsa-pin: error: --q-des needs 2 values, one per joint (shoulder, elbow); got shape (3,)\n"
 
 
-def test_check_says_once_that_65_has_no_gain_bound_with_motor_pairs(capsys):
-    """`vsa-pin check` on a spec with motor pairs prints one line saying (65)'s gain bound is not computed there, and neither bound."""
+def test_check_gives_65s_local_gain_bound_with_stiffness_motors_and_says_the_global_one_is_not_computed(capsys):
+    """`vsa-pin check` on a spec with stiffness motors prints (65)'s bound at q_d, at the initial σ and K_S = 1, and says the global one is not computed."""
     from vsa_pin.cli import main
 
-    assert main(["check", "qbmove_arm2", "--samples", "32"]) == 0
+    assert main(["check", "panda_fsj", "--samples", "32"]) == 0
     bounds = [line for line in capsys.readouterr().out.splitlines() if "gain bound" in line]
+    joints = ", ".join(f"panda_joint{i}" for i in range(1, 8))
     assert bounds == [
-        "  motor PD (65) gain bound: not computed for robots with stiffness motors or motor pairs (joints shoulder, elbow; "
-        "MotorPDController.minimum_gain() is NaN); the generalised (66) needs no gain bound"
+        f"  motor PD (65) gain bound, global: not computed for robots with stiffness motors or motor pairs (joints {joints}); "
+        "the generalised (66) needs no gain bound",
+        "  motor PD (65) gain bound at q_d = [0, 0.3, 0, -1.5, 0, 1.8, 0.8] rad with s_d the initial sigma and K_S = 1 N m/rad "
+        "(it depends on both) (minimum_gain(): the Hessian of V_P1 at x_d): K_P > 32.01 N m/rad",
     ]
 
 

@@ -129,6 +129,38 @@ def test_generalised_65_holds_the_motor_pose_of_the_target(pair):
     assert np.max(np.abs(log.q[-1] - Q_PAIR)) < 2e-2 and np.max(np.abs(log.sigma[-1] - 0.2)) < 5e-3
 
 
+def _v_p1_hessian_min(robot: vsa_pin.VSARobot, ctrl: C.MotorPDController, kp: float) -> float:
+    """The smallest eigenvalue of V_P1's Hessian at x_d (15) with m motors, scalar K_P = kp."""
+    th, q = ctrl.theta_des, ctrl.q_des
+    A = robot.gravity_jacobian(q) + np.diag(robot.joint_stiffness(th, q))
+    Cq = np.asarray(robot.elastic_coupling(th, q)).T
+    P = np.column_stack([robot.position_coordinates(e) for e in np.eye(robot.nm)])
+    S = np.asarray(robot.stiffness_map)
+    assert ctrl.goal is not None
+    K_m = kp * P.T @ P + S.T @ np.diag(ctrl.goal.ks) @ S
+    H = np.block([[robot.motor_stiffness(th, q) + K_m, Cq], [Cq.T, A]])
+    return float(np.linalg.eigvalsh(0.5 * (H + H.T))[0])
+
+
+def test_the_generalised_65_gain_bound_is_where_its_potential_stops_having_a_minimum(fsj_panda):
+    """With stiffness motors, (65)'s K_P bound is where V_P1's Hessian at x_d loses positive definiteness."""
+    q_d = np.full(7, 0.4)
+    with pytest.warns(C.GainBelowBoundWarning, match=r"K_P = 1 N m/rad is below the bound 87\.5 N m/rad at q_d: the arm may sag"):
+        ctrl = C.MotorPDController(fsj_panda, 1.0, 0.1, q_d, ks=0.5)
+    bound = ctrl.minimum_gain()
+    assert 0.0 < bound < np.inf
+    assert _v_p1_hessian_min(fsj_panda, ctrl, 0.999 * bound) < 0.0 < _v_p1_hessian_min(fsj_panda, ctrl, 1.001 * bound)
+
+
+def test_the_generalised_65_gain_bound_grows_as_the_stiffness_gain_falls(fsj_panda):
+    """A softer K_S on the stiffness motors leaves more to K_P: the bound never falls as K_S does."""
+    q_d = np.full(7, 0.4)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", C.GainBelowBoundWarning)
+        bounds = [C.MotorPDController(fsj_panda, 1.0, 0.1, q_d, ks=ks).minimum_gain() for ks in (100.0, 1.0, 0.01)]
+    assert bounds[0] <= bounds[1] <= bounds[2]
+
+
 def test_a_stiffness_target_is_solved_from_the_joint_stiffness_wanted(pair):
     """stiffness_des k_d gives s_d with K(motors_for(q_d, s_d), q_d) = k_d on each joint."""
     ctrl = C.LinkSideController(pair, 20.0, 1.0, Q_PAIR, stiffness_des={"shoulder": 150.0, "elbow": 100.0}, ks=10.0)

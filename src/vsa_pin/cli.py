@@ -531,8 +531,7 @@ def cmd_check(args: argparse.Namespace) -> int:
                 "the conditions were checked at that one position only", file=sys.stderr,
             )
     rep = robot.check_conditions(samples=args.samples)
-    local = None if robot.has_stiffness_motors else (q_des, _gain_bound_at(robot, q_des))  # m > n: no (65) bound computed
-    print(rep.format(local_bound=local))
+    print(rep.format(local_bound=(q_des, _gain_bound_at(robot, q_des))))
     return 0 if rep.ok else 1
 
 

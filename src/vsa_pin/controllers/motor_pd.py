@@ -29,8 +29,9 @@ class MotorPDController(_StiffnessControl, Controller):
     coordinates s_d, with the spring torques there as feed-forward,
     u = ∂U/∂θ(θ_d, q_d) − Pᵀ K_P P (θ − θ_d) − Sᵀ K_S S (θ − θ_d) − K_D θ̇, P = ∂p/∂θ the position
     coordinates' map (n×m) and S = ∂s/∂θ the stiffness coordinates' (``sigma_des``, ``ks`` and
-    ``stiffness_des`` as for :class:`~vsa_pin.controllers.LinkSideController`). Its gain bound is not
-    computed there (:meth:`minimum_gain` is NaN, no warning). A ``SigmaChange`` changes s_d.
+    ``stiffness_des`` as for :class:`~vsa_pin.controllers.LinkSideController`). Its gain bound
+    (:meth:`minimum_gain`) is that of the motor-space stiffness Pᵀ K_P P + Sᵀ K_S S, at the K_S given.
+    A ``SigmaChange`` changes s_d.
     """
 
     equation = "(65)"
@@ -90,27 +91,50 @@ class MotorPDController(_StiffnessControl, Controller):
         (0 if gravity nowhere destabilises). It is the footnote-6 bound ‖K_P + ∂²U/∂θ²‖ > α₃²/α₁
         with the α's taken at x_d; ``robot.check_conditions().gain_bound`` is the global one.
 
-        NaN on a robot with stiffness motors or motor pairs (m > n): the bound is not computed there
-        (``vsa-pin check`` says so).
+        With stiffness motors or motor pairs (m > n) the Hessian is
+        [[∂²U/∂θ² + Pᵀ K_P P + Sᵀ K_S S, ∂²U/∂θ∂q], [∂²U/∂q∂θ, ∂²U/∂q² + ∂g/∂q]]. In the coordinates
+        (p, s) = (Pθ, Sθ) the gain is diag(K_P, K_S) and the rest is R = T⁻ᵀ (∂²U/∂θ² − C A⁻¹ Cᵀ) T⁻¹,
+        T = [P; S], C = ∂²U/∂θ∂q, A = ∂²U/∂q² + ∂g/∂q; K_P must exceed the largest eigenvalue of
+        R_ps (R_ss + K_S)⁻¹ R_sp − R_pp. Inf where A is not positive definite, or where the stiffness
+        block R_ss + K_S is not (no K_P holds that: raise K_S).
         """
-        if self.via:
-            return float("nan")
         if self._bound is None:
-            r = self.robot
-            k = r.spring_stiffness(self.theta_des - self.q_des)
-            H = r.gravity_jacobian(self.q_des) + np.diag(k)
-            if np.linalg.eigvalsh(0.5 * (H + H.T))[0] <= 0:
-                self._bound = float("inf")
-            else:
-                S = np.diag(k) @ np.linalg.solve(H, np.diag(k)) - np.diag(k)
-                self._bound = max(0.0, float(np.linalg.eigvalsh(0.5 * (S + S.T))[-1]))
+            self._bound = self._via_bound() if self.via else self._joint_bound()
         return self._bound
 
+    def _joint_bound(self) -> float:
+        r = self.robot
+        k = r.spring_stiffness(self.theta_des - self.q_des)
+        H = r.gravity_jacobian(self.q_des) + np.diag(k)
+        if np.linalg.eigvalsh(0.5 * (H + H.T))[0] <= 0:
+            return float("inf")
+        S = np.diag(k) @ np.linalg.solve(H, np.diag(k)) - np.diag(k)
+        return max(0.0, float(np.linalg.eigvalsh(0.5 * (S + S.T))[-1]))
+
+    def _via_bound(self) -> float:
+        r, n = self.robot, self.robot.nq
+        assert self.goal is not None  # set with m > n
+        theta, q = self.theta_des, self.q_des
+        A = r.gravity_jacobian(q) + np.diag(np.asarray(r.joint_stiffness(theta, q), dtype=float))
+        A = 0.5 * (A + A.T)
+        if np.linalg.eigvalsh(A)[0] <= 0:
+            return float("inf")
+        C = np.asarray(r.elastic_coupling(theta, q), dtype=float).T  # ∂²U/∂θ∂q (m × n)
+        R = np.asarray(r.motor_stiffness(theta, q), dtype=float) - C @ np.linalg.solve(A, C.T)
+        T_inv = np.linalg.inv(np.vstack([self._positions, np.asarray(r.stiffness_map, dtype=float)]))
+        R = T_inv.T @ R @ T_inv
+        R = 0.5 * (R + R.T)
+        R_pp, R_ps, R_ss = R[:n, :n], R[:n, n:], R[n:, n:] + np.diag(self.goal.ks)
+        if np.linalg.eigvalsh(R_ss)[0] <= 0:
+            return float("inf")
+        S = R_ps @ np.linalg.solve(R_ss, R_ps.T) - R_pp
+        return max(0.0, float(np.linalg.eigvalsh(0.5 * (S + S.T))[-1]))
+
     def _check_gain(self) -> None:
-        bound = self.minimum_gain()
         if self.via:
             self._reference_moved()  # K_P enters the motor-space stiffness
-            return
+            self._bound = None  # and the bound depends on the motor pose at the target
+        bound = self.minimum_gain()
         if self.kp.smallest() <= bound:
             warnings.warn(
                 f"motor PD (65): K_P = {self.kp.smallest():.4g} N m/rad is below the bound "

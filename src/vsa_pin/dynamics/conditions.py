@@ -205,8 +205,8 @@ class ConditionReport:
         each at its worst over the whole range, so (65) is stable above it at every q_d.
         ``local_bound`` = (q_d [rad], bound [N m/rad] or why there is none) adds the bound at one
         target, ``MotorPDController.minimum_gain()``, which can be far lower (29.8 against
-        1.7·10⁴ N m/rad on the Panda at its ready pose). With stiffness motors or motor pairs neither
-        bound is computed (one line says so, and ``local_bound`` is not used).
+        1.7·10⁴ N m/rad on the Panda at its ready pose). With stiffness motors or motor pairs the global
+        bound is not computed (one line says so); the local one is at the initial σ and K_S = 1.
         """
         verdict = "hold" if self.ok else "FAIL"
         u = self.unit
@@ -217,26 +217,30 @@ class ConditionReport:
             f"  alpha3 = {self.alpha3:.4g} {u}  (8): max spring stiffness",
             f"  alpha4 = {self.alpha4:.4g} {u}  (8): min spring stiffness, needs > 0",
         ]
-        if self.stiffness_joints:  # m > n: footnote 6 and minimum_gain() are for one motor per joint
+        if self.stiffness_joints:  # m > n: footnote 6's global bound is for one motor per joint
             lines.append(
-                "  motor PD (65) gain bound: not computed for robots with stiffness motors or motor pairs (joints "
-                f"{', '.join(self.stiffness_joints)}; MotorPDController.minimum_gain() is NaN); the generalised (66) needs no gain bound"
+                "  motor PD (65) gain bound, global: not computed for robots with stiffness motors or motor pairs (joints "
+                f"{', '.join(self.stiffness_joints)}); the generalised (66) needs no gain bound"
             )
+            at_s = " with s_d the initial sigma and K_S = 1 N m/rad (it depends on both)"
         else:
             lines.append(
                 "  motor PD (65) gain bound, global (footnote 6: alpha3^2/alpha1 - alpha4 over the whole range, "
                 "conservative; stable above it at every q_d): "
                 + (f"K_P > {self.gain_bound:.4g} {u}" if math.isfinite(self.gain_bound) else "none, (7) or (8) fails")
             )
-            if local_bound is None:
-                lines.append("  motor PD (65) gain bound at one q_d (the Hessian of V_P1 at x_d): "
-                             "MotorPDController(robot, kp, kd, q_des).minimum_gain()")
-            else:
-                q_des, bound = local_bound
-                at = ", ".join(f"{x:.4g}" for x in np.asarray(q_des, dtype=float))
-                value = (bound if isinstance(bound, str) else
-                         f"K_P > {bound:.4g} {u}" if math.isfinite(bound) else "none, K + dg/dq is not positive definite there")
-                lines.append(f"  motor PD (65) gain bound at q_d = [{at}] rad (minimum_gain(): the Hessian of V_P1 at x_d): {value}")
+            at_s = ""
+        if local_bound is None:
+            lines.append("  motor PD (65) gain bound at one q_d (the Hessian of V_P1 at x_d): "
+                         "MotorPDController(robot, kp, kd, q_des).minimum_gain()")
+        else:
+            q_des, bound = local_bound
+            at = ", ".join(f"{x:.4g}" for x in np.asarray(q_des, dtype=float))
+            value = (bound if isinstance(bound, str) else
+                     f"K_P > {bound:.4g} {u}" if math.isfinite(bound) else
+                     "none, K + dg/dq is not positive definite there" if not self.stiffness_joints else
+                     "none, K + dg/dq or the stiffness coordinates' block with K_S is not positive definite there")
+            lines.append(f"  motor PD (65) gain bound at q_d = [{at}] rad{at_s} (minimum_gain(): the Hessian of V_P1 at x_d): {value}")
         if u == "SI":
             lines.insert(1, "  units: N m/rad on revolute joints, N/m on prismatic ones")
         lines += [f"  {m}" for m in self.messages()]

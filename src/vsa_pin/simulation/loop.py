@@ -47,7 +47,7 @@ from .recorder import Recorder
 from .sensors import SensorModel, Sensors
 from ..version import __version__
 
-__all__ = ["DEFAULT_LOG_RATE", "GainChange", "Impulse", "SigmaChange", "SimLog", "TargetChange", "simulate"]
+__all__ = ["DEFAULT_LOG_RATE", "simulate"]
 
 FloatArray = NDArray[np.float64]
 

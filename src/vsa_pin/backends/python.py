@@ -101,68 +101,11 @@ class PythonQbarSolver(QbarSolver):
         self.factor = None
 
     def solve(self, theta: FloatArray, q0: FloatArray, tol: float, rtol: float, max_iter: int) -> tuple[int, float]:
-        if getattr(self.robot, "has_stiffness_motors", False):
-            self._newton_many(theta, np.array(q0, dtype=float), tol, rtol, max_iter)
-        else:
-            self._newton(theta, np.array(q0, dtype=float), tol, rtol, max_iter)
+        self._newton(theta, np.array(q0, dtype=float), tol, rtol, max_iter)
         return self.iterations, self.residual
 
     coupling: FloatArray | None = None
-    """∂²U/∂q∂θ (n × m) at the last converged solve with m > n motors (None with one motor per joint)."""
-
-    def _newton_many(self, theta: FloatArray, q: FloatArray, tol: float, rtol: float, n_max: int) -> None:
-        """The general (61) with m motors: g(q̄) + ∂U/∂q(θ, q̄) = 0, Newton on ∂g/∂q + ∂²U/∂q² (diagonal K),
-        the same bounded step and backtracking as :meth:`_newton`."""
-        robot = self.robot
-        bank = robot.spring_bank() if self._fixed_bank is None else self._fixed_bank
-        el = robot._elastic
-        model, data = robot.model, robot.data
-        gder = pin.computeGeneralizedGravityDerivatives
-        config = robot.configuration
-        posv = _lapack().dposv
-        n1 = robot.nq + 1
-        abs_theta = np.abs(robot.position_coordinates(theta))
-
-        def at(qq: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-            G = gder(model, data, config(qq))
-            tau = el.link_torque(theta, qq, bank)
-            return G, tau, el.joint_stiffness(theta, qq, bank), data.g - tau
-
-        G, tau, k, F = at(q)
-        res = abs(F).max()
-        it = 0
-        while res > tol and res > tol + rtol * _scale(k, tau, abs_theta, q) and it < n_max and res < math.inf:
-            G.ravel()[::n1] += k
-            _, dq, info = posv(G.T, F)
-            if info:
-                dq = _lu_solve(G, F)
-                if dq is None:
-                    break
-            if res > 1.0:
-                big = abs(dq).max()
-                if big > MAX_STEP:
-                    dq *= MAX_STEP / big
-            t = 1.0
-            while True:
-                q_new = q - t * dq
-                G, tau, k, F = at(q_new)
-                res_new = abs(F).max()
-                if res_new <= (1.0 - 1e-4 * t) * res or t < 1e-6:
-                    break
-                t *= 0.5
-            it += 1
-            q, res = q_new, res_new
-        self.q, self.theta, self.gravity, self.stiffness = q, np.array(theta, dtype=float), data.g.copy(), k
-        self.iterations, self.residual, self.solved = it, float(res), True
-        self._at = (k, tau, abs_theta, q, tol, rtol)
-        self.converged = bool(res <= tol or res <= self.threshold)
-        self.factor = None
-        self.coupling = None
-        if self.converged:
-            G.ravel()[::n1] += k
-            c, info = _lapack().dpotrf(G.T, overwrite_a=1, clean=0)
-            self.factor = c if info == 0 else None
-            self.coupling = el.coupling(np.asarray(theta, dtype=float), q, bank)
+    """∂²U/∂q∂θ (n × m) at the last converged solve of the general (61) (None after one with one motor per joint)."""
 
     def link_side(
         self, theta: FloatArray, dtheta: FloatArray, q_des: FloatArray, kp: Any, kd: Any, tol: float, rtol: float,
@@ -191,7 +134,7 @@ class PythonQbarSolver(QbarSolver):
     ) -> tuple[FloatArray, int, float]:
         """The generalised (66) for any m (the kernel's ``link_side_many``): with H = ∂g/∂q + ∂²U/∂q² at q̄,
         u = ∂U/∂θ(θ, q̄) + (∂²U/∂q∂θ)ᵀ H⁻¹ K_P (q̄ − q_d) − K_D θ̇ − (∂s/∂θ)ᵀ K_S (s − s_d) [N m] (m),
-        q̄ by :meth:`_newton_many` warm-started at the first-order prediction q̄ + J_q̄ (θ − θ_prev).
+        q̄ by :meth:`_newton` on the general (61) warm-started at the first-order prediction q̄ + J_q̄ (θ − θ_prev).
         Returns (u, iterations, residual); u is NaN where the solve did not converge."""
         robot = self.robot
         theta = np.asarray(theta, dtype=float)
@@ -201,7 +144,7 @@ class PythonQbarSolver(QbarSolver):
             q = self.q + _lapack().dpotrs(self.factor, -(self.coupling @ (theta - self.theta)))[0]
         else:
             q = self.q.copy()
-        self._newton_many(theta, q, tol, rtol, max_iter)
+        self._newton(theta, q, tol, rtol, max_iter, general=True)
         if not self.converged or self.factor is None or self.coupling is None:
             return np.full(len(theta), np.nan), self.iterations, self.residual
         bank = robot.spring_bank() if self._fixed_bank is None else self._fixed_bank
@@ -212,8 +155,13 @@ class PythonQbarSolver(QbarSolver):
             u = u - S.T @ (np.asarray(ks, dtype=float) * (S @ theta - s_des))
         return np.asarray(u, dtype=float), self.iterations, self.residual
 
-    def _newton(self, theta: FloatArray, q: FloatArray, tol: float, rtol: float, n_max: int) -> None:
+    def _newton(self, theta: FloatArray, q: FloatArray, tol: float, rtol: float, n_max: int, general: bool | None = None) -> None:
         """Globalised Newton from q: the hot path of (66), few NumPy calls per iteration.
+
+        With m > n motors (or ``general``) it solves the general (61), g(q) + ∂U/∂q(θ, q) = 0, with the springs'
+        −∂U/∂q and ∂²U/∂q² of :class:`~vsa_pin.model.actuators.ElasticModel` and |θ| of the round-off scale taken
+        at the position coordinates, and keeps ∂²U/∂q∂θ at q̄ (:attr:`coupling`); with one motor per joint the
+        springs are the bank's ψ(θ − q), ψ'(θ − q) (62), in one call. Same steps, same globalisation either way.
 
         Cholesky runs on the transposed (Fortran-ordered) view of the symmetric C-ordered
         matrix Pinocchio returns, so nothing is copied.
@@ -223,12 +171,26 @@ class PythonQbarSolver(QbarSolver):
         model, data = robot.model, robot.data
         gder = pin.computeGeneralizedGravityDerivatives
         config = robot.configuration if robot.has_continuous_joints else None
-        evaluate = bank.evaluate if bank.single is None else bank.single.evaluate
         posv = _lapack().dposv
         n1 = robot.nq + 1
-        abs_theta = np.abs(theta)
+        if general is None:
+            general = bool(getattr(robot, "has_stiffness_motors", False))
+        if general:
+            el = robot._elastic
+
+            def springs(qq: FloatArray) -> tuple[FloatArray, FloatArray]:  # −∂U/∂q, ∂²U/∂q² (diagonal)
+                return el.link_torque(theta, qq, bank), el.joint_stiffness(theta, qq, bank)
+
+            abs_theta = np.abs(robot.position_coordinates(theta))
+        else:
+            evaluate = bank.evaluate if bank.single is None else bank.single.evaluate
+
+            def springs(qq: FloatArray) -> tuple[FloatArray, FloatArray]:  # ψ(θ − q), ψ'(θ − q)
+                return evaluate(theta - qq)  # type: ignore[no-any-return]
+
+            abs_theta = np.abs(theta)
         G = gder(model, data, q if config is None else config(q))
-        tau, k = evaluate(theta - q)
+        tau, k = springs(q)
         F = data.g - tau
         res = abs(F).max()
         it = 0
@@ -248,7 +210,7 @@ class PythonQbarSolver(QbarSolver):
             while True:  # backtracking on max|f_q| (Armijo); the full step nearly always passes
                 q_new = q - dq if t == 1.0 else q - t * dq
                 G = gder(model, data, q_new if config is None else config(q_new))
-                tau, k = evaluate(theta - q_new)
+                tau, k = springs(q_new)
                 F = data.g - tau
                 res_new = abs(F).max()
                 if res_new <= (1.0 - 1e-4 * t) * res or t < 1e-6:
@@ -261,10 +223,13 @@ class PythonQbarSolver(QbarSolver):
         self._at = (k, tau, abs_theta, q, tol, rtol)
         self.converged = bool(res <= tol or res <= self.threshold)
         self.factor = None
+        self.coupling = None
         if self.converged:  # Cholesky factor of ∂g/∂q + K for J_q̄ and the warm start (G is overwritten)
             G.ravel()[::n1] += k
             c, info = _lapack().dpotrf(G.T, overwrite_a=1, clean=0)
             self.factor = c if info == 0 else None
+            if general:
+                self.coupling = robot._elastic.coupling(np.asarray(theta, dtype=float), q, bank)
 
 
 class PythonIntegrator(Integrator):

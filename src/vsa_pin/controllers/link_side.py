@@ -161,9 +161,9 @@ class LinkSideController(_StiffnessControl, Controller):
         Rows: θ (samples, m), q̄, q_d (samples, n), K_P (samples, n, n), s_d, K_S (samples, m − n) (diagonal).
         """
         r = self.robot
-        out = np.empty(len(theta))
-        for k in range(len(theta)):
-            out[k] = -float(r.elastic_potential(theta[k], qbar[k])) - r.gravity_potential(qbar[k])
+        theta, qbar = np.ascontiguousarray(theta, dtype=float), np.ascontiguousarray(qbar, dtype=float)
+        _, v_g = r.engine.link_energies(qbar, None)  # V_g(q̄) of every row in one call
+        out = -np.atleast_1d(np.asarray(r.elastic_potential(theta, qbar), dtype=float)) - v_g
         e = qbar - q_des
         es = np.asarray(theta, dtype=float) @ np.asarray(r.stiffness_map, dtype=float).T - s_des
         return np.asarray(out + 0.5 * np.einsum("ij,ijk,ik->i", e, kp, e) + 0.5 * np.einsum("ij,ij,ij->i", es, ks, es))

@@ -578,11 +578,11 @@ def expand_log(
     out["tau_ext"] = tau_ext
     tau = np.empty((len(t), n))
     stiffness = np.empty((len(t), n))
-    if via:
-        out["sigma"] = np.array([robot.joint_sigma(th) for th in out["theta"]]).reshape(len(t), n)
-        for k in range(len(t)):
-            tau[k] = robot.elastic_link_torque(out["theta"][k], out["q"][k])
-            stiffness[k] = robot.joint_stiffness(out["theta"][k], out["q"][k])
+    if via:  # every sample at once: the elastic model takes rows
+        theta_rows, q_rows = np.ascontiguousarray(out["theta"]), np.ascontiguousarray(out["q"])
+        out["sigma"] = np.asarray(robot.joint_sigma(theta_rows), dtype=float).reshape(len(t), n)
+        tau[:] = robot.elastic_link_torque(theta_rows, q_rows)
+        stiffness[:] = robot.joint_stiffness(theta_rows, q_rows)
         out["tau"], out["stiffness"] = tau, stiffness
         return out
     for rows in sigma_groups(robot, out["sigma"]):

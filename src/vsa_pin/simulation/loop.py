@@ -346,7 +346,7 @@ class _Run:
             reads = {f"{name}_meas": measured_rows[:, k, : widths[k]] for k, name in enumerate(("q", "dq", "theta", "dtheta", "tau"))}
         elif self.via:  # ideal sensors: what a torque loop reads is the springs' torque on each motor
             th, q = np.asarray(log["theta"]), np.asarray(log["q"])
-            reads = {"tau_meas": np.array([robot.elastic_motor_torque(th[k], q[k]) for k in range(len(q))]).reshape(len(q), m)}
+            reads = {"tau_meas": np.asarray(robot.elastic_motor_torque(th, q), dtype=float).reshape(len(q), m)}
         return SimLog(t=log_t, **log, kp=log_kp, kd=log_kd, H=H, V=V, V1=V1, meta=meta, **reads, **touched)
 
     def _energies(self, log_t: FloatArray, log: dict[str, Any], log_kp: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:

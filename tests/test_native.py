@@ -555,3 +555,25 @@ def test_controllers_on_m_motors_run_in_the_compiled_loop_as_in_python(kind: str
         assert np.all(np.isfinite(a.V)) and np.allclose(a.V, b.V, rtol=0, atol=1e-8)
     if kind.endswith("reference"):
         assert not np.allclose(a.sigma[-1], a.sigma[0], atol=0.02)  # the stiffness followed s_d(t)
+
+
+def test_compiled_loop_reports_deflection_events_on_m_motors_as_python_does() -> None:
+    """A push on a 2-DoF arm with exponential pairs (max_deflection 0.05 rad) under the generalised (66): the compiled loop
+    records the same deflection events (the pair's mean past max_deflection) as Python, and stops where Python does on "raise"."""
+    from .test_via_model import arm, pair
+
+    spec = arm(pair(), pair(), max_deflection=0.05).spec
+    push = [vsa_pin.Impulse(0.02, 0.06, np.array([8.0, 4.0]))]
+    out = []
+    for native in (True, False):
+        robot = vsa_pin.VSARobot(spec, native=native)
+        for mode in ("record", "raise"):
+            plant = vsa_pin.Plant(robot, 1e-3, on_deflection=mode)
+            plant.reset([0.3, 0.2])
+            ctrl = C.LinkSideController(robot, 30.0, 0.3, [0.3, 0.2], sigma_des=0.1, ks=2.0)
+            out.append(vsa_pin.simulate(plant, ctrl, 0.15, 1000.0, events=push, progress=False))
+    recorded, stopped, recorded_py, stopped_py = out
+    assert recorded.meta["plant_events"] and recorded.meta["plant_events"] == recorded_py.meta["plant_events"]
+    assert stopped.meta["stopped"] and stopped.meta["stopped"] == stopped_py.meta["stopped"]
+    assert len(stopped.t) == len(stopped_py.t) < len(recorded.t)
+    assert np.allclose(recorded.q, recorded_py.q, rtol=0, atol=1e-8)

@@ -577,3 +577,18 @@ def test_compiled_loop_reports_deflection_events_on_m_motors_as_python_does() ->
     assert stopped.meta["stopped"] and stopped.meta["stopped"] == stopped_py.meta["stopped"]
     assert len(stopped.t) == len(stopped_py.t) < len(recorded.t)
     assert np.allclose(recorded.q, recorded_py.q, rtol=0, atol=1e-8)
+
+
+def test_a_sigma_set_on_an_ordinary_joint_of_a_robot_with_stiffness_motors_reaches_the_kernel(rng: np.random.Generator) -> None:
+    """On an arm with a tension pair on one joint and an ordinary antagonistic spring on the other, robot.sigma on the
+    ordinary joint reloads the kernel's springs (the pair keeps its own) and the elastic terms still equal ElasticModel's."""
+    from .test_via_model import TENSION, arm, pair
+
+    robot = vsa_pin.VSARobot(arm({}, pair(TENSION)).spec, native=True)
+    robot.sigma = {"shoulder": 0.2}
+    q = rng.uniform(-0.5, 0.5, 2)
+    theta = robot.motors_for(q) + rng.uniform(-0.05, 0.05, robot.nm)
+    link, motor, k, _, _ = robot.kernel.elastic(theta, q)
+    assert np.allclose(link, robot.elastic_link_torque(theta, q), rtol=1e-12, atol=1e-12)
+    assert np.allclose(motor, robot.elastic_motor_torque(theta, q), rtol=1e-12, atol=1e-12)
+    assert np.allclose(k, robot.joint_stiffness(theta, q), rtol=1e-12, atol=1e-12)

@@ -92,7 +92,8 @@ class CompiledBackend(Backend):
         self.kernel = build_kernel(robot)
 
     def springs_changed(self, bank: Any) -> None:
-        set_springs(self.kernel, bank)
+        robot = self.robot  # the joints with a stiffness motor or a pair keep their springs in the motor layout
+        set_springs(self.kernel, bank, robot.stiffness_joints if getattr(robot, "has_stiffness_motors", False) else ())
 
     def contacts_changed(self, model: Any) -> None:
         set_contacts(self.kernel, model)

@@ -186,7 +186,7 @@ class PythonQbarSolver(QbarSolver):
             evaluate = bank.evaluate if bank.single is None else bank.single.evaluate
 
             def springs(qq: FloatArray) -> tuple[FloatArray, FloatArray]:  # ψ(θ − q), ψ'(θ − q)
-                return evaluate(theta - qq)  # type: ignore[no-any-return]
+                return evaluate(theta - qq)
 
             abs_theta = np.abs(theta)
         G = gder(model, data, q if config is None else config(q))

@@ -1,14 +1,17 @@
 // vsa_pin._kernel: the compiled inner loops of vsa_pin, around Pinocchio's C++ algorithms.
 //
 // The Python package is complete without it; with it, four hot paths run here, each in one
-// call from Python:
-//   * QbarSolver: the globalised Newton solve of (61), psi(theta - q, sigma) = g(q), with
-//     J_qbar (25) from the Cholesky factor, and the link-side controller (66) around it;
+// call from Python, for one motor per joint and for m > n motors (stiffness motors and motor
+// pairs: the motor layout and the elastic model U(theta, q) of model/actuators.py, robot.hpp):
+//   * QbarSolver: the globalised Newton solve of (61), psi(theta - q, sigma) = g(q) (the general
+//     (61), g(q) + dU/dq(theta, q) = 0, with m motors), with J_qbar (25) from the Cholesky factor,
+//     and the link-side controller (66) around it (the generalised (66) with m motors);
 //   * the closed loop: stretches of control cycles of any controller's law (laws.hpp: the
 //     shipped controllers, and a user's own compute called back in Python), with sensors,
 //     the torque loop (56), drive limits and the plant's steps;
-//   * Integrator: RK4 sub-steps of the plant (53)-(55), fixed or error-controlled (the
-//     embedded 3rd-order estimate through the first-same-as-last stage);
+//   * Integrator: RK4 sub-steps of the plant (53)-(55) (of the 2 n + 2 m state with m motors, their
+//     range stops included), fixed or error-controlled (the embedded 3rd-order estimate through the
+//     first-same-as-last stage);
 //   * the spring laws psi, d psi / d phi of every built-in spring type.
 // Each mirrors, operation for operation, the Python code it replaces (src/vsa_pin/equilibrium.py,
 // src/vsa_pin/plant.py, src/vsa_pin/springs/), and the tests compare the two.
@@ -24,7 +27,7 @@
 #include "qbar.hpp"
 #include "robot.hpp"
 
-// RK4 sub-steps of x = (q, dq, theta, dtheta) under tau_m / B and tau_ext held (plant.py).
+// RK4 sub-steps of x = (q, dq, theta, dtheta) (n, n, m, m) under tau_m / B and tau_ext held (plant.py).
 class Integrator {
  public:
   explicit Integrator(std::shared_ptr<Robot> robot)

@@ -470,14 +470,14 @@ def _fill_qbar(robot: Any, sigma: FloatArray, theta: FloatArray, qbar: FloatArra
     if not missing.any():
         return
     if robot.nm > robot.nq:  # m motors: σ is a state, the general (61) on the robot's backend
-        solver = robot.engine.qbar_solver()
-        q = None
+        general = robot.engine.qbar_solver()
+        last: FloatArray | None = None
         for k in np.flatnonzero(missing):
             th = np.ascontiguousarray(theta[k], dtype=float)
-            start = np.asarray(robot.position_coordinates(th), dtype=float) if q is None else q
-            solver.solve(th, start, 1e-10, RTOL, NEWTON_MAX_ITER)
-            q = np.array(solver.q)
-            qbar[k] = q
+            start = np.asarray(robot.position_coordinates(th), dtype=float) if last is None else last
+            general.solve(th, start, 1e-10, RTOL, NEWTON_MAX_ITER)
+            last = np.array(general.q)
+            qbar[k] = last
         return
     for rows in sigma_groups(robot, np.asarray(sigma)):
         solver = robot.engine.qbar_solver()  # at this σ

@@ -78,7 +78,7 @@ class Integrator {
   // xdot with m > n motors (PythonIntegrator._make_many_rhs): x = (q, dq, theta, dtheta) of 2 n + 2 m,
   // M q'' + C q' + g = -dU/dq + tau_ext - D_q q' (+ end stops, contact), B theta'' = tau_m - dU/dtheta - D_theta theta'
   // - friction + range stops
-  void rhs_many(const Vec &s, Vec &d) {
+  [[gnu::noinline]] void rhs_many(const Vec &s, Vec &d) {
     const double *q = s.data(), *dq = q + n, *th = q + 2 * n, *dth = th + m;
     r->elastic(th, q, tau.data(), motor_t.data(), k.data());
     for (int j = 0; j < n; ++j) link[j] = tau[j] - r->d_q[j] * dq[j] + (ext ? ext[j] : 0.0);

@@ -35,13 +35,7 @@ class QbarSolver {
   double evaluate(const Vec &x) {
     r->configuration(x.data(), qc);
     grav = &vsa::gravity_and_derivative(*r->model, *data, qc, G);
-    if (r->many) {  // the general (61): g(q) + dU/dq(theta, q) = 0 (PythonQbarSolver._newton_many)
-      r->elastic(theta.data(), x.data(), tau.data(), motor.data(), k.data());
-      F = *grav - tau;
-      scale = 0.0;
-      for (int j = 0; j < n; ++j) scale = std::max(scale, k[j] * (abs_pos[j] + std::abs(x[j])) + std::abs(tau[j]));
-      return F.cwiseAbs().maxCoeff();
-    }
+    if (r->many) return evaluate_many(x);
     phi = theta - x;
     r->spring_eval(phi.data(), tau.data(), k.data());
     F = *grav - tau;
@@ -51,13 +45,29 @@ class QbarSolver {
     return F.cwiseAbs().maxCoeff();
   }
 
+  // evaluate's springs with m > n motors: the general (61), g(q) + dU/dq(theta, q) = 0 (PythonQbarSolver._newton),
+  // out of the hot path of one motor per joint
+  [[gnu::noinline]] double evaluate_many(const Vec &x) {
+    r->elastic(theta.data(), x.data(), tau.data(), motor.data(), k.data());
+    F = *grav - tau;
+    scale = 0.0;
+    for (int j = 0; j < n; ++j) scale = std::max(scale, k[j] * (abs_pos[j] + std::abs(x[j])) + std::abs(tau[j]));
+    return F.cwiseAbs().maxCoeff();
+  }
+
+  // the position coordinates' |.| of theta (m > n), for the round-off scale; the coupling at a converged qbar
+  [[gnu::noinline]] void start_many() {
+    r->positions(theta.data(), abs_pos.data());
+    abs_pos = abs_pos.cwiseAbs();
+  }
+  [[gnu::noinline]] void finish_many() {
+    r->elastic(theta.data(), q.data(), tau.data(), motor.data(), k.data(), c1.data(), c2.data());
+  }
+
   // Solve from the start already in q; the same steps as PythonQbarSolver._newton. It stops
   // at max|f_q| <= tol + rtol * scale: rtol covers the round-off of stiff springs, k |theta| eps.
   void newton(double tol, double rtol, int n_max) {
-    if (r->many) {
-      r->positions(theta.data(), abs_pos.data());
-      abs_pos = abs_pos.cwiseAbs();
-    }
+    if (r->many) start_many();
     double res = evaluate(q);
     int it = 0;
     while (res > tol + rtol * scale && it < n_max && res < INFINITY) {
@@ -93,13 +103,24 @@ class QbarSolver {
     solved = true;
     have_factor = false;
     if (converged) have_factor = llt.compute(G, k);
-    if (converged && r->many) r->elastic(theta.data(), q.data(), tau.data(), motor.data(), k.data(), c1.data(), c2.data());
+    if (converged && r->many) finish_many();
   }
 
   // q <- the first-order prediction qbar + J_qbar (theta_new - theta) if a factor is kept
   void predict_into_q(const double *theta_new) {
     if (!have_factor) return;
-    if (r->many) {  // J_qbar dtheta = -H^-1 d2U/dq dtheta dtheta
+    if (r->many) {
+      predict_many(theta_new);
+      return;
+    }
+    for (int j = 0; j < n; ++j) w[j] = k[j] * (theta_new[j] - theta[j]);
+    llt.solve_in_place(w.data());
+    q += w;
+  }
+
+  // predict_into_q with m > n motors: J_qbar dtheta = -H^-1 d2U/dq dtheta dtheta
+  [[gnu::noinline]] void predict_many(const double *theta_new) {
+    {
       for (int j : r->ordinary) {
         const int f = r->first[j];
         w[j] = -(c1[j] * (theta_new[f] - theta[f]));
@@ -110,11 +131,7 @@ class QbarSolver {
       }
       llt.solve_in_place(w.data());
       q += w;
-      return;
     }
-    for (int j = 0; j < n; ++j) w[j] = k[j] * (theta_new[j] - theta[j]);
-    llt.solve_in_place(w.data());
-    q += w;
   }
 
   // solve(theta, q0, tol, rtol, max_iter): Newton from q0; returns (iterations, residual)
@@ -155,7 +172,7 @@ class QbarSolver {
 
   // u = dU/dtheta(theta, qbar) - J_qbar^T K_P (qbar - q_d) - (ds/dtheta)^T K_S (s - s_d) - K_D dtheta into u (m);
   // -J_qbar^T K_P e = (d2U/dq dtheta)^T H^-1 K_P e, H = dg/dq + d2U/dq2 (LinkSideController, PythonQbarSolver)
-  bool link_side_many_core(const double *th, const double *dth, const double *qd, const double *kp, const double *kd,
+  [[gnu::noinline]] bool link_side_many_core(const double *th, const double *dth, const double *qd, const double *kp, const double *kd,
                            const double *sd, const double *ks, double tol, double rtol, int max_iter, double *u) {
     if (solved) {
       predict_into_q(th);

@@ -106,7 +106,7 @@ class Recorder:
         x = self.x[r0:r1]
         # the samples' first cycles: index never decreases, so each sample's peak is one reduceat
         starts = np.flatnonzero(np.diff(index, prepend=-1))
-        at = index[starts]
+        at: Any = index[starts]
         if self.positions is None:
             deflection = np.abs(x[:, 2 * n : 3 * n] - x[:, :n])
         else:  # m motors: the deflection of each joint's position coordinate
@@ -128,7 +128,8 @@ class Recorder:
             applied = self.tau_m[r0 : r1 - 1] if last else self.tau_m[r0:r1]
             self.saturated += int(np.sum(np.any(np.abs(applied) >= self.limit * (1 - 1e-12), axis=1)))
         if keep.all() and len(starts) == len(index):  # every cycle kept, one sample each: contiguous rows
-            rows, at = slice(r0, r1), slice(int(index[0]), int(index[-1]) + 1)
+            rows: Any = slice(r0, r1)
+            at = slice(int(index[0]), int(index[-1]) + 1)
         else:
             rows, at = np.flatnonzero(keep) + r0, index[keep]
         for name, buf in (("x", self.x), ("u", self.u), ("tau_m", self.tau_m), ("qbar", self.qbar), ("q_des", self.q_des)):

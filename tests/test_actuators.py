@@ -132,3 +132,104 @@ def test_bad_end_stops_are_refused():
         _arm(end_stops={"stiffness": 0.0})
     with pytest.raises(vsa_pin.SpecError, match=r"end_stops: must be a mapping"):
         _arm(end_stops=5)
+
+
+def _flat_pendulum(**joint):  # type: ignore[no-untyped-def]
+    """The pendulum turning in a horizontal plane (gravity along its axis): no load but its spring and damping."""
+    defaults = {"motor_inertia": 0.05, "link_damping": 0.5, "motor_damping": 0.2, "max_deflection": 3.2,
+                "spring": {"type": "linear", "stiffness": 30.0}, **joint}
+    return vsa_pin.VSARobot.from_dict({"urdf": "pendulum.urdf", "gravity": [0.0, -9.81, 0.0], "defaults": defaults},
+                                      base_dir=ROBOTS)
+
+
+class _Constant(C.Controller):
+    """A constant motor torque command u [N m], whatever the state."""
+
+    def __init__(self, robot, u):  # type: ignore[no-untyped-def]
+        super().__init__(robot, 0.0, 0.0, np.zeros(robot.nq))
+        self.u = np.asarray(u, dtype=float)
+
+    def compute(self, state):  # type: ignore[no-untyped-def]
+        return self.u
+
+
+def test_speed_limit_gives_the_terminal_speed_of_the_torque_speed_line():
+    """A large constant command: θ̇ settles where the line τ_max (1 − θ̇/v_max) meets the damping load (D_θ + D_q) θ̇, never above v_max by more than one cycle's τ_max dt / B."""
+    tau_max, v_max, rate = 2.0, 5.0, 1000.0
+    robot = _flat_pendulum(max_motor_torque=tau_max, max_motor_speed=v_max)
+    plant = vsa_pin.Plant(robot, 1 / rate)
+    plant.reset([0.0])
+    log = vsa_pin.simulate(plant, _Constant(robot, [100.0]), 4.0, rate, progress=False, log_rate=None)
+    terminal = tau_max / (tau_max / v_max + 0.2 + 0.5)  # the line at the steady state: spring torque D_q θ̇ on the link
+    assert log.dtheta[-1, 0] == pytest.approx(terminal, rel=1e-6) and log.dq[-1, 0] == pytest.approx(terminal, rel=1e-6)
+    assert log.dtheta[:, 0].max() <= v_max + tau_max / (rate * 0.05)
+    applied = tau_max * np.clip(1.0 - log.dtheta[:-1, 0] / v_max, 0.0, 1.0)  # the command is above the line throughout
+    assert np.allclose(log.tau_m[:-1, 0], applied, rtol=0, atol=1e-12) and np.all(log.u[:, 0] == 100.0)
+    assert log.meta["saturated_cycles"] == len(log.t) - 1
+
+
+def test_speed_limit_brakes_with_the_stall_torque_and_cannot_drive_past_v_max():
+    """Past v_max a drive gives 0 toward the motion and the full τ_max against it; below v_max braking keeps τ_max too."""
+    tau_max, v_max = 2.0, 5.0
+    robot = _flat_pendulum(max_motor_torque=tau_max, max_motor_speed=v_max, link_damping=0.0, motor_damping=0.0)
+    for speed, command, applied in ((1.5 * v_max, 50.0, 0.0), (1.5 * v_max, -50.0, -tau_max), (0.5 * v_max, -50.0, -tau_max),
+                                    (-0.5 * v_max, 50.0, tau_max), (-0.5 * v_max, -50.0, -0.5 * tau_max)):
+        plant = vsa_pin.Plant(robot, 1e-3)
+        plant.reset([0.0], dq=[speed], dtheta=[speed])
+        log = vsa_pin.simulate(plant, _Constant(robot, [command]), 0.002, 1000.0, progress=False, log_rate=None)
+        assert log.tau_m[0, 0] == pytest.approx(applied, abs=1e-12), (speed, command)
+
+
+def test_speed_limit_runs_alike_on_both_backends():
+    """The same speed-limited run (a reach under (66) that hits the line) on the compiled and the Python backend: the whole log within 1e-8."""
+    from vsa_pin.backends import set_default_backend
+
+    logs = []
+    for name in ("python", "native"):
+        if name == "native" and "native" not in vsa_pin.backends.available_backends():
+            pytest.skip("vsa_pin._kernel was not built")
+        set_default_backend(name)
+        spec = {"urdf": "vsa_arm2.urdf", "gravity": [0.0, 0.0, 0.0],
+                "defaults": {"motor_inertia": 0.15, "link_damping": 0.1, "motor_damping": 0.05, "max_deflection": 0.5,
+                             "max_motor_torque": 8.0, "max_motor_speed": 2.0, "spring": {"type": "linear", "stiffness": 200.0}}}
+        robot = vsa_pin.VSARobot.from_dict(spec, base_dir=ROBOTS)
+        plant = vsa_pin.Plant(robot, 1 / 3330)
+        plant.reset([0.0, 0.0])
+        logs.append(vsa_pin.simulate(plant, C.LinkSideController(robot, 100.0, 2.0, [1.2, -0.8]), 1.0, 3330.0, progress=False,
+                                     log_rate=None))
+    python, native = logs
+    assert native.meta["backend"] == "native" and python.meta["backend"] == "python"
+    assert python.meta["saturated_cycles"] == native.meta["saturated_cycles"] > 100
+    for name in ("q", "dq", "theta", "dtheta", "u", "tau_m"):
+        assert np.allclose(getattr(python, name), getattr(native, name), rtol=0, atol=1e-8), name
+
+
+@pytest.mark.parametrize(("joint", "message"), [
+    ({"max_motor_torque": 2.0, "max_motor_speed": 0.0}, "defaults.max_motor_speed: must be a motor speed > 0 rad/s (got 0)"),
+    ({"max_motor_torque": 2.0, "max_motor_speed": "fast"}, "defaults.max_motor_speed: must be a number (got 'fast')"),
+    ({"max_motor_speed": 5.0}, "joint 'hinge': max_motor_speed: 5 rad/s needs a finite max_motor_torque (the drive's torque-speed "
+     "line falls from the stall torque at rest to 0 at max_motor_speed): give max_motor_torque"),
+])
+def test_bad_speed_limits_are_refused(joint, message):
+    """A speed limit ≤ 0, not a number, or without a stall torque: one line naming where (defaults or the joint) and the key."""
+    with pytest.raises(vsa_pin.SpecError) as e:
+        pendulum(**joint)
+    assert str(e.value) == message
+
+
+def test_speed_limits_in_motor_blocks():
+    """max_motor_speed per motor in a pair (scalar or list, defaults merged) and a stiffness motor; refused there without a torque limit."""
+    spring = {"type": "antagonistic", "torque_scale": 1.0, "rate": 3.0}
+    spec = {"urdf": "vsa_arm2.urdf", "defaults": {"motor_inertia": 0.1, "max_motor_torque": 10.0, "max_motor_speed": 4.0, "spring": spring,
+                                                   "pair": {"max_motor_speed": 6.0, "range": [-3.0, 3.0]}},
+            "joints": {"shoulder": {"pair": {"max_motor_speed": [7.0, 8.0]}},
+                       "elbow": {"pair": False, "stiffness_motor": {"motor_inertia": 0.01, "range": [0.0, 0.5], "max_motor_torque": 30.0,
+                                                                      "max_motor_speed": 20.0}}}}
+    robot = vsa_pin.VSARobot.from_dict(spec, base_dir=ROBOTS, native=False)  # the kernel does not run m > n motors yet
+    assert robot.motor_names == ("shoulder_a", "shoulder_b", "elbow", "elbow_sigma")
+    assert list(robot.max_motor_speed) == [7.0, 8.0, 4.0, 20.0]
+    spec["joints"]["elbow"]["stiffness_motor"].pop("max_motor_torque")
+    with pytest.raises(vsa_pin.SpecError) as e:
+        vsa_pin.VSARobot.from_dict(spec, base_dir=ROBOTS, native=False)
+    assert str(e.value) == ("joint 'elbow': stiffness_motor.max_motor_speed: 20 rad/s needs a finite max_motor_torque (the drive's "
+                            "torque-speed line falls from the stall torque at rest to 0 at max_motor_speed): give max_motor_torque")

@@ -192,7 +192,7 @@ def test_stops_default_to_the_documented_values():
     ({"pair": {}, "stiffness_motor": {"motor_inertia": 0.01, "range": [0, 0.3]}},
      "joint 'shoulder': pair: has both a 'pair:' and a 'stiffness_motor:' block; a joint has one kind of actuator: keep one"),
     ({"pair": {"speed": 3}},
-     "joint 'shoulder': pair: unknown pair key 'speed'; pair keys are: max_motor_torque, motor_damping, motor_friction, "
+     "joint 'shoulder': pair: unknown pair key 'speed'; pair keys are: max_motor_speed, max_motor_torque, motor_damping, motor_friction, "
      "motor_inertia, range, stops"),
     ({"motor": False, "pair": {}},
      "joint 'shoulder': pair: 'motor: false' and 'pair:' contradict: a joint without a motor has no motors to add"),

@@ -157,6 +157,7 @@ def build_kernel(robot: Any) -> Any:
     kernel.set_limits(
         np.ascontiguousarray(robot.max_motor_torque, dtype=float), np.ascontiguousarray(robot.motor_friction, dtype=float)
     )
+    kernel.set_speed_limits(np.ascontiguousarray(robot.max_motor_speed, dtype=float))
     kernel.set_end_stops(*(np.ascontiguousarray(a, dtype=float) for a in (
         robot.lower_limit, robot.upper_limit, robot.end_stop_stiffness, robot.end_stop_damping
     )))

@@ -358,6 +358,7 @@ class Integrator {
         tmv = u;
       }
       tmv = tmv.cwiseMax(-r->tau_max).cwiseMin(r->tau_max);  // the drive saturates
+      if (r->speed_limited) r->drive_line(x.data() + 3 * n, tmv);  // on its torque-speed line, at the cycle's start
       std::copy(u.data(), u.data() + n, U.mutable_data(row, 0));
       std::copy(tmv.data(), tmv.data() + n, TM.mutable_data(row, 0));
       if (const double *qb = law.qbar()) std::copy(qb, qb + n, QB.mutable_data(row, 0));
@@ -414,6 +415,7 @@ PYBIND11_MODULE(_kernel, m) {
       .def("set_gravity", &Robot::set_gravity)
       .def("set_motors", &Robot::set_motors)
       .def("set_limits", &Robot::set_limits)
+      .def("set_speed_limits", &Robot::set_speed_limits)
       .def("set_end_stops", &Robot::set_end_stops)
       .def("set_spring", &Robot::set_spring)
       .def("springs", &Robot::springs_py)

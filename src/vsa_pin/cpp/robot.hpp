@@ -15,6 +15,8 @@ class Robot {
   std::vector<Spring> springs;
   Vec inv_b, d_q, d_th;           // 1/B (0 for joints without a motor), D_q, D_theta
   Vec tau_max, friction;          // |tau_m| limit [N m] (inf: none), motor Coulomb friction [N m]
+  Vec v_max;                      // the torque-speed line's zero-torque speed [rad/s] (inf: none)
+  bool speed_limited = false;     // some motor has a finite v_max
   bool rubs = false;              // some motor has friction
   Vec lower, upper, stop_k, stop_d;  // position limits and the end stops' stiffness and damping (0: none)
   bool stops = false;
@@ -120,6 +122,8 @@ class Robot {
     d_q = Vec::Zero(n);
     d_th = Vec::Zero(n);
     tau_max = Vec::Constant(n, INFINITY);
+    v_max = Vec::Constant(n, INFINITY);
+    speed_limited = false;
     friction = Vec::Zero(n);
     lower = Vec::Constant(n, -INFINITY);
     upper = Vec::Constant(n, INFINITY);
@@ -151,6 +155,23 @@ class Robot {
     tau_max = Eigen::Map<const Vec>(in(tau_max_, n, "max_motor_torque"), n);
     friction = Eigen::Map<const Vec>(in(friction_, n, "motor_friction"), n);
     rubs = (friction.array() != 0.0).any();
+  }
+
+  void set_speed_limits(const Array &v_max_) {
+    ++version;
+    v_max = Eigen::Map<const Vec>(in(v_max_, n, "max_motor_speed"), n);
+    speed_limited = v_max.array().isFinite().any();
+  }
+
+  // the drives' torque-speed line (dynamics/plant.py, drive_bounds): driving, |tau| <= tau_max (1 - |dth| / v_max),
+  // nothing past v_max; braking, |tau| <= tau_max. tm already within +-tau_max; dth the motor speeds [rad/s]
+  inline void drive_line(const double *dth, Vec &tm) const {
+    for (int j = 0; j < tm.size(); ++j) {
+      const double ratio = dth[j] / v_max[j];
+      const double lo = -tau_max[j] * std::min(std::max(1.0 + ratio, 0.0), 1.0);
+      const double hi = tau_max[j] * std::min(std::max(1.0 - ratio, 0.0), 1.0);
+      tm[j] = std::min(std::max(tm[j], lo), hi);
+    }
   }
 
   void set_end_stops(const Array &lower_, const Array &upper_, const Array &k_, const Array &d_) {

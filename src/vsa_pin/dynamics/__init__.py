@@ -51,6 +51,8 @@ from .plant import (
     State,
     StepBudgetError,
     check_plant_options,
+    drive_bounds,
+    saturate_drive,
     spring_limits,
 )
 from .stiffening import (
@@ -94,6 +96,7 @@ __all__ = [
     "check_tolerances",
     "contraction_constant",
     "diffeomorphism_margin",
+    "drive_bounds",
     "kinetic_energy",
     "link_shapes",
     "link_side_energy",
@@ -105,6 +108,7 @@ __all__ = [
     "plant_energy",
     "potential_energy",
     "qbar_jacobian",
+    "saturate_drive",
     "smallest_masses",
     "solve_qbar",
     "solver_result",

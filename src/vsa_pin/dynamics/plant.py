@@ -62,6 +62,8 @@ __all__ = [
     "State",
     "StepBudgetError",
     "check_plant_options",
+    "drive_bounds",
+    "saturate_drive",
     "spring_limits",
 ]
 
@@ -82,6 +84,30 @@ def spring_limits(robot: VSARobot) -> FloatArray:
     (a passive joint has no deflection, so no limit to pass)."""
     passive = np.array([isinstance(j.spring, PassiveJoint) for j in robot.joints], dtype=bool)
     return np.where(passive, np.inf, np.asarray(robot.max_deflection, dtype=float))
+
+
+def drive_bounds(dtheta: Any, max_torque: Any, max_speed: Any) -> tuple[FloatArray, FloatArray]:
+    """The torques [N m] each drive can apply at motor speed θ̇ [rad/s], (lower, upper), from its torque–speed line.
+
+    A DC motor's line: driving (τ and θ̇ of one sign) the torque falls linearly from the stall torque
+    τ_max at θ̇ = 0 to 0 at |θ̇| = v_max; braking (τ against θ̇) it is bounded by τ_max; past v_max the
+    drive can only brake. So upper = τ_max · clip(1 − θ̇/v_max, 0, 1), lower = −τ_max · clip(1 + θ̇/v_max, 0, 1),
+    ±τ_max where v_max is inf. Rows of ``dtheta`` broadcast against the per-motor τ_max [N m] and v_max [rad/s].
+    """
+    ratio = np.asarray(dtheta, dtype=float) / np.asarray(max_speed, dtype=float)
+    tau_max = np.asarray(max_torque, dtype=float)
+    return -tau_max * np.clip(1.0 + ratio, 0.0, 1.0), tau_max * np.clip(1.0 - ratio, 0.0, 1.0)
+
+
+def saturate_drive(tau_m: Any, dtheta: Any, max_torque: Any, max_speed: Any) -> FloatArray:
+    """The torque [N m] the drives apply for the command τ_m at motor speed θ̇ [rad/s]: τ_m clipped to
+    :func:`drive_bounds` (the torque limit, and the torque–speed line where v_max is finite).
+
+    ``simulate`` applies it once per control cycle with the plant's θ̇ at the cycle's start, and holds the result
+    over the cycle (a drive's current loop is faster than the control cycle).
+    """
+    lower, upper = drive_bounds(dtheta, max_torque, max_speed)
+    return np.minimum(np.maximum(np.asarray(tau_m, dtype=float), lower), upper)
 
 
 def _real(value: Any) -> bool:

@@ -73,6 +73,9 @@ class VSARobot:
         motor_damping: D_θ [N m s/rad] per motor.
         max_deflection: Mechanical limit of |θ − q| [rad] per joint (θ the position coordinate).
         max_motor_torque: |τ_m| each drive can give [N m] (inf: no limit), per motor.
+        max_motor_speed: v_max [rad/s] per motor (inf: no limit): driving, the drive gives at most
+            max_motor_torque · (1 − |θ̇|/v_max), nothing past v_max; braking, max_motor_torque
+            (:func:`~vsa_pin.simulation.loop.drive_limit`).
         motor_friction: Coulomb friction f on each motor [N m], applied as f tanh(θ̇ / 0.01 rad/s).
         motor_joint: Per motor, the index of the joint it acts on.
         stiffness_joints: The joints with a stiffness coordinate (a stiffness motor or a pair), in joint order.
@@ -157,6 +160,7 @@ class VSARobot:
                 for k, j in enumerate(self.joints)
             ])
             self.motor_friction = _frozen([j.motor_friction for j in self.joints])
+            self.max_motor_speed = _frozen([j.max_motor_speed for j in self.joints])
         else:  # m motors: the layout's per-motor values
             lay = self._layout
             self.actuated = _frozen(lay.actuated).astype(bool)
@@ -165,6 +169,7 @@ class VSARobot:
             self.motor_damping = _frozen(lay.motor_damping)
             self.max_motor_torque = _frozen(lay.max_motor_torque)
             self.motor_friction = _frozen(lay.motor_friction)
+            self.max_motor_speed = _frozen(lay.max_motor_speed)
         self.motor_lower = _frozen(self._layout.motor_lower)
         self.motor_upper = _frozen(self._layout.motor_upper)
         self.motor_stop_stiffness = _frozen(self._layout.motor_stop_stiffness)

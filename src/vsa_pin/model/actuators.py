@@ -89,7 +89,7 @@ class ActuatorLayout:
         self.first_motor: IntArray = np.asarray(first, dtype=np.intp)
         self.stiffness_joints: IntArray = np.array([i for i, k in enumerate(self.kinds) if k != "ordinary"], dtype=np.intp)
         m, n = len(self.motor_names), len(joints)
-        inertia, damping, limit, friction, lower, upper, k_stop, d_stop, actuated = ([] for _ in range(9))
+        inertia, damping, limit, friction, lower, upper, k_stop, d_stop, actuated, speed = ([] for _ in range(10))
         for i, j in enumerate(joints):
             urdf = float(effort[i]) if float(effort[i]) > 0 else math.inf
 
@@ -100,6 +100,7 @@ class ActuatorLayout:
                 inertia.append(j.motor_inertia)
                 damping.append(j.motor_damping)
                 limit.append(torque(j.max_motor_torque))
+                speed.append(j.max_motor_speed)
                 friction.append(j.motor_friction)
                 lower.append(-math.inf)
                 upper.append(math.inf)
@@ -117,6 +118,7 @@ class ActuatorLayout:
                 inertia.append(b.motor_inertia[c])
                 damping.append(b.motor_damping[c])
                 limit.append(torque(b.max_motor_torque[c]))
+                speed.append(b.max_motor_speed[c] if b.max_motor_speed else math.inf)
                 friction.append(b.motor_friction[c])
                 lo, hi = b.range[c]
                 lower.append(lo)
@@ -128,6 +130,14 @@ class ActuatorLayout:
         self.motor_inertia = np.array(inertia, dtype=float)
         self.motor_damping = np.array(damping, dtype=float)
         self.max_motor_torque = np.array(limit, dtype=float)
+        self.max_motor_speed = np.array(speed, dtype=float)
+        for k in np.flatnonzero(np.isfinite(self.max_motor_speed) & ~np.isfinite(self.max_motor_torque)):
+            raise SpecError(  # 'max_motor_torque: urdf' where the URDF gives no effort limit
+                f"{self.max_motor_speed[k]:g} rad/s needs a finite max_motor_torque (the drive's torque-speed line falls "
+                "from the stall torque at rest to 0 at max_motor_speed); the URDF gives joint "
+                f"'{self.joint_names[owner[k]]}' no effort limit: give max_motor_torque",
+                joint=self.joint_names[owner[k]], key="max_motor_speed",
+            )
         self.motor_friction = np.array(friction, dtype=float)
         self.motor_lower = np.array(lower, dtype=float)
         self.motor_upper = np.array(upper, dtype=float)

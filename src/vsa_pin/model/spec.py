@@ -43,8 +43,8 @@ TOP_KEYS = (
 """Keys accepted at the top level of a spec."""
 
 JOINT_KEYS = (
-    "end_stops", "link_damping", "max_deflection", "max_motor_torque", "motor", "motor_damping", "motor_friction",
-    "motor_inertia", "pair", "sigma", "spring", "stiffness_motor",
+    "end_stops", "link_damping", "max_deflection", "max_motor_speed", "max_motor_torque", "motor", "motor_damping",
+    "motor_friction", "motor_inertia", "pair", "sigma", "spring", "stiffness_motor",
 )
 """Per-joint keys, accepted under ``defaults`` and under each entry of ``joints``."""
 
@@ -56,7 +56,7 @@ DEFAULT_SIGMA = 0.0
 ACTUATOR_KINDS = ("pair", "stiffness_motor")
 """The joint keys that give a joint more than one motor: a two-motor antagonistic pair, or a stiffness motor."""
 
-ACTUATOR_KEYS = ("max_motor_torque", "motor_damping", "motor_friction", "motor_inertia", "range", "stops")
+ACTUATOR_KEYS = ("max_motor_speed", "max_motor_torque", "motor_damping", "motor_friction", "motor_inertia", "range", "stops")
 """Keys of a ``pair:`` or ``stiffness_motor:`` block."""
 
 DEFAULT_STOPS = (100.0, 1.0)
@@ -216,6 +216,22 @@ def _number_or_inf(value: object, key: str) -> float:
     return _number(value, key)
 
 
+def _motor_speed(value: object, torque: object) -> float:
+    """A ``max_motor_speed`` [rad/s]: > 0 or inf; finite only with a finite stall torque ``torque`` [N m] (None: not
+    known yet; ``"urdf"``: checked where the URDF's effort is read)."""
+    if isinstance(value, str) and value.strip().lower() in ("inf", ".inf", "none"):
+        value = math.inf
+    speed = value if isinstance(value, float) and value == math.inf else _number(value, "max_motor_speed")
+    if not speed > 0:
+        raise SpecError(f"must be a motor speed > 0 rad/s (got {speed:g})", key="max_motor_speed")
+    if math.isfinite(speed) and isinstance(torque, float) and not math.isfinite(torque):
+        raise SpecError(
+            f"{speed:g} rad/s needs a finite max_motor_torque (the drive's torque-speed line falls from the stall "
+            "torque at rest to 0 at max_motor_speed): give max_motor_torque", key="max_motor_speed",
+        )
+    return float(speed)
+
+
 @dataclass(frozen=True)
 class ActuatorBlock:
     """The motors of a joint with a ``pair:`` (two-motor antagonistic) or ``stiffness_motor:`` block, resolved.
@@ -228,6 +244,7 @@ class ActuatorBlock:
         motor_inertia: B [kg m^2] per motor.
         motor_damping: D_θ [N m s/rad] per motor.
         max_motor_torque: |τ| each drive can give [N m] (inf: no limit), or ``"urdf"``.
+        max_motor_speed: |θ̇| [rad/s] at which each drive's torque–speed line reaches zero torque (inf: no limit).
         motor_friction: Coulomb friction [N m] per motor.
         range: (lo, hi) [rad] per motor (±inf: no bound).
         stops: (stiffness [N m/rad], damping [N m s/rad]) of the compliant stops past ``range``, per motor.
@@ -240,6 +257,7 @@ class ActuatorBlock:
     motor_friction: tuple[float, ...]
     range: tuple[tuple[float, float], ...]
     stops: tuple[tuple[float, float], ...]
+    max_motor_speed: tuple[float, ...] = ()
 
     @property
     def motors(self) -> int:
@@ -263,11 +281,13 @@ class ActuatorBlock:
             for need, unit in (("motor_inertia", "kg m^2"), ("range", "rad")):
                 if need not in given:
                     raise SpecError(f"needs '{need}' [{unit}] (the stiffness motor's own)", key=f"{kind}.{need}")
-            fallback: dict[str, Any] = {"motor_damping": 0.0, "max_motor_torque": math.inf, "motor_friction": 0.0}
+            fallback: dict[str, Any] = {"motor_damping": 0.0, "max_motor_torque": math.inf, "motor_friction": 0.0,
+                                        "max_motor_speed": math.inf}
         else:
             fallback = {
                 "motor_inertia": 0.5 * joint["motor_inertia"], "motor_damping": 0.5 * joint["motor_damping"],
                 "max_motor_torque": joint["max_motor_torque"], "motor_friction": joint["motor_friction"],
+                "max_motor_speed": joint.get("max_motor_speed", math.inf),
             }
         values: dict[str, Any] = {}
         checks = {
@@ -293,6 +313,14 @@ class ActuatorBlock:
             except SpecError as e:
                 raise SpecError(e.rule, key=f"{kind}.max_motor_torque") from None
         values["max_motor_torque"] = tuple(limits)
+        speeds = []
+        for v, limit in zip(_per_motor(given.get("max_motor_speed", fallback["max_motor_speed"]), count,
+                                       f"{kind}.max_motor_speed", "one per motor"), limits):
+            try:
+                speeds.append(_motor_speed(v, limit))
+            except SpecError as e:
+                raise SpecError(e.rule, key=f"{kind}.max_motor_speed") from None
+        values["max_motor_speed"] = tuple(speeds)
         values["range"] = (
             _motor_range(given["range"], count, f"{kind}.range") if "range" in given
             else ((-math.inf, math.inf),) * count
@@ -334,6 +362,7 @@ class JointOverrides:
     max_motor_torque: float | str | None = None
     motor_friction: float | None = None
     end_stops: tuple[float, float] | None = None
+    max_motor_speed: float | None = None
     pair: tuple[tuple[str, Any], ...] | bool | None = None
     stiffness_motor: tuple[tuple[str, Any], ...] | bool | None = None
 
@@ -354,6 +383,8 @@ class JointOverrides:
             if isinstance(limit, str) or not limit > 0:
                 raise SpecError(f"must be a torque > 0 N m, or 'urdf' for the URDF's effort limit (got {self.max_motor_torque!r})", key="max_motor_torque")
             object.__setattr__(self, "max_motor_torque", float(limit))
+        if self.max_motor_speed is not None:
+            object.__setattr__(self, "max_motor_speed", _motor_speed(self.max_motor_speed, None))
         rules = {
             "motor_inertia": (lambda v: v > 0, "must be > 0 kg m^2"),
             "link_damping": (lambda v: v >= 0, "must be >= 0 N m s/rad"),
@@ -420,6 +451,9 @@ class JointSpec:
             anchor (θ held at 0) and no input reaches it (Fig. 2 right).
         max_motor_torque: |τ_m| the drive can give [N m] (inf: no limit, the default; ``"urdf"``:
             the URDF's effort limit where it is > 0).
+        max_motor_speed: v_max [rad/s], the motor speed at which the drive's torque–speed line reaches zero: driving
+            (τ_m and θ̇ of one sign) it gives at most max_motor_torque · (1 − |θ̇|/v_max), braking max_motor_torque
+            (inf: no limit, the default; needs a finite max_motor_torque).
         motor_friction: Coulomb friction on the motor side [N m], regularised as
             f tanh(θ̇ / v), v = √((0.01 rad/s)² + (f · 1 ms / B)²) (0: none, the default).
         end_stops: (stiffness [N m/rad], damping [N m s/rad]) of compliant stops at the URDF's
@@ -439,6 +473,7 @@ class JointSpec:
     motor_friction: float = 0.0
     end_stops: tuple[float, float] = (0.0, 0.0)
     actuator: ActuatorBlock | None = None
+    max_motor_speed: float = math.inf
 
     @property
     def kind(self) -> str:
@@ -489,6 +524,7 @@ class JointSpec:
                 max_deflection=self.max_deflection,
                 sigma=self.sigma,
             )
+            object.__setattr__(self, "max_motor_speed", _motor_speed(self.max_motor_speed, self.max_motor_torque))
             self._check_actuator()
             object.__setattr__(self, "sigma", self.spring.check_sigma(self.sigma))
         except SpecError as e:
@@ -668,6 +704,7 @@ class VSASpec:
                     "motor_damping": float(given.get("motor_damping", DEFAULT_MOTOR_DAMPING)),
                     "max_motor_torque": given.get("max_motor_torque", math.inf),
                     "motor_friction": float(given.get("motor_friction", 0.0)),
+                    "max_motor_speed": given.get("max_motor_speed", math.inf),
                 }
                 try:
                     given["actuator"] = ActuatorBlock.resolve(kind, items, base)

@@ -42,7 +42,7 @@ from .events import (
 from ..exceptions import ClosedLoopError, ConvergenceError, DeflectionLimitError, VsaPinError
 from ..dynamics.energy import plant_energy
 from .log import LOG_FORMAT, SimLog, expand_log, log_energies, position_map, sigma_groups
-from ..dynamics.plant import Plant, State, spring_limits
+from ..dynamics.plant import Plant, State, saturate_drive, spring_limits
 from .recorder import Recorder
 from .sensors import SensorModel, Sensors
 from ..version import __version__
@@ -138,6 +138,8 @@ class _Run:
         self.samples = self.cycles + 1
         self.log_t: FloatArray = self.t0 + self.period * np.arange(self.samples, dtype=float)
         self.limit = np.asarray(robot.max_motor_torque)
+        self.speed = np.asarray(robot.max_motor_speed)
+        self.speed_limited = bool(np.isfinite(self.speed).any())  # a torque–speed line: the bound moves with θ̇
         self.limited = bool(np.isfinite(self.limit).any())  # the drives saturate: the applied torque is logged apart from u
         history = 1 if sensors is None or sensors.ideal else sensors.delay + 1  # rows the sensors read back
         self.contact = robot.contact_model()  # the world as it is now (the compiled backend gets its copy here)
@@ -148,6 +150,7 @@ class _Run:
             self.samples, n, self.stride, self.feedback is not None or self.limited, history,
             self.limit if self.limited else None, self.touching,
             m=robot.nm, positions=position_map(robot) if self.via else None,
+            speed=self.speed if self.speed_limited else None,
         )
         goal = getattr(self.inner, "goal", None) if self.via else None
         self.stiffness_rows = None if goal is None else (np.full((self.samples, len(goal.joints)), np.nan), np.full((self.samples, len(goal.joints)), np.nan))
@@ -294,7 +297,9 @@ class _Run:
             raise _loop_failure(e, plant, s, tau_read) from None
         if self.stiffness_rows is not None:  # the stiffness target and K_S of this cycle, for V
             self.stiffness_rows[0][i], self.stiffness_rows[1][i] = inner.goal.s_des, inner.goal.ks  # type: ignore[attr-defined]
-        if self.limited:
+        if self.speed_limited:  # the torque–speed line at the plant's motor speed at the cycle's start, held over it
+            tau_m = saturate_drive(tau_m, plant.state.dtheta, self.limit, self.speed)
+        elif self.limited:
             tau_m = np.clip(tau_m, -self.limit, self.limit)
         if rec.tau_m is not rec.u:
             rec.tau_m[r] = tau_m

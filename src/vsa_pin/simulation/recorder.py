@@ -16,6 +16,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..dynamics.plant import drive_bounds
+
 __all__ = ["CHUNK", "Recorder", "log_rows"]
 
 FloatArray = NDArray[np.float64]
@@ -48,14 +50,18 @@ class Recorder:
         m: Motors (default n): the state rows are x = (q, q̇, θ, θ̇), 2n + 2m wide, and u, τ_m m wide.
         positions: With m > n, the (n, m) map from θ to the joints' position coordinates, for the deflection
             peaks |p(θ) − q|.
+        speed: The drives' speed limits v_max [rad/s] where some is finite (a cycle counts as saturated where the
+            applied torque is at a bound of the torque–speed line at the cycle's θ̇), or None.
     """
 
     def __init__(
         self, samples: int, n: int, stride: int, own_tau_m: bool, history: int, limit: FloatArray | None,
         contact: tuple[int, Any] | None = None, m: int | None = None, positions: FloatArray | None = None,
+        speed: FloatArray | None = None,
     ) -> None:
         m = n if m is None else m
         self.n, self.m, self.stride, self.history, self.limit = n, m, stride, max(1, history), limit
+        self.speed = speed
         self.positions = positions if m != n else None
         self.capacity = min(samples, CHUNK) + self.history + 1
         cap = self.capacity
@@ -117,7 +123,13 @@ class Recorder:
                 self.contact[name][at] = value[keep]
         if self.limit is not None:
             applied = self.tau_m[r0 : r1 - 1] if last else self.tau_m[r0:r1]
-            self.saturated += int(np.sum(np.any(np.abs(applied) >= self.limit * (1 - 1e-12), axis=1)))
+            if self.speed is None:
+                self.saturated += int(np.sum(np.any(np.abs(applied) >= self.limit * (1 - 1e-12), axis=1)))
+            else:  # at a bound of the torque–speed line at the cycle's motor speed
+                lower, upper = drive_bounds(x[: len(applied), 2 * n + self.m :], self.limit, self.speed)
+                slack = 1e-12 * self.limit
+                at = (applied >= upper - slack) | (applied <= lower + slack)
+                self.saturated += int(np.sum(np.any(at, axis=1)))
         rows, at = np.flatnonzero(keep) + r0, index[keep]
         for name, buf in (("x", self.x), ("u", self.u), ("tau_m", self.tau_m), ("qbar", self.qbar), ("q_des", self.q_des)):
             target = self.out[name]

@@ -233,3 +233,20 @@ def test_speed_limits_in_motor_blocks():
         vsa_pin.VSARobot.from_dict(spec, base_dir=ROBOTS, native=False)
     assert str(e.value) == ("joint 'elbow': stiffness_motor.max_motor_speed: 20 rad/s needs a finite max_motor_torque (the drive's "
                             "torque-speed line falls from the stall torque at rest to 0 at max_motor_speed): give max_motor_torque")
+
+
+def test_speed_limit_saturates_every_motor_of_a_stiffness_motor_joint():
+    """With m > n motors (Python) each drive's applied torque is its command clipped to its own line at the cycle's θ̇, and the count of saturated cycles includes them."""
+    spec = {"urdf": "pendulum.urdf", "gravity": [0.0, -9.81, 0.0],
+            "joints": {"hinge": {"motor_inertia": 0.05, "max_motor_torque": 2.0, "max_motor_speed": 3.0, "max_deflection": 1.5,
+                                 "spring": {"type": "antagonistic", "torque_scale": 1.0, "rate": 3.0},
+                                 "stiffness_motor": {"motor_inertia": 0.02, "max_motor_torque": 1.0, "max_motor_speed": 2.0,
+                                                     "range": [-1.0, 1.0]}}}}
+    robot = vsa_pin.VSARobot.from_dict(spec, base_dir=ROBOTS, native=False)
+    plant = vsa_pin.Plant(robot, 1e-3)
+    plant.reset([0.0])
+    log = vsa_pin.simulate(plant, _Constant(robot, [10.0, -10.0]), 0.5, 1000.0, progress=False, log_rate=None)
+    expected = vsa_pin.dynamics.saturate_drive(log.u[:-1], log.dtheta[:-1], robot.max_motor_torque, robot.max_motor_speed)
+    assert np.array_equal(log.tau_m[:-1], expected)
+    assert np.all(np.abs(log.tau_m[-2]) < 0.99 * robot.max_motor_torque)  # both lines bind: below the stall torque
+    assert log.meta["saturated_cycles"] == len(log.t) - 1

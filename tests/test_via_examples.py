@@ -39,3 +39,24 @@ def test_via_safety_refuses_a_duration_that_ends_before_the_impact(example, tmp_
     assert code == 2 and out == "" and "Traceback" not in err
     assert err.strip() == ("via_safety.py: error: --duration 0.05: the arm reaches the pad at 75 ms and the impact lasts about "
                            "0.1 s; give at least 0.2 s (see via_safety.py --help)")
+
+
+def test_a_stiffness_profile_throws_faster_than_the_best_constant_stiffness(example, tmp_path):  # type: ignore[no-untyped-def]
+    """examples/via_throw.py --quick: soft then stiff beats the best constant σ by over 5 %; the constant throw exceeds v_max yet stays below the drive's power bound √(τ_max v_max t / 2I), and no throw's link holds more energy than the motors put in."""
+    code, out, err = example("via_throw.py", "--quick", "--out", str(tmp_path))
+    assert code == 0, err
+    ((ratio,),) = _numbers(r"ratio ([\d.]+) ", out)
+    ((v_const, t_const, bound),) = _numbers(r"best constant: sigma [\d.]+ rad, peak ([\d.]+) rad/s = [\d.]+ v_max at t = (\d+) ms; "
+                                            r"the drive's line bounds it by ([\d.]+) rad/s", out)
+    ((v_prof,),) = _numbers(r"stiffness profile .*: peak ([\d.]+) rad/s", out)
+    assert ratio > 1.05 and v_prof / v_const == pytest.approx(ratio, abs=2e-3)
+    inertia = 1.0 * 0.5**2 + 1e-4  # the pendulum's link about its axis [kg m^2] (robots/pendulum.urdf)
+    assert bound == pytest.approx((20.0 * 4.0 * t_const * 1e-3 / (2 * inertia)) ** 0.5, abs=2e-2)
+    assert 4.0 < v_const < bound  # faster than a rigid arm's v_max, slower than the drive's line allows
+    works = _numbers(r"work to the peak ([-\d.]+) J by the position motor, ([-\d.]+) J by the stiffness motor; "
+                     r"the link's kinetic energy there ([\d.]+) J", out)
+    assert len(works) == 2
+    for position, stiffness, kinetic in works:
+        assert kinetic <= position + stiffness + 0.02  # no damping: the work is in the link, the motors and the spring
+    assert works[0][1] == pytest.approx(0.0, abs=0.05) and works[1][1] > 1.0  # held σ costs no work; stiffening a loaded spring does
+    assert (tmp_path / "via_throw.png").read_bytes()[:4] == b"\x89PNG"

@@ -29,7 +29,7 @@ the loaded spring: that is how a variable stiffness actuator puts more energy in
 the run prints how much.
 
 Writes via_throw.png (next to this script unless --out is given). Pure Python: the compiled kernel
-does not run robots with stiffness motors yet; about two minutes (`--quick`: about ten seconds).
+does not run robots with stiffness motors yet; about 90 s (`--quick`: about ten seconds).
 
 Run:  python examples/via_throw.py [--quick] [--out docs/]
 """

@@ -163,7 +163,7 @@ def _metrics_lines(log: SimLog) -> list[str]:
         f"  steady-state error {m['steady_state_error']:.3g} rad (max |q - q_d| over the last 10 %); rms {m['rms_error']:.3g} rad",
         f"  overshoot {m['overshoot']:.3g} rad; settling time {settling} after the last input",
         f"  peak deflection {100 * m['peak_deflection_ratio']:.1f} % of max_deflection; "
-        f"motors at their torque limit {100 * m['saturation_fraction']:.1f} % of cycles; energy decreasing: {energy}",
+        f"motors at a drive limit {100 * m['saturation_fraction']:.1f} % of cycles; energy decreasing: {energy}",
     ] + ([f"  peak contact force {m['peak_contact_force']:.3g} N ("
           + (", ".join(f"{name} {f:.3g} N" for name, f in touched.items()) or "nothing touched") + ")"]
          if log.meta.get("contact_objects") else [])

@@ -129,6 +129,7 @@ MOVED_STIFFNESS = [
     "    #   motor_inertia: 0.01      # B_sigma [kg m^2] (required)",
     "    #   motor_damping: 0.05      # D_sigma [N m s/rad]",
     "    #   max_motor_torque: 40.0   # [N m]",
+    "    #   max_motor_speed: 30.0    # [rad/s] where the drive's torque-speed line reaches 0 (optional)",
     "    #   range: [0.0, 0.3]        # sigma [rad] (required)",
     "    # pair:                      # qbmove-like: motors <joint>_a and <joint>_b, each pulling through one such spring",
     "    #   motor_inertia: 0.05      # B [kg m^2] of each motor (or [a, b]); default half the joint's",

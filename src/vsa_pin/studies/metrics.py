@@ -104,7 +104,7 @@ def summary(log: Any, tolerance: float = TOLERANCE) -> dict[str, Any]:
             ±max(:data:`BAND` × step, :data:`BAND_FLOOR`) around its final value, step the
             change of q from the last input to the end (NaN if it never does).
         peak_deflection_ratio: max |θ − q| / max_deflection (NaN for logs without it).
-        saturation_fraction: share of cycles with a motor at its torque limit (0 when the
+        saturation_fraction: share of cycles with a motor at its torque limit or torque–speed line (0 when the
             run had no limits).
         peak_contact_force: the largest |force| [N] any environment object exerted on the arm,
             over every cycle (``contact_peak``; 0 without objects or contact).

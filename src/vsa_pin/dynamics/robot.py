@@ -75,7 +75,7 @@ class VSARobot:
         max_motor_torque: |τ_m| each drive can give [N m] (inf: no limit), per motor.
         max_motor_speed: v_max [rad/s] per motor (inf: no limit): driving, the drive gives at most
             max_motor_torque · (1 − |θ̇|/v_max), nothing past v_max; braking, max_motor_torque
-            (:func:`~vsa_pin.simulation.loop.drive_limit`).
+            (:func:`~vsa_pin.dynamics.plant.saturate_drive`, applied by ``simulate`` once per control cycle).
         motor_friction: Coulomb friction f on each motor [N m], applied as f tanh(θ̇ / 0.01 rad/s).
         motor_joint: Per motor, the index of the joint it acts on.
         stiffness_joints: The joints with a stiffness coordinate (a stiffness motor or a pair), in joint order.

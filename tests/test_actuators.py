@@ -155,12 +155,13 @@ class _Constant(C.Controller):
 
 def test_speed_limit_gives_the_terminal_speed_of_the_torque_speed_line():
     """A large constant command: θ̇ settles where the line τ_max (1 − θ̇/v_max) meets the damping load (D_θ + D_q) θ̇, never above v_max by more than one cycle's τ_max dt / B."""
-    tau_max, v_max, rate = 2.0, 5.0, 1000.0
-    robot = _flat_pendulum(max_motor_torque=tau_max, max_motor_speed=v_max)
+    tau_max, v_max, rate = 10.0, 5.0, 1000.0
+    robot = _flat_pendulum(max_motor_torque=tau_max, max_motor_speed=v_max, link_damping=0.01, motor_damping=0.01)
     plant = vsa_pin.Plant(robot, 1 / rate)
     plant.reset([0.0])
     log = vsa_pin.simulate(plant, _Constant(robot, [100.0]), 4.0, rate, progress=False, log_rate=None)
-    terminal = tau_max / (tau_max / v_max + 0.2 + 0.5)  # the line at the steady state: spring torque D_q θ̇ on the link
+    terminal = tau_max / (tau_max / v_max + 0.01 + 0.01)  # the line at the steady state: spring torque D_q θ̇ on the link
+    assert 0.98 * v_max < terminal < v_max  # just below v_max
     assert log.dtheta[-1, 0] == pytest.approx(terminal, rel=1e-6) and log.dq[-1, 0] == pytest.approx(terminal, rel=1e-6)
     assert log.dtheta[:, 0].max() <= v_max + tau_max / (rate * 0.05)
     applied = tau_max * np.clip(1.0 - log.dtheta[:-1, 0] / v_max, 0.0, 1.0)  # the command is above the line throughout

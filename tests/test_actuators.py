@@ -183,17 +183,14 @@ def test_speed_limit_brakes_with_the_stall_torque_and_cannot_drive_past_v_max():
 
 def test_speed_limit_runs_alike_on_both_backends():
     """The same speed-limited run (a reach under (66) that hits the line) on the compiled and the Python backend: the whole log within 1e-8."""
-    from vsa_pin.backends import set_default_backend
-
+    if "native" not in vsa_pin.backends.available_backends():
+        pytest.skip("vsa_pin._kernel was not built")
     logs = []
-    for name in ("python", "native"):
-        if name == "native" and "native" not in vsa_pin.backends.available_backends():
-            pytest.skip("vsa_pin._kernel was not built")
-        set_default_backend(name)
+    for native in (False, True):
         spec = {"urdf": "vsa_arm2.urdf", "gravity": [0.0, 0.0, 0.0],
                 "defaults": {"motor_inertia": 0.15, "link_damping": 0.1, "motor_damping": 0.05, "max_deflection": 0.5,
                              "max_motor_torque": 8.0, "max_motor_speed": 2.0, "spring": {"type": "linear", "stiffness": 200.0}}}
-        robot = vsa_pin.VSARobot.from_dict(spec, base_dir=ROBOTS)
+        robot = vsa_pin.VSARobot.from_dict(spec, base_dir=ROBOTS, native=native)
         plant = vsa_pin.Plant(robot, 1 / 3330)
         plant.reset([0.0, 0.0])
         logs.append(vsa_pin.simulate(plant, C.LinkSideController(robot, 100.0, 2.0, [1.2, -0.8]), 1.0, 3330.0, progress=False,

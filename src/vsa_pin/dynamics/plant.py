@@ -242,6 +242,8 @@ class Plant:
         self._limit = spring_limits(robot)
         self._tau_max = np.asarray(robot.max_motor_torque)
         self._limited = bool(np.isfinite(self._tau_max).any())
+        self._v_max = np.asarray(robot.max_motor_speed, dtype=float)
+        self._speed_limited = bool(np.isfinite(self._v_max).any())
         self._over = np.zeros(n, dtype=bool)
         self.events: list[PlantEvent] = []
         self._x = np.zeros(2 * n + 2 * m)
@@ -442,6 +444,8 @@ class Plant:
     def step(self, tau_m: VectorLike, tau_ext: VectorLike | None = None, dt: float | None = None) -> None:
         """Advance by ``dt`` [s] (default ``plant.dt``) with τ_m [N m] and external link torque τ_ext [N m] held.
 
+        τ_m is what the drives apply: clipped to ``max_motor_torque`` and, where ``max_motor_speed`` is finite,
+        to the torque–speed line at the motor speed the step starts from (:func:`saturate_drive`).
         ``substeps`` counts the sub-steps taken since :meth:`reset`, ``rejected`` those redone.
         An adaptive step that needs more than :attr:`step_budget` of them raises
         :class:`StepBudgetError` and leaves the state where the step began.
@@ -455,7 +459,9 @@ class Plant:
             self._contact = r.contact_model()
             self._integrator.forget()
         tau_m = r.motor_vector(tau_m, "tau_m")
-        if self._limited:  # the drives saturate at max_motor_torque
+        if self._speed_limited:  # the drives' torque–speed lines, at the motor speed the step starts from
+            tau_m = saturate_drive(tau_m, self._x[2 * self.n + self.m :], self._tau_max, self._v_max)
+        elif self._limited:  # the drives saturate at max_motor_torque
             tau_m = np.clip(tau_m, -self._tau_max, self._tau_max)
         tm_b = tau_m * self._inv_b
         tau_ext = None if tau_ext is None else r.vector(tau_ext, "tau_ext")

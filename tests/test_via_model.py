@@ -594,3 +594,71 @@ def test_the_panda_with_one_stiffness_motor():
     state = vsa_pin.Plant(via, 1e-3).reset(q0)
     assert state.theta.shape == (8,) and state.theta[6] == 0.1
     assert via.elastic_link_torque(state.theta, q0) == pytest.approx(via.gravity(q0), abs=1e-9)
+
+
+# ---------------------------------------------------------------------------------------------------- stick–slip friction
+def _held_arm(holding: float, friction: float = 0.0) -> vsa_pin.VSARobot:
+    """The 2-DoF arm in a horizontal plane, stiffness motors at σ = 0.2 rad with static friction ``holding`` [N m]."""
+    block = stiffness_motor(holding_torque=holding, motor_friction=friction)
+    return arm(block, block, gravity=False, sigma=0.2)
+
+
+@pytest.fixture
+def sigma_motors() -> np.ndarray:
+    """The two stiffness motors of the arm (θ = shoulder, shoulder_sigma, elbow, elbow_sigma)."""
+    return np.array([1, 3])
+
+
+def test_static_friction_holds_sigma_against_the_mechanism_for_ever(sigma_motors):
+    """A stiffness motor with no torque of its own and a holding torque above −∂U/∂σ keeps σ exactly; without it σ runs away."""
+    for holding, holds in ((40.0, True), (0.0, False)):
+        robot = _held_arm(holding)
+        plant = vsa_pin.Plant(robot, 1e-3)
+        theta = robot.motors_for(Q0, [0.2, 0.2])
+        plant.reset(Q0, theta=theta)
+        reaction = np.array(robot.elastic_motor_torque(theta, Q0))[sigma_motors]
+        assert np.all(np.abs(reaction) > 15.0) and np.all(np.abs(reaction) < 40.0)  # the mechanism pushes σ back hard
+        tau = np.array(robot.elastic_motor_torque(theta, Q0))
+        tau[sigma_motors] = 0.0
+        for _ in range(1000):
+            plant.step(tau)
+        s = plant.state
+        if holds:
+            assert np.array_equal(s.theta, theta) and np.array_equal(s.q, Q0) and plant.held[sigma_motors].all()
+        else:
+            assert np.all(np.abs(s.theta[sigma_motors] - 0.2) > 0.05)
+
+
+def test_static_friction_lets_go_only_above_the_holding_torque(sigma_motors):
+    """Under a net torque just below the holding torque the motor stays; just above it, it breaks away and slides."""
+    holding = 40.0
+    robot = _held_arm(holding, friction=5.0)
+    theta = robot.motors_for(Q0, [0.2, 0.2])
+    reaction = np.array(robot.elastic_motor_torque(theta, Q0))[sigma_motors]
+    for excess, moves in ((0.99, False), (1.01, True)):
+        plant = vsa_pin.Plant(robot, 1e-3)
+        plant.reset(Q0, theta=theta)
+        tau = np.array(robot.elastic_motor_torque(theta, Q0))
+        tau[sigma_motors] = reaction + excess * holding  # net torque on σ: excess × the holding torque
+        plant.step(tau)
+        assert bool(np.any(plant.state.theta[sigma_motors] != theta[sigma_motors])) == moves
+        assert plant.held[sigma_motors].all() != moves
+
+
+def test_a_sliding_motor_catches_and_the_energy_never_rises(sigma_motors):
+    """No input, no damping: a σ motor sent sliding slows under its friction and the reaction, sticks, and H never rises."""
+    robot = _held_arm(40.0, friction=5.0)
+    theta = robot.motors_for(Q0, [0.2, 0.2])
+    plant = vsa_pin.Plant(robot, 1e-3, atol=1e-11, rtol=1e-11)
+    dtheta = np.zeros(4)
+    dtheta[sigma_motors] = [8.0, -6.0]  # faster than the holding torque stops in one step (40 N m · 1 ms / B = 4 rad/s)
+    plant.reset(Q0, theta=theta, dtheta=dtheta)
+    H, held = [plant.energy()], []
+    for _ in range(600):
+        plant.step(np.zeros(4))
+        H.append(plant.energy())
+        held.append(plant.held[sigma_motors].all())
+    assert held[-1] and not held[0]  # it slid at first and is stuck at the end
+    rise = np.max(np.diff(H)) / np.max(np.abs(H))
+    assert rise < 1e-9, rise
+    assert not np.array_equal(plant.state.theta, theta)  # σ moved before it caught

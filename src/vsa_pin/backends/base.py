@@ -145,6 +145,11 @@ class Integrator(ABC):
     def forget(self) -> None:
         """The next step computes a fresh k₁ (σ changed, or the state stopped being finite)."""
 
+    @abstractmethod
+    def hold(self, held: Any) -> None:
+        """From now on, the motors marked in ``held`` (m booleans) stay at rest: their θ̈ is 0 (they stick, the static
+        friction balancing the torque on them; :meth:`~vsa_pin.Plant.stuck_motors`); the next step computes a fresh k₁."""
+
 
 class Backend(ABC):
     """One robot's implementation of the hot loops.

@@ -50,6 +50,9 @@ class CompiledQbarSolver(QbarSolver):
     def forget(self) -> None:
         self.raw.forget()
 
+    def hold(self, held: Any) -> None:
+        self.raw.hold(np.ascontiguousarray(held, dtype=bool))
+
 
 class CompiledIntegrator(Integrator):
     """The kernel's RK4 integrator of the plant (``_kernel.Integrator``)."""

@@ -248,6 +248,12 @@ class PythonIntegrator(Integrator):
         self._contact: Any = None
         self._f: Any = None
         self._k1: tuple[FloatArray, FloatArray, FloatArray | None] | None = None
+        self.held: NDArray[np.bool_] | None = None  # motors the stick–slip friction holds over the step (θ̈ = 0)
+
+    def hold(self, held: Any) -> None:
+        held = np.asarray(held, dtype=bool)
+        self.held = held.copy() if held.any() else None
+        self._k1 = None
 
     def _rhs(self) -> Any:
         bank, contact = self.robot.spring_bank(), self.robot.contact_model()
@@ -277,6 +283,7 @@ class PythonIntegrator(Integrator):
         stop = r.end_stop_torque
         n2, n3 = 2 * n, 3 * n
         touches = contact.joint_forces if contact is not None and not contact.empty else None
+        integrator = self
 
         def rhs(x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None) -> FloatArray:
             q, dq, th, dth = x[:n], x[n:n2], x[n2:n3], x[n3:]
@@ -290,7 +297,11 @@ class PythonIntegrator(Integrator):
             motor = tau + d_th * dth
             if rubs:  # Coulomb friction on the motor, regularised
                 motor = motor + friction * np.tanh(dth / slip)
-            return cat((dq, ddq, dth, tm_b - motor * inv_b))
+            out = cat((dq, ddq, dth, tm_b - motor * inv_b))
+            held = integrator.held
+            if held is not None:  # stuck: the static friction balances the rest
+                out[n3:][held] = 0.0
+            return out
 
         return rhs
 
@@ -316,6 +327,7 @@ class PythonIntegrator(Integrator):
         range_stop = layout.stop_torque
         n2, n3 = 2 * n, 2 * n + m
         touches = contact.joint_forces if contact is not None and not contact.empty else None
+        integrator = self
 
         def rhs(x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None) -> FloatArray:
             q, dq, th, dth = x[:n], x[n:n2], x[n2:n3], x[n3:]
@@ -331,7 +343,11 @@ class PythonIntegrator(Integrator):
                 motor = motor + friction * np.tanh(dth / slip)
             if ranges:  # compliant stops at the motors' ranges
                 motor = motor - range_stop(th, dth)
-            return cat((dq, ddq, dth, tm_b - motor * inv_b))
+            out = cat((dq, ddq, dth, tm_b - motor * inv_b))
+            held = integrator.held
+            if held is not None:  # stuck: the static friction balances the rest
+                out[n3:][held] = 0.0
+            return out
 
         return rhs
 

@@ -244,6 +244,9 @@ class Plant:
         self._limited = bool(np.isfinite(self._tau_max).any())
         self._v_max = np.asarray(robot.max_motor_speed, dtype=float)
         self._speed_limited = bool(np.isfinite(self._v_max).any())
+        self._hold = np.asarray(robot.holding_torque, dtype=float) * np.asarray(robot.actuated, dtype=float)
+        self._holds = bool(np.any(self._hold > 0))  # motors with static friction: stick–slip at each step
+        self._held = np.zeros(robot.nm, dtype=bool)
         self._over = np.zeros(n, dtype=bool)
         self.events: list[PlantEvent] = []
         self._x = np.zeros(2 * n + 2 * m)
@@ -296,6 +299,7 @@ class Plant:
         if self._contact is not None and not self._contact.empty and not self._placeholder:
             self._check_start(self._contact, x)
         self._integrator = r.engine.integrator()
+        self._held = np.zeros(m, dtype=bool)
         omega = self.highest_frequency(q)
         h = 0.3 / omega if omega > 0 else self.dt  # no spring, no stiff mode (all joints passive): steps of dt
         if self.integrator == "fixed":
@@ -465,10 +469,11 @@ class Plant:
             tau_m = np.clip(tau_m, -self._tau_max, self._tau_max)
         tm_b = tau_m * self._inv_b
         tau_ext = None if tau_ext is None else r.vector(tau_ext, "tau_ext")
+        x = self._stick(tau_m, dt) if self._holds else self._x
         if self.integrator == "fixed":
-            x = self._fixed(self._x, tm_b, tau_ext, dt)
+            x = self._fixed(x, tm_b, tau_ext, dt)
         else:
-            x = self._adaptive(self._x, tm_b, tau_ext, dt)
+            x = self._adaptive(x, tm_b, tau_ext, dt)
         if not math.isfinite(x @ x):  # one reduction: NaN or inf anywhere makes it non-finite
             self.events.append(PlantEvent("non_finite", self.t, None, math.nan, math.nan))
             self._integrator.forget()
@@ -482,6 +487,43 @@ class Plant:
         self.t += dt
         if self.on_deflection != "ignore":
             self._check_deflection()
+
+    def stuck_motors(self, tau_m: FloatArray, dt: float | None = None) -> NDArray[np.bool_]:
+        """Which motors stick over the next step of ``dt`` [s] under the applied τ_m [N m] (stick–slip friction).
+
+        A motor with a ``holding_torque`` F_s [N m] sticks when it is slow enough for F_s to stop it within
+        the step, |θ̇| ≤ F_s dt / B, and the torque on it at rest, τ_m − ∂U/∂θ (+ its range stop), is at most
+        F_s. It then stays where it is over the step (θ̇ = 0, θ̈ = 0: the static friction balances that torque);
+        otherwise it slides, with its Coulomb ``motor_friction``. The same rule runs in the compiled loop.
+        """
+        r, n, m, x = self.robot, self.n, self.m, self._x
+        dt = self.dt if dt is None else float(dt)
+        q, th, dth = x[:n], x[2 * n : 2 * n + m], x[2 * n + m :]
+        if m == n:
+            net = np.asarray(tau_m, dtype=float) - r.spring_bank().torque(th - q)
+        else:
+            net = np.asarray(tau_m, dtype=float) - r.elastic_motor_torque(th, q) + r._layout.stop_torque(th, np.zeros(m))
+        hold = self._hold
+        return np.asarray((hold > 0) & (np.abs(dth) <= hold * dt * self._inv_b) & (np.abs(net) <= hold))
+
+    def _stick(self, tau_m: FloatArray, dt: float) -> FloatArray:
+        """The state the step starts from with the stuck motors (:meth:`stuck_motors`) at rest; the integrator holds them."""
+        held = self.stuck_motors(tau_m, dt)
+        x = self._x
+        rows = x[2 * self.n + self.m :]
+        if held.any() and rows[held].any():  # a slow motor catches: its last bit of speed goes into the friction
+            x = x.copy()
+            x[2 * self.n + self.m :][held] = 0.0
+            self._integrator.forget()
+        if not np.array_equal(held, self._held):
+            self._held = held
+            self._integrator.hold(held)
+        return x
+
+    @property
+    def held(self) -> NDArray[np.bool_]:
+        """Per motor, whether it stuck over the last step (stick–slip friction, ``holding_torque``)."""
+        return self._held.copy()
 
     def _fixed(self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None, dt: float) -> FloatArray:
         h, n = self._h, self._fixed_substeps

@@ -77,6 +77,8 @@ class VSARobot:
             max_motor_torque · (1 − |θ̇|/v_max), nothing past v_max; braking, max_motor_torque
             (:func:`~vsa_pin.dynamics.plant.saturate_drive`, applied by ``simulate`` once per control cycle).
         motor_friction: Coulomb friction f on each motor [N m], applied as f tanh(θ̇ / 0.01 rad/s).
+        holding_torque: Static friction [N m] per motor (0: none): a motor at rest stays there while the torque on it
+            is at most this (stick–slip, :class:`~vsa_pin.Plant`).
         motor_joint: Per motor, the index of the joint it acts on.
         stiffness_joints: The joints with a stiffness coordinate (a stiffness motor or a pair), in joint order.
         motor_lower, motor_upper: Each motor's range [rad] (±inf for ordinary motors).
@@ -161,6 +163,7 @@ class VSARobot:
             ])
             self.motor_friction = _frozen([j.motor_friction for j in self.joints])
             self.max_motor_speed = _frozen([j.max_motor_speed for j in self.joints])
+            self.holding_torque = _frozen([j.holding_torque for j in self.joints])
         else:  # m motors: the layout's per-motor values
             lay = self._layout
             self.actuated = _frozen(lay.actuated).astype(bool)
@@ -170,6 +173,7 @@ class VSARobot:
             self.max_motor_torque = _frozen(lay.max_motor_torque)
             self.motor_friction = _frozen(lay.motor_friction)
             self.max_motor_speed = _frozen(lay.max_motor_speed)
+            self.holding_torque = _frozen(lay.holding_torque)
         self.motor_lower = _frozen(self._layout.motor_lower)
         self.motor_upper = _frozen(self._layout.motor_upper)
         self.motor_stop_stiffness = _frozen(self._layout.motor_stop_stiffness)

@@ -89,7 +89,7 @@ class ActuatorLayout:
         self.first_motor: IntArray = np.asarray(first, dtype=np.intp)
         self.stiffness_joints: IntArray = np.array([i for i, k in enumerate(self.kinds) if k != "ordinary"], dtype=np.intp)
         m, n = len(self.motor_names), len(joints)
-        inertia, damping, limit, friction, lower, upper, k_stop, d_stop, actuated, speed = ([] for _ in range(10))
+        inertia, damping, limit, friction, lower, upper, k_stop, d_stop, actuated, speed, hold = ([] for _ in range(11))
         for i, j in enumerate(joints):
             urdf = float(effort[i]) if float(effort[i]) > 0 else math.inf
 
@@ -102,6 +102,7 @@ class ActuatorLayout:
                 limit.append(torque(j.max_motor_torque))
                 speed.append(j.max_motor_speed)
                 friction.append(j.motor_friction)
+                hold.append(j.holding_torque)
                 lower.append(-math.inf)
                 upper.append(math.inf)
                 k_stop.append(0.0)
@@ -120,6 +121,7 @@ class ActuatorLayout:
                 limit.append(torque(b.max_motor_torque[c]))
                 speed.append(b.max_motor_speed[c] if b.max_motor_speed else math.inf)
                 friction.append(b.motor_friction[c])
+                hold.append(b.holding_torque[c] if b.holding_torque else 0.0)
                 lo, hi = b.range[c]
                 lower.append(lo)
                 upper.append(hi)
@@ -139,6 +141,7 @@ class ActuatorLayout:
                 joint=self.joint_names[owner[k]], key="max_motor_speed",
             )
         self.motor_friction = np.array(friction, dtype=float)
+        self.holding_torque = np.array(hold, dtype=float)
         self.motor_lower = np.array(lower, dtype=float)
         self.motor_upper = np.array(upper, dtype=float)
         self.motor_stop_stiffness = np.array(k_stop, dtype=float)

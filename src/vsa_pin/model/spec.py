@@ -43,8 +43,8 @@ TOP_KEYS = (
 """Keys accepted at the top level of a spec."""
 
 JOINT_KEYS = (
-    "end_stops", "link_damping", "max_deflection", "max_motor_speed", "max_motor_torque", "motor", "motor_damping",
-    "motor_friction", "motor_inertia", "pair", "sigma", "spring", "stiffness_motor",
+    "end_stops", "holding_torque", "link_damping", "max_deflection", "max_motor_speed", "max_motor_torque", "motor",
+    "motor_damping", "motor_friction", "motor_inertia", "pair", "sigma", "spring", "stiffness_motor",
 )
 """Per-joint keys, accepted under ``defaults`` and under each entry of ``joints``."""
 
@@ -56,7 +56,9 @@ DEFAULT_SIGMA = 0.0
 ACTUATOR_KINDS = ("pair", "stiffness_motor")
 """The joint keys that give a joint more than one motor: a two-motor antagonistic pair, or a stiffness motor."""
 
-ACTUATOR_KEYS = ("max_motor_speed", "max_motor_torque", "motor_damping", "motor_friction", "motor_inertia", "range", "stops")
+ACTUATOR_KEYS = (
+    "holding_torque", "max_motor_speed", "max_motor_torque", "motor_damping", "motor_friction", "motor_inertia", "range", "stops",
+)
 """Keys of a ``pair:`` or ``stiffness_motor:`` block."""
 
 DEFAULT_STOPS = (100.0, 1.0)
@@ -246,6 +248,7 @@ class ActuatorBlock:
         max_motor_torque: |τ| each drive can give [N m] (inf: no limit), or ``"urdf"``.
         max_motor_speed: |θ̇| [rad/s] at which each drive's torque–speed line reaches zero torque (inf: no limit).
         motor_friction: Coulomb friction [N m] per motor.
+        holding_torque: Static friction [N m] per motor: at rest it holds against up to this much (0: none).
         range: (lo, hi) [rad] per motor (±inf: no bound).
         stops: (stiffness [N m/rad], damping [N m s/rad]) of the compliant stops past ``range``, per motor.
     """
@@ -258,6 +261,7 @@ class ActuatorBlock:
     range: tuple[tuple[float, float], ...]
     stops: tuple[tuple[float, float], ...]
     max_motor_speed: tuple[float, ...] = ()
+    holding_torque: tuple[float, ...] = ()
 
     @property
     def motors(self) -> int:
@@ -282,18 +286,20 @@ class ActuatorBlock:
                 if need not in given:
                     raise SpecError(f"needs '{need}' [{unit}] (the stiffness motor's own)", key=f"{kind}.{need}")
             fallback: dict[str, Any] = {"motor_damping": 0.0, "max_motor_torque": math.inf, "motor_friction": 0.0,
-                                        "max_motor_speed": math.inf}
+                                        "max_motor_speed": math.inf, "holding_torque": 0.0}
         else:
             fallback = {
                 "motor_inertia": 0.5 * joint["motor_inertia"], "motor_damping": 0.5 * joint["motor_damping"],
                 "max_motor_torque": joint["max_motor_torque"], "motor_friction": joint["motor_friction"],
                 "max_motor_speed": joint.get("max_motor_speed", math.inf),
+                "holding_torque": joint.get("holding_torque", 0.0),
             }
         values: dict[str, Any] = {}
         checks = {
             "motor_inertia": (lambda v: v > 0, "must be > 0 kg m^2"),
             "motor_damping": (lambda v: v >= 0, "must be >= 0 N m s/rad"),
             "motor_friction": (lambda v: v >= 0, "must be >= 0 N m"),
+            "holding_torque": (lambda v: v >= 0, "must be >= 0 N m"),
         }
         for name, (ok, rule) in checks.items():
             key = f"{kind}.{name}"
@@ -363,6 +369,7 @@ class JointOverrides:
     motor_friction: float | None = None
     end_stops: tuple[float, float] | None = None
     max_motor_speed: float | None = None
+    holding_torque: float | None = None
     pair: tuple[tuple[str, Any], ...] | bool | None = None
     stiffness_motor: tuple[tuple[str, Any], ...] | bool | None = None
 
@@ -392,6 +399,7 @@ class JointOverrides:
             "max_deflection": (lambda v: v > 0, "must be > 0 rad"),
             "sigma": (lambda v: True, ""),
             "motor_friction": (lambda v: v >= 0, "must be >= 0 N m"),
+            "holding_torque": (lambda v: v >= 0, "must be >= 0 N m"),
         }
         for name, (ok, rule) in rules.items():
             value = getattr(self, name)
@@ -456,6 +464,9 @@ class JointSpec:
             (inf: no limit, the default; needs a finite max_motor_torque).
         motor_friction: Coulomb friction on the motor side [N m], regularised as
             f tanh(θ̇ / v), v = √((0.01 rad/s)² + (f · 1 ms / B)²) (0: none, the default).
+        holding_torque: Static friction on the motor side [N m] (0: none, the default): a motor at rest stays at
+            rest while the torque on it is at most this, and slides with ``motor_friction`` once it is more
+            (stick–slip, decided at each plant step). A self-locking spindle holds more than its largest load.
         end_stops: (stiffness [N m/rad], damping [N m s/rad]) of compliant stops at the URDF's
             position limits, (0, 0) for none (the default): past a limit by δ the link meets
             max(0, k δ + d δ̇) against it.
@@ -474,6 +485,7 @@ class JointSpec:
     end_stops: tuple[float, float] = (0.0, 0.0)
     actuator: ActuatorBlock | None = None
     max_motor_speed: float = math.inf
+    holding_torque: float = 0.0
 
     @property
     def kind(self) -> str:
@@ -517,6 +529,7 @@ class JointSpec:
             JointOverrides(
                 max_motor_torque=self.max_motor_torque,
                 motor_friction=self.motor_friction,
+                holding_torque=self.holding_torque,
                 motor=self.motor,
                 motor_inertia=self.motor_inertia,
                 link_damping=self.link_damping,
@@ -529,7 +542,7 @@ class JointSpec:
             object.__setattr__(self, "sigma", self.spring.check_sigma(self.sigma))
         except SpecError as e:
             raise e.located(joint=self.name) from None
-        for name in ("motor_inertia", "link_damping", "motor_damping", "max_deflection", "motor_friction"):
+        for name in ("motor_inertia", "link_damping", "motor_damping", "max_deflection", "motor_friction", "holding_torque"):
             object.__setattr__(self, name, float(getattr(self, name)))
         if self.max_motor_torque != "urdf":
             object.__setattr__(self, "max_motor_torque", float(self.max_motor_torque))
@@ -705,6 +718,7 @@ class VSASpec:
                     "max_motor_torque": given.get("max_motor_torque", math.inf),
                     "motor_friction": float(given.get("motor_friction", 0.0)),
                     "max_motor_speed": given.get("max_motor_speed", math.inf),
+                    "holding_torque": float(given.get("holding_torque", 0.0)),
                 }
                 try:
                     given["actuator"] = ActuatorBlock.resolve(kind, items, base)

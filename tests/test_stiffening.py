@@ -94,6 +94,21 @@ def test_a_motor_weaker_than_the_reaction_is_refused_before_the_run() -> None:
         minimum_stiffening_time(0.0, lambda s: 0.0, 0.0, 0.1, 1.0)
 
 
+def test_static_friction_holds_what_the_torque_limit_cannot_and_must_be_broken_away_from() -> None:
+    """A holding torque holds σ₁ where τ_max alone cannot; to move at all τ_max must beat the reaction plus it at σ₀."""
+    softening = lambda s: 3.0 * math.cos(10 * s)  # noqa: E731: the reaction at 0 rad is 3 N m
+    with pytest.raises(vsa_pin.StiffnessMotorError, match=r"torque limit 2.5 N m cannot hold sigma = 0 rad"):
+        check_stiffness_motor(softening, 0.2, 0.0, 2.5)
+    assert check_stiffness_motor(softening, 0.2, 0.0, 2.5, holding=0.9) == pytest.approx(3.0)
+    with pytest.raises(vsa_pin.StiffnessMotorError, match=r"torque limit 2.5 N m and its static friction 0.4 N m cannot hold sigma = 0 rad"):
+        check_stiffness_motor(softening, 0.2, 0.0, 2.5, holding=0.4)
+    with pytest.raises(vsa_pin.StiffnessMotorError, match=r"^m: its torque limit 2 N m cannot break sigma away from 0 rad towards 0.1 rad: the "
+                       r"mechanism pushes back with 1 N m there and the static friction holds 1.5 N m"):
+        check_stiffness_motor(lambda s: 1.0, 0.0, 0.1, 2.0, name="m", holding=1.5)
+    fast = minimum_stiffening_time(0.01, lambda s: 1.0, 0.0, 0.1, 3.0, holding=1.5)
+    assert fast.time == pytest.approx(minimum_stiffening_time(0.01, lambda s: 1.0, 0.0, 0.1, 3.0).time, rel=1e-12)
+
+
 def _fsj_arm(max_torque: float) -> vsa_pin.VSARobot:
     """The 2-DoF arm without gravity, an FSJ-like stiffness motor on each joint (k = 2 N m, a = 10 /rad, B_σ = 0.01 kg m²)."""
     block = {"motor_inertia": 0.01, "motor_damping": 0.0, "max_motor_torque": max_torque, "range": [0.0, 0.4]}

@@ -473,7 +473,8 @@ class _StiffnessGoal:
             reaction = stiffening_reaction(r, name, q_des)
             for target in targets:
                 check_stiffness_motor(reaction, float(self.initial[i]), float(target[i]), float(r.max_motor_torque[motor]),
-                                      float(r.motor_friction[motor]), name=r.motor_names[motor])
+                                      float(r.motor_friction[motor]), name=r.motor_names[motor],
+                                      holding=float(r.holding_torque[motor]))
 
     # ------------------------------------------------------------------ targets
     def set(self, sigma_des: Any, stiffness_des: Any, q_des: FloatArray | None) -> None:

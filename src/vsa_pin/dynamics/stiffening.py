@@ -52,30 +52,40 @@ class StiffeningTime:
 
 
 def check_stiffness_motor(
-    reaction: Callable[[float], float], s0: float, s1: float, max_torque: float, friction: float = 0.0, name: str = "the stiffness motor"
+    reaction: Callable[[float], float], s0: float, s1: float, max_torque: float, friction: float = 0.0,
+    name: str = "the stiffness motor", holding: float = 0.0,
 ) -> float:
     """The largest reaction |∂U/∂σ| [N m] on the path σ₀ → σ₁; refuses a motor that cannot move σ there or hold it.
 
     Raises:
         StiffnessMotorError: the torque limit τ_max [N m] is not above the reaction plus the
-            friction where the reaction opposes the move, or below |r(σ₁)|, which the motor must
-            give for ever to hold σ₁ (a friction that does not hold statically does not help).
+            friction where the reaction opposes the move (plus the static friction ``holding`` F_s [N m]
+            to break away at σ₀), or τ_max + F_s is below |r(σ₁)|, which the motor and its static friction
+            must give for ever to hold σ₁ (a regularised friction does not hold statically: it does not help).
     """
     path = np.linspace(s0, s1, PATH_SAMPLES)
     r = np.array([float(reaction(float(s))) for s in path])
     direction = 1.0 if s1 >= s0 else -1.0
     opposing = direction * r + friction  # what the motor must beat to keep moving towards s1
     worst = int(np.argmax(opposing))
+    start = direction * r[0] + max(holding, friction)  # breaking away from rest at s0
+    if holding > friction and s1 != s0 and not start < max_torque:
+        raise StiffnessMotorError(
+            f"{name}: its torque limit {max_torque:g} N m cannot break sigma away from {s0:g} rad towards {s1:g} rad: the "
+            f"mechanism pushes back with {direction * r[0]:g} N m there and the static friction holds {holding:g} N m; "
+            "give max_motor_torque above their sum"
+        )
     if s1 != s0 and not opposing[worst] < max_torque:
         raise StiffnessMotorError(
             f"{name}: its torque limit {max_torque:g} N m cannot move sigma from {s0:g} to {s1:g} rad: the mechanism "
             f"pushes back with {direction * r[worst]:g} N m (plus friction {friction:g} N m) at sigma = {path[worst]:g} rad; "
             "give max_motor_torque above that, or a smaller step"
         )
-    if not abs(r[-1]) <= max_torque:
+    if not abs(r[-1]) <= max_torque + holding:
+        held = f" and its static friction {holding:g} N m" if holding > 0 else ""
         raise StiffnessMotorError(
-            f"{name}: its torque limit {max_torque:g} N m cannot hold sigma = {s1:g} rad against the mechanism's reaction "
-            f"{abs(r[-1]):g} N m; sigma would creep back"
+            f"{name}: its torque limit {max_torque:g} N m{held} cannot hold sigma = {s1:g} rad against the mechanism's "
+            f"reaction {abs(r[-1]):g} N m; sigma would creep back"
         )
     return float(np.max(np.abs(r)))
 
@@ -89,6 +99,7 @@ def minimum_stiffening_time(
     damping: float = 0.0,
     friction: float = 0.0,
     *,
+    holding: float = 0.0,
     name: str = "the stiffness motor",
     rtol: float = 1e-10,
 ) -> StiffeningTime:
@@ -101,6 +112,8 @@ def minimum_stiffening_time(
         max_torque: τ_max [N m].
         damping: D_σ [N m s/rad].
         friction: Coulomb friction F_c [N m] (ideal: it always opposes the motion).
+        holding: Static friction F_s [N m] (``holding_torque``): the motor breaks away from rest only where
+            τ_max beats the reaction plus F_s, and stays at σ₁ once there; in between it slides with F_c.
         name: How messages name the motor.
         rtol: Relative tolerance of the integration and of the stop at σ₁.
 
@@ -115,7 +128,7 @@ def minimum_stiffening_time(
             f"{name}: inertia and max_torque must be > 0, damping and friction ≥ 0 "
             f"(got {inertia!r}, {max_torque!r}, {damping!r}, {friction!r})"
         )
-    peak_reaction = check_stiffness_motor(reaction, s0, s1, max_torque, friction, name)
+    peak_reaction = check_stiffness_motor(reaction, s0, s1, max_torque, friction, name, holding)
     length = abs(s1 - s0)
     if length == 0.0:
         return StiffeningTime(0.0, 0.0, 0.0, peak_reaction)
@@ -203,12 +216,13 @@ def stiffening_reaction(robot: VSARobot, joint: str, q: Any) -> Callable[[float]
 
 def stiffening_time(robot: VSARobot, joint: str, s0: float, s1: float, q: Any, **options: Any) -> StiffeningTime:
     """T_min [s] for ``joint``'s stiffness motor to move σ from s0 to s1 [rad], rest to rest, with the links held at
-    rest at q [rad]: :func:`minimum_stiffening_time` with the motor's inertia, damping, friction and torque limit.
+    rest at q [rad]: :func:`minimum_stiffening_time` with the motor's inertia, damping, friction, static friction and
+    torque limit.
     Exact where the joint's spring carries no torque at q (no gravity load on it); elsewhere moving σ moves the
     deflection too, and the one-dimensional problem is a quasi-static estimate."""
     _, motor = _stiffness_motor(robot, joint)
     return minimum_stiffening_time(
         float(robot.motor_inertia[motor]), stiffening_reaction(robot, joint, q), s0, s1,
         float(robot.max_motor_torque[motor]), float(robot.motor_damping[motor]), float(robot.motor_friction[motor]),
-        name=robot.motor_names[motor], **options,
+        holding=float(robot.holding_torque[motor]), name=robot.motor_names[motor], **options,
     )

@@ -115,6 +115,15 @@ def test_motor_scales_reach_the_motors_of_pairs_and_stiffness_motors():
         robot.perturbed(motor_inertia_scale={"elbow_a": -1.0})
 
 
+def test_a_sigma_offset_on_a_joint_whose_sigma_a_motor_moves_is_refused():
+    """σ of a stiffness motor or a pair is a state: a sigma_offset there is refused by name, one on the other joints works."""
+    robot = _via_arm()
+    with pytest.raises(vsa_pin.VsaPinError, match=re.escape(
+            "sigma_offset on joints 'shoulder', 'elbow': σ there is the position of a stiffness motor or of a pair's motors")):
+        robot.perturbed(sigma_offset=0.01)
+    assert robot.perturbed(sigma_offset=0.0).nm == 4
+
+
 def test_mismatched_joints_are_refused():
     """A controller built on another arm's robot is refused, naming both joint lists."""
     arm = vsa_pin.load_robot("vsa_arm2")

@@ -270,6 +270,14 @@ class Perturbation:
             d_link = _per_joint(joint_part, names, "damping_scale")  # a motor's name scales that motor alone
             d_motor = per_motor(damping, joints, "damping_scale")
         offset = _per_joint(self.sigma_offset, names, "sigma_offset")
+        moved = [j.name for j, o in zip(joints, offset) if o != 0.0 and j.actuator is not None]
+        if moved:  # there σ is a motor's position, a state: no adjuster sits off a command
+            raise VsaPinError(
+                f"sigma_offset on joint{'s' if len(moved) > 1 else ''} {', '.join(repr(m) for m in moved)}: σ there is the "
+                "position of a stiffness motor or of a pair's motors, a state the motors move, not an adjuster's setting "
+                "that can sit off its command; give sigma_offset only for ordinary joints (0 for these), and stiffness_scale "
+                "for a stiffness that is off"
+            )
         out = []
         first = 0
         for i, j in enumerate(joints):

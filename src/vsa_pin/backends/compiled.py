@@ -50,9 +50,6 @@ class CompiledQbarSolver(QbarSolver):
     def forget(self) -> None:
         self.raw.forget()
 
-    def hold(self, held: Any) -> None:
-        self.raw.hold(np.ascontiguousarray(held, dtype=bool))
-
 
 class CompiledIntegrator(Integrator):
     """The kernel's RK4 integrator of the plant (``_kernel.Integrator``)."""
@@ -74,6 +71,9 @@ class CompiledIntegrator(Integrator):
 
     def forget(self) -> None:
         self.raw.forget()
+
+    def hold(self, held: Any) -> None:
+        self.raw.hold(np.ascontiguousarray(held, dtype=bool))
 
 
 class CompiledBackend(Backend):

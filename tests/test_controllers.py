@@ -33,7 +33,7 @@ def run(robot, controller, q0, duration, rate=1000.0, **plant_kw):  # type: igno
 def test_link_side_converges_at_very_low_gain():
     """(66) brings the upright pendulum (k = 2 mgl) to q_d from 0.3 rad away with K_P = 1 N m/rad."""
     r = upright(2 * MGL)
-    log = run(r, C.LinkSideController(r, kp=1.0, kd=1.0, q_des=[UP]), [UP - 0.3], 40.0)
+    log = run(r, C.LinkSideController(r, kp=1.0, kd=1.0, q_des=[UP]), [UP - 0.3], 40.0, rate=500.0)  # slow: 500 Hz ample
     assert abs(log.q[-1, 0] - UP) < 1e-3
     assert np.max(np.abs(log.q[:, 0] - UP)) < 0.35  # never fell over on the way
 
@@ -44,10 +44,10 @@ def test_motor_pd_below_its_bound_falls():
     with pytest.warns(C.GainBelowBoundWarning, match="below the bound 9.81 N m/rad"):
         low = C.MotorPDController(r, kp=4.0, kd=1.0, q_des=[UP])
     assert low.minimum_gain() == pytest.approx(2 * MGL * MGL / (2 * MGL - MGL), rel=1e-9)
-    log = run(r, low, [UP - 0.05], 10.0)
+    log = run(r, low, [UP - 0.05], 10.0, rate=500.0)
     assert abs(log.q[-1, 0] - UP) > 0.5
     high = C.MotorPDController(r, kp=40.0, kd=1.0, q_des=[UP])
-    log = run(r, high, [UP - 0.05], 20.0)
+    log = run(r, high, [UP - 0.05], 20.0, rate=500.0)
     assert abs(log.q[-1, 0] - UP) < 1e-3
 
 
@@ -117,14 +117,14 @@ def test_torque_feedback_scales_the_motor_inertia():
 def test_zero_torque_mode_qbar_equals_q_at_rest():
     """(66) with K_P = K_D = 0 compensates gravity only: pushed, then at rest, |q̄ − q| ≤ 1e-6 rad."""
     spec = yaml.safe_load((ROBOTS / "vsa_arm2.yaml").read_text())
-    spec["defaults"].update(link_damping=2.0, motor_damping=0.5)
+    spec["defaults"].update(link_damping=5.0, motor_damping=2.0)  # well damped: at rest within seconds
     r = vsa_pin.VSARobot.from_dict(spec, base_dir=ROBOTS)
     ctrl = C.LinkSideController(r, kp=0.0, kd=0.0, q_des=[2.2, -0.6])
     plant = vsa_pin.Plant(r, 1e-3)
     plant.reset([2.2, -0.6])
     log = vsa_pin.simulate(plant, ctrl, 0.5, 1000.0, [vsa_pin.Impulse(0.05, 0.15, [2.0, 1.0])], progress=False)
     assert np.max(np.abs(log.q[-1] - log.q[0])) > 0.01  # the push moved it and nothing pulled it back
-    log = vsa_pin.simulate(plant, ctrl, 20.0, 1000.0, progress=False)  # the damping brings it to rest
+    log = vsa_pin.simulate(plant, ctrl, 6.0, 1000.0, progress=False)  # the damping brings it to rest
     assert np.max(np.abs(log.dq[-1])) < 1e-6
     assert np.max(np.abs(log.qbar[-1] - log.q[-1])) <= 1e-6
 

@@ -134,12 +134,12 @@ def test_mismatched_joints_are_refused():
 
 def test_static_error_under_an_unknown_payload():
     """(66) built on the nominal pendulum holds the true one (with a 0.3 kg payload) where the static equations say, to 1e-6 rad."""
-    nominal = pendulum(30.0, link_damping=1.0, motor_damping=0.5)
+    nominal = pendulum(30.0, link_damping=3.0, motor_damping=0.5)  # well damped: at rest within seconds
     true = nominal.perturbed(payload=vsa_pin.Payload("rod", 0.3, (0.0, 0.0, -0.5)))
     kp, q_des = 10.0, np.array([0.6])
     plant = vsa_pin.Plant(true, 1e-3)
     plant.reset(q_des)
-    log = vsa_pin.simulate(plant, C.LinkSideController(nominal, kp, 2.0, q_des), 30.0, 1000.0, progress=False)
+    log = vsa_pin.simulate(plant, C.LinkSideController(nominal, kp, 2.0, q_des), 10.0, 1000.0, progress=False)
 
     def statics(x):  # type: ignore[no-untyped-def]
         q, theta, qbar = x
@@ -181,12 +181,12 @@ def test_rest_pose_predicts_the_offset_on_a_vsa_arm():
     assert np.max(np.abs(q - q_des)) > 0.05  # the model error's offset
     assert np.allclose(inner.rest_pose()[0], q_des, atol=1e-9)  # on its own model, (66) rests at q_d
     ctrl = C.TorqueFeedback(inner, np.asarray(nominal.motor_inertia) / 3)
-    plant = vsa_pin.Plant(true, 1 / 3330)
+    plant = vsa_pin.Plant(true, 1e-3)  # 1 kHz: the rest pose does not depend on the rate
     plant.reset(q, theta=theta)
-    still = vsa_pin.simulate(plant, ctrl, 1.0, progress=False)
+    still = vsa_pin.simulate(plant, ctrl, 1.0, 1000.0, progress=False)
     assert np.max(np.abs(still.q - q)) < 1e-9 and np.max(np.abs(still.theta - theta)) < 1e-9
     plant.reset(q_des)
-    log = vsa_pin.simulate(plant, ctrl, 8.0, progress=False)
+    log = vsa_pin.simulate(plant, ctrl, 8.0, 1000.0, progress=False)
     assert np.max(np.abs(log.q[-1] - q)) < 1e-3 < np.max(np.abs(log.q[-1] - q_des))
 
 

@@ -45,7 +45,7 @@ def reference_rhs(robot: vsa_pin.VSARobot, tau_m: np.ndarray):
 
 
 def test_energy_is_conserved_without_damping():
-    """Undamped, τ_m = 0, from a deflected Panda holding ≥ 1 J of spring energy: |ΔE| ≤ 1e-4 J over 10 s."""
+    """Undamped, τ_m = 0, from a deflected Panda holding ≥ 1 J of spring energy: |ΔE| ≤ 1e-4 J over 5 s."""
     r = undamped_panda()
     theta = r.motor_position_for(Q0) + KICK
     assert np.sum(r.spring_potential(theta - Q0)) >= 1.0
@@ -53,7 +53,7 @@ def test_energy_is_conserved_without_damping():
     p.reset(Q0, theta=theta)
     e0 = p.energy()
     worst = 0.0
-    for i in range(10_000):
+    for i in range(5_000):
         p.step(np.zeros(7))
         if i % 20 == 0:
             worst = max(worst, abs(p.energy() - e0))

@@ -115,6 +115,15 @@ def test_motor_scales_reach_the_motors_of_pairs_and_stiffness_motors():
         robot.perturbed(motor_inertia_scale={"elbow_a": -1.0})
 
 
+def test_a_sigma_offset_on_a_joint_whose_sigma_a_motor_moves_is_refused():
+    """σ of a stiffness motor or a pair is a state: a sigma_offset there is refused by name, one on the other joints works."""
+    robot = _via_arm()
+    with pytest.raises(vsa_pin.VsaPinError, match=re.escape(
+            "sigma_offset on joints 'shoulder', 'elbow': σ there is the position of a stiffness motor or of a pair's motors")):
+        robot.perturbed(sigma_offset=0.01)
+    assert robot.perturbed(sigma_offset=0.0).nm == 4
+
+
 def test_mismatched_joints_are_refused():
     """A controller built on another arm's robot is refused, naming both joint lists."""
     arm = vsa_pin.load_robot("vsa_arm2")
@@ -125,12 +134,12 @@ def test_mismatched_joints_are_refused():
 
 def test_static_error_under_an_unknown_payload():
     """(66) built on the nominal pendulum holds the true one (with a 0.3 kg payload) where the static equations say, to 1e-6 rad."""
-    nominal = pendulum(30.0, link_damping=1.0, motor_damping=0.5)
+    nominal = pendulum(30.0, link_damping=3.0, motor_damping=0.5)  # well damped: at rest within seconds
     true = nominal.perturbed(payload=vsa_pin.Payload("rod", 0.3, (0.0, 0.0, -0.5)))
     kp, q_des = 10.0, np.array([0.6])
     plant = vsa_pin.Plant(true, 1e-3)
     plant.reset(q_des)
-    log = vsa_pin.simulate(plant, C.LinkSideController(nominal, kp, 2.0, q_des), 30.0, 1000.0, progress=False)
+    log = vsa_pin.simulate(plant, C.LinkSideController(nominal, kp, 2.0, q_des), 10.0, 1000.0, progress=False)
 
     def statics(x):  # type: ignore[no-untyped-def]
         q, theta, qbar = x
@@ -172,12 +181,12 @@ def test_rest_pose_predicts_the_offset_on_a_vsa_arm():
     assert np.max(np.abs(q - q_des)) > 0.05  # the model error's offset
     assert np.allclose(inner.rest_pose()[0], q_des, atol=1e-9)  # on its own model, (66) rests at q_d
     ctrl = C.TorqueFeedback(inner, np.asarray(nominal.motor_inertia) / 3)
-    plant = vsa_pin.Plant(true, 1 / 3330)
+    plant = vsa_pin.Plant(true, 1e-3)  # 1 kHz: the rest pose does not depend on the rate
     plant.reset(q, theta=theta)
-    still = vsa_pin.simulate(plant, ctrl, 1.0, progress=False)
+    still = vsa_pin.simulate(plant, ctrl, 1.0, 1000.0, progress=False)
     assert np.max(np.abs(still.q - q)) < 1e-9 and np.max(np.abs(still.theta - theta)) < 1e-9
     plant.reset(q_des)
-    log = vsa_pin.simulate(plant, ctrl, 8.0, progress=False)
+    log = vsa_pin.simulate(plant, ctrl, 8.0, 1000.0, progress=False)
     assert np.max(np.abs(log.q[-1] - q)) < 1e-3 < np.max(np.abs(log.q[-1] - q_des))
 
 

@@ -77,6 +77,9 @@ class CompiledIntegrator(Integrator):
     def forget(self) -> None:
         self.raw.forget()
 
+    def hold(self, held: Any) -> None:
+        self.raw.hold(np.ascontiguousarray(held, dtype=bool))
+
 
 class CompiledBackend(Backend):
     """The robot rebuilt in the compiled kernel; raises :class:`~vsa_pin.NativeUnavailable` if it cannot be."""

@@ -21,6 +21,8 @@ class Robot {
   std::vector<Strands> via;       // the joints with two motors (a stiffness motor or a pair), in joint order
   Vec inv_b, d_q, d_th;           // 1/B (0 for motors that are not driven) (m), D_q (n), D_theta (m)
   Vec tau_max, friction;          // |tau_m| limit [N m] (inf: none), motor Coulomb friction [N m] (m)
+  Vec v_max;                      // the torque-speed line's zero-torque speed [rad/s] (inf: none) (m)
+  bool speed_limited = false;     // some motor has a finite v_max
   bool rubs = false;              // some motor has friction
   Vec m_lower, m_upper, m_stop_k, m_stop_d;  // the motors' ranges and their compliant stops (k = 0: none) (m)
   bool ranges = false;
@@ -154,6 +156,8 @@ class Robot {
     inv_b = Vec::Zero(m);
     d_th = Vec::Zero(m);
     tau_max = Vec::Constant(m, INFINITY);
+    v_max = Vec::Constant(m, INFINITY);
+    speed_limited = false;
     friction = Vec::Zero(m);
     rubs = false;
     m_lower = Vec::Constant(m, -INFINITY);
@@ -304,6 +308,23 @@ class Robot {
   // the stiffness coordinates s (m - n): the stiffness motor's position, or the pair's half difference
   inline double stiffness_coordinate(const Strands &s, const double *th) const {
     return s.pair ? 0.5 * th[s.i1] - 0.5 * th[s.i1 + 1] : th[s.i1 + 1];
+  }
+
+  void set_speed_limits(const Array &v_max_) {
+    ++version;
+    v_max = Eigen::Map<const Vec>(in(v_max_, m, "max_motor_speed"), m);
+    speed_limited = v_max.array().isFinite().any();
+  }
+
+  // the drives' torque-speed line (dynamics/plant.py, drive_bounds): driving, |tau| <= tau_max (1 - |dth| / v_max),
+  // nothing past v_max; braking, |tau| <= tau_max. tm already within +-tau_max; dth the motor speeds [rad/s]
+  inline void drive_line(const double *dth, Vec &tm) const {
+    for (int j = 0; j < tm.size(); ++j) {
+      const double ratio = dth[j] / v_max[j];
+      const double lo = -tau_max[j] * std::min(std::max(1.0 + ratio, 0.0), 1.0);
+      const double hi = tau_max[j] * std::min(std::max(1.0 - ratio, 0.0), 1.0);
+      tm[j] = std::min(std::max(tm[j], lo), hi);
+    }
   }
 
   void set_end_stops(const Array &lower_, const Array &upper_, const Array &k_, const Array &d_) {

@@ -62,6 +62,8 @@ __all__ = [
     "State",
     "StepBudgetError",
     "check_plant_options",
+    "drive_bounds",
+    "saturate_drive",
     "spring_limits",
 ]
 
@@ -82,6 +84,30 @@ def spring_limits(robot: VSARobot) -> FloatArray:
     (a passive joint has no deflection, so no limit to pass)."""
     passive = np.array([isinstance(j.spring, PassiveJoint) for j in robot.joints], dtype=bool)
     return np.where(passive, np.inf, np.asarray(robot.max_deflection, dtype=float))
+
+
+def drive_bounds(dtheta: Any, max_torque: Any, max_speed: Any) -> tuple[FloatArray, FloatArray]:
+    """The torques [N m] each drive can apply at motor speed θ̇ [rad/s], (lower, upper), from its torque–speed line.
+
+    A DC motor's line: driving (τ and θ̇ of one sign) the torque falls linearly from the stall torque
+    τ_max at θ̇ = 0 to 0 at |θ̇| = v_max; braking (τ against θ̇) it is bounded by τ_max; past v_max the
+    drive can only brake. So upper = τ_max · clip(1 − θ̇/v_max, 0, 1), lower = −τ_max · clip(1 + θ̇/v_max, 0, 1),
+    ±τ_max where v_max is inf. Rows of ``dtheta`` broadcast against the per-motor τ_max [N m] and v_max [rad/s].
+    """
+    ratio = np.asarray(dtheta, dtype=float) / np.asarray(max_speed, dtype=float)
+    tau_max = np.asarray(max_torque, dtype=float)
+    return -tau_max * np.clip(1.0 + ratio, 0.0, 1.0), tau_max * np.clip(1.0 - ratio, 0.0, 1.0)
+
+
+def saturate_drive(tau_m: Any, dtheta: Any, max_torque: Any, max_speed: Any) -> FloatArray:
+    """The torque [N m] the drives apply for the command τ_m at motor speed θ̇ [rad/s]: τ_m clipped to
+    :func:`drive_bounds` (the torque limit, and the torque–speed line where v_max is finite).
+
+    ``simulate`` applies it once per control cycle with the plant's θ̇ at the cycle's start, and holds the result
+    over the cycle (a drive's current loop is faster than the control cycle).
+    """
+    lower, upper = drive_bounds(dtheta, max_torque, max_speed)
+    return np.minimum(np.maximum(np.asarray(tau_m, dtype=float), lower), upper)
 
 
 def _real(value: Any) -> bool:
@@ -216,6 +242,11 @@ class Plant:
         self._limit = spring_limits(robot)
         self._tau_max = np.asarray(robot.max_motor_torque)
         self._limited = bool(np.isfinite(self._tau_max).any())
+        self._v_max = np.asarray(robot.max_motor_speed, dtype=float)
+        self._speed_limited = bool(np.isfinite(self._v_max).any())
+        self._hold = np.asarray(robot.holding_torque, dtype=float) * np.asarray(robot.actuated, dtype=float)
+        self._holds = bool(np.any(self._hold > 0))  # motors with static friction: stick–slip at each step
+        self._held = np.zeros(robot.nm, dtype=bool)
         self._over = np.zeros(n, dtype=bool)
         self.events: list[PlantEvent] = []
         self._x = np.zeros(2 * n + 2 * m)
@@ -268,6 +299,7 @@ class Plant:
         if self._contact is not None and not self._contact.empty and not self._placeholder:
             self._check_start(self._contact, x)
         self._integrator = r.engine.integrator()
+        self._held = np.zeros(m, dtype=bool)
         omega = self.highest_frequency(q)
         h = 0.3 / omega if omega > 0 else self.dt  # no spring, no stiff mode (all joints passive): steps of dt
         if self.integrator == "fixed":
@@ -416,6 +448,8 @@ class Plant:
     def step(self, tau_m: VectorLike, tau_ext: VectorLike | None = None, dt: float | None = None) -> None:
         """Advance by ``dt`` [s] (default ``plant.dt``) with τ_m [N m] and external link torque τ_ext [N m] held.
 
+        τ_m is what the drives apply: clipped to ``max_motor_torque`` and, where ``max_motor_speed`` is finite,
+        to the torque–speed line at the motor speed the step starts from (:func:`saturate_drive`).
         ``substeps`` counts the sub-steps taken since :meth:`reset`, ``rejected`` those redone.
         An adaptive step that needs more than :attr:`step_budget` of them raises
         :class:`StepBudgetError` and leaves the state where the step began.
@@ -429,14 +463,17 @@ class Plant:
             self._contact = r.contact_model()
             self._integrator.forget()
         tau_m = r.motor_vector(tau_m, "tau_m")
-        if self._limited:  # the drives saturate at max_motor_torque
+        if self._speed_limited:  # the drives' torque–speed lines, at the motor speed the step starts from
+            tau_m = saturate_drive(tau_m, self._x[2 * self.n + self.m :], self._tau_max, self._v_max)
+        elif self._limited:  # the drives saturate at max_motor_torque
             tau_m = np.clip(tau_m, -self._tau_max, self._tau_max)
         tm_b = tau_m * self._inv_b
         tau_ext = None if tau_ext is None else r.vector(tau_ext, "tau_ext")
+        x = self._stick(tau_m, dt) if self._holds else self._x
         if self.integrator == "fixed":
-            x = self._fixed(self._x, tm_b, tau_ext, dt)
+            x = self._fixed(x, tm_b, tau_ext, dt)
         else:
-            x = self._adaptive(self._x, tm_b, tau_ext, dt)
+            x = self._adaptive(x, tm_b, tau_ext, dt)
         if not math.isfinite(x @ x):  # one reduction: NaN or inf anywhere makes it non-finite
             self.events.append(PlantEvent("non_finite", self.t, None, math.nan, math.nan))
             self._integrator.forget()
@@ -450,6 +487,43 @@ class Plant:
         self.t += dt
         if self.on_deflection != "ignore":
             self._check_deflection()
+
+    def stuck_motors(self, tau_m: FloatArray, dt: float | None = None) -> NDArray[np.bool_]:
+        """Which motors stick over the next step of ``dt`` [s] under the applied τ_m [N m] (stick–slip friction).
+
+        A motor with a ``holding_torque`` F_s [N m] sticks when it is slow enough for F_s to stop it within
+        the step, |θ̇| ≤ F_s dt / B, and the torque on it at rest, τ_m − ∂U/∂θ (+ its range stop), is at most
+        F_s. It then stays where it is over the step (θ̇ = 0, θ̈ = 0: the static friction balances that torque);
+        otherwise it slides, with its Coulomb ``motor_friction``. The same rule runs in the compiled loop.
+        """
+        r, n, m, x = self.robot, self.n, self.m, self._x
+        dt = self.dt if dt is None else float(dt)
+        q, th, dth = x[:n], x[2 * n : 2 * n + m], x[2 * n + m :]
+        if m == n:
+            net = np.asarray(tau_m, dtype=float) - r.spring_bank().torque(th - q)
+        else:
+            net = np.asarray(tau_m, dtype=float) - r.elastic_motor_torque(th, q) + r._layout.stop_torque(th, np.zeros(m))
+        hold = self._hold
+        return np.asarray((hold > 0) & (np.abs(dth) <= hold * dt * self._inv_b) & (np.abs(net) <= hold))
+
+    def _stick(self, tau_m: FloatArray, dt: float) -> FloatArray:
+        """The state the step starts from with the stuck motors (:meth:`stuck_motors`) at rest; the integrator holds them."""
+        held = self.stuck_motors(tau_m, dt)
+        x = self._x
+        rows = x[2 * self.n + self.m :]
+        if held.any() and rows[held].any():  # a slow motor catches: its last bit of speed goes into the friction
+            x = x.copy()
+            x[2 * self.n + self.m :][held] = 0.0
+            self._integrator.forget()
+        if not np.array_equal(held, self._held):
+            self._held = held
+            self._integrator.hold(held)
+        return x
+
+    @property
+    def held(self) -> NDArray[np.bool_]:
+        """Per motor, whether it stuck over the last step (stick–slip friction, ``holding_torque``)."""
+        return self._held.copy()
 
     def _fixed(self, x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None, dt: float) -> FloatArray:
         h, n = self._h, self._fixed_substeps

@@ -468,12 +468,13 @@ VIA_FIELDS = ("q", "dq", "theta", "dtheta", "u", "tau_m", "qbar", "q_des", "sigm
 
 
 def _via_robot(spec: str, native: bool) -> vsa_pin.VSARobot:
-    """robots/qbmove_arm2.yaml (exponential pairs), or the 2-DoF arm with a stiffness motor on each joint and 4 N m drives."""
+    """robots/qbmove_arm2.yaml (exponential pairs), or the 2-DoF arm with a stiffness motor on each joint and 4 N m drives
+    on a torque-speed line to 2 rad/s."""
     if spec == "qbmove_arm2":
         return vsa_pin.load_robot(ROBOTS / "qbmove_arm2.yaml", native=native)
     from .test_via_model import arm, stiffness_motor
 
-    return vsa_pin.VSARobot(arm(stiffness_motor(), stiffness_motor(), max_motor_torque=4.0).spec, native=native)
+    return vsa_pin.VSARobot(arm(stiffness_motor(), stiffness_motor(), max_motor_torque=4.0, max_motor_speed=2.0).spec, native=native)
 
 
 def _via_log(robot: vsa_pin.VSARobot, controller: Any, over: float, sensors: Any = None, events: Any = (),
@@ -511,6 +512,7 @@ def test_generalised_66_compiled_loop_equals_python(spec: str, monkeypatch: pyte
     if spec == "stiffness_motor":
         assert a.meta["saturated_cycles"] > 0  # the drives saturated
         assert np.max(a.theta[:, 1]) > 0.4  # the σ motor was past its range: the stop acted
+        assert np.max(np.abs(a.dtheta)) > 1.0  # fast enough that the torque-speed line cut the drives' torque
 
 
 class _OwnMotorHold(C.Controller):

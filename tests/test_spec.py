@@ -157,7 +157,7 @@ def test_sigma_outside_the_table(tmp_path):
         (GOOD + "joint: {}\n", "unknown top-level key 'joint'; top-level keys are: base, defaults, description, environment, gravity, joints, "
          "locked_joints, name, package_dirs, urdf"),
         (GOOD + "joints:\n  panda_joint1: {stifness: 3}\n", "joint 'panda_joint1': unknown joint key 'stifness'; "
-         "joint keys are: end_stops, link_damping, max_deflection, max_motor_speed, max_motor_torque, motor, motor_damping, motor_friction, motor_inertia, pair, sigma, spring, "
+         "joint keys are: end_stops, holding_torque, link_damping, max_deflection, max_motor_speed, max_motor_torque, motor, motor_damping, motor_friction, motor_inertia, pair, sigma, spring, "
          "stiffness_motor"),
         (GOOD.replace("stiffness: 500.0", "k: 500.0"), "defaults.spring: unknown linear spring key 'k'; "
          "linear spring keys are: stiffness"),

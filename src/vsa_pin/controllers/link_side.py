@@ -121,10 +121,14 @@ class LinkSideController(_StiffnessControl, Controller):
 
     def compute(self, state: Measurements) -> FloatArray:
         goal = self.goal
-        u, _, _ = self.solver.link_side(
-            state.theta, state.dtheta, self.q_des, self.kp, self.kd, self.tol, self.rtol, NEWTON_MAX_ITER,
-            *(() if goal is None else (goal.s_des, goal.ks)),
-        )
+        if goal is None:  # (66)
+            u, _, _ = self.solver.link_side(
+                state.theta, state.dtheta, self.q_des, self.kp, self.kd, self.tol, self.rtol, NEWTON_MAX_ITER
+            )
+        else:  # the generalised (66), with the stiffness target
+            u, _, _ = self.solver.link_side(
+                state.theta, state.dtheta, self.q_des, self.kp, self.kd, self.tol, self.rtol, NEWTON_MAX_ITER, goal.s_des, goal.ks
+            )
         if not self.solver.converged:
             raise not_converged(solver_result(self.solver), self.tol, self.rtol)
         if not self.solver.has_factor:

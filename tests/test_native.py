@@ -22,7 +22,7 @@ from vsa_pin.backends import LoopStatus
 from vsa_pin.native import NativeUnavailable, load_kernel
 from vsa_pin.plant import DeflectionLimitWarning
 
-from .helpers import DATA, ROBOTS, pendulum, random_configurations
+from .helpers import DATA, ROBOTS, ROOT, pendulum, random_configurations
 
 try:
     load_kernel()
@@ -594,3 +594,21 @@ def test_a_sigma_set_on_an_ordinary_joint_of_a_robot_with_stiffness_motors_reach
     assert np.allclose(link, robot.elastic_link_torque(theta, q), rtol=1e-12, atol=1e-12)
     assert np.allclose(motor, robot.elastic_motor_torque(theta, q), rtol=1e-12, atol=1e-12)
     assert np.allclose(k, robot.joint_stiffness(theta, q), rtol=1e-12, atol=1e-12)
+
+
+def test_an_impact_with_stiffness_motors_in_the_compiled_loop_logs_what_python_logs(monkeypatch: pytest.MonkeyPatch) -> None:
+    """examples/via_safety.py's arm (stiffness motors) swung into its padded wall under the generalised (66) for 0.12 s
+    (the contact at 75 ms): both backends log the same motion, commands and contact forces (1e-8)."""
+    monkeypatch.syspath_prepend(str(ROOT / "examples"))
+    import via_safety
+
+    logs = []
+    for native in (True, False):
+        robot = vsa_pin.VSARobot(via_safety.build().spec, native=native)
+        robot.environment.add(via_safety.WALL)
+        logs.append(via_safety.swing(robot, via_safety.STIFF, 0.12))
+    a, b = logs
+    assert a.meta["backend"] == "native" and b.meta["backend"] == "python"
+    assert np.max(np.linalg.norm(a.contact_force, axis=-1)) > 10.0  # the hand hit the pad
+    for f in ("q", "dq", "theta", "u", "qbar", "contact_force", "H"):
+        assert np.allclose(getattr(a, f), getattr(b, f), rtol=0, atol=1e-8), f

@@ -593,7 +593,7 @@ def sigma_motors() -> np.ndarray:
     return np.array([1, 3])
 
 
-def test_static_friction_holds_sigma_against_the_mechanism_for_ever(sigma_motors):
+def test_static_friction_holds_sigma_against_the_mechanism_for_ever(sigma_motors, backend):
     """A stiffness motor with no torque of its own and a holding torque above −∂U/∂σ keeps σ exactly; without it σ runs away."""
     for holding, holds in ((40.0, True), (0.0, False)):
         robot = _held_arm(holding)
@@ -613,7 +613,7 @@ def test_static_friction_holds_sigma_against_the_mechanism_for_ever(sigma_motors
             assert np.all(np.abs(s.theta[sigma_motors] - 0.2) > 0.05)
 
 
-def test_static_friction_lets_go_only_above_the_holding_torque(sigma_motors):
+def test_static_friction_lets_go_only_above_the_holding_torque(sigma_motors, backend):
     """Under a net torque just below the holding torque the motor stays; just above it, it breaks away and slides."""
     holding = 40.0
     robot = _held_arm(holding, friction=5.0)
@@ -629,7 +629,7 @@ def test_static_friction_lets_go_only_above_the_holding_torque(sigma_motors):
         assert plant.held[sigma_motors].all() != moves
 
 
-def test_a_sliding_motor_catches_and_the_energy_never_rises(sigma_motors):
+def test_a_sliding_motor_catches_and_the_energy_never_rises(sigma_motors, backend):
     """No input, no damping: a σ motor sent sliding slows under its friction and the reaction, sticks, and H never rises."""
     robot = _held_arm(40.0, friction=5.0)
     theta = robot.motors_for(Q0, [0.2, 0.2])
@@ -646,3 +646,41 @@ def test_a_sliding_motor_catches_and_the_energy_never_rises(sigma_motors):
     rise = np.max(np.diff(H)) / np.max(np.abs(H))
     assert rise < 1e-9, rise
     assert not np.array_equal(plant.state.theta, theta)  # σ moved before it caught
+
+
+@pytest.mark.parametrize("kind", ["stiffness_motor", "ordinary"])
+def test_stick_slip_runs_alike_in_the_compiled_loop_and_in_python(kind):
+    """A run in which motors slide, catch and break away again (σ steps under (66), or (65) on one motor per joint) logs the same on both backends (1e-8)."""
+    if "native" not in vsa_pin.backends.available_backends():
+        pytest.skip("vsa_pin._kernel was not built")
+    logs = []
+    for native in (False, True):
+        if kind == "stiffness_motor":
+            block = stiffness_motor(damped=True, holding_torque=30.0, motor_friction=2.0, max_motor_torque=60.0)
+            spec = {"urdf": "vsa_arm2.urdf", "defaults": {"motor_inertia": 0.15, "link_damping": 0.05, "motor_damping": 0.02,
+                                                          "max_deflection": 0.5, "sigma": 0.2, "spring": EXP, **block}}
+        else:
+            spec = {"urdf": "vsa_arm2.urdf", "defaults": {"motor_inertia": 0.15, "link_damping": 0.5, "motor_damping": 0.02,
+                                                          "max_deflection": 0.5, "holding_torque": 3.0, "motor_friction": 0.5,
+                                                          "spring": {"type": "linear", "stiffness": 200.0}}}
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", PurePythonWarning)
+            robot = vsa_pin.VSARobot.from_dict(spec, base_dir=ROBOTS, native=native)
+        plant = vsa_pin.Plant(robot, 1e-3)
+        plant.reset(Q0)
+        if kind == "stiffness_motor":
+            ctrl: Any = vsa_pin.controllers.LinkSideController(robot, 50.0, 2.0, Q0, sigma_des=0.2, ks=200.0)
+            events: list[Any] = [vsa_pin.SigmaChange(0.1, [0.3, 0.1])]
+        else:
+            ctrl = vsa_pin.controllers.MotorPDController(robot, 60.0, 1.0, Q0 + 0.2)
+            events = [vsa_pin.TargetChange(0.5, Q0 - 0.1)]
+        duration = 0.4 if kind == "stiffness_motor" else 1.0
+        logs.append(vsa_pin.simulate(plant, ctrl, duration, 1000.0, events, progress=False, log_rate=None))
+        logs[-1].meta["held_at_end"] = plant.held
+    python, native = logs
+    assert native.meta["backend"] == "native" and python.meta["backend"] == "python"
+    for name in ("q", "dq", "theta", "dtheta", "u", "tau_m"):
+        assert np.allclose(getattr(python, name), getattr(native, name), rtol=0, atol=1e-8), name
+    still = np.diff(python.theta, axis=0) == 0.0  # per step and motor: it did not move, it was stuck
+    assert still.any() and not still.all()  # motors stood still for a while, and moved at other times
+    assert np.array_equal(python.meta["held_at_end"], native.meta["held_at_end"])

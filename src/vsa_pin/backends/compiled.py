@@ -157,7 +157,7 @@ class CompiledBackend(Backend):
         )
         status = LoopStatus(code)
         stepped = done - 1 if status in (LoopStatus.NON_FINITE, LoopStatus.DEFLECTION_LIMIT, LoopStatus.STEP_BUDGET) else done
-        plant.take_state(x, h, accepted, rejected, stepped)
+        plant.take_state(x, h, accepted, rejected, stepped, raw.held())
         return done, status
 
 

@@ -154,8 +154,6 @@ def build_kernel(robot: Any) -> Any:
             or the rebuilt model differs from Pinocchio's (naming the first joint that does).
     """
     kernel_module = load_kernel()
-    if np.any(np.asarray(getattr(robot, "holding_torque", 0.0), dtype=float) > 0) and not hasattr(kernel_module.Integrator, "hold"):
-        raise NativeUnavailable("a motor has static friction (holding_torque), and this kernel does not hold stuck motors")
     model = robot.model
     kernel = kernel_module.Robot()
     for i in range(1, model.njoints):
@@ -187,6 +185,7 @@ def build_kernel(robot: Any) -> Any:
         np.ascontiguousarray(robot.max_motor_torque, dtype=float), np.ascontiguousarray(robot.motor_friction, dtype=float)
     )
     kernel.set_speed_limits(np.ascontiguousarray(robot.max_motor_speed, dtype=float))
+    kernel.set_holding(np.ascontiguousarray(robot.holding_torque, dtype=float))
     kernel.set_end_stops(*(np.ascontiguousarray(a, dtype=float) for a in (
         robot.lower_limit, robot.upper_limit, robot.end_stop_stiffness, robot.end_stop_damping
     )))

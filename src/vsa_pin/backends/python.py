@@ -245,8 +245,14 @@ class PythonIntegrator(Integrator):
 
     def hold(self, held: Any) -> None:
         held = np.asarray(held, dtype=bool)
-        self.held = held.copy() if held.any() else None
-        self._k1 = None
+        now = self.held
+        if not held.any():
+            changed, new = now is not None, None
+        else:
+            changed, new = now is None or not np.array_equal(held, now), held.copy()
+        if changed:
+            self.held = new
+            self._k1 = None  # the last stage was computed with the other mask
 
     def _rhs(self) -> Any:
         bank, contact = self.robot.spring_bank(), self.robot.contact_model()

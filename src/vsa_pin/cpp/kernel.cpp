@@ -48,6 +48,8 @@ class Integrator {
   bool cached = false, cached_has_ext = false;
   unsigned long cached_version = 0;  // the robot's version the cached stage was computed with
   const double *tm = nullptr, *ext = nullptr;
+  std::vector<char> held;  // per motor: stuck over the step (stick-slip), its theta'' held at 0
+  bool any_held = false;
 
   // xdot at s: the plant's right-hand side (53)-(55)
   void rhs(const Vec &s, Vec &d) {
@@ -103,6 +105,9 @@ class Integrator {
       if (r->ranges) motor -= r->range_stop(i, th[i], dth[i]);
       d[2 * n + m + i] = tm[i] - motor * r->inv_b[i];
     }
+    if (any_held)
+      for (int i = 0; i < m; ++i)
+        if (held[i]) d[2 * n + m + i] = 0.0;  // stuck: the static friction balances the rest
   }
 
   // the rest of xdot once q'' is known
@@ -116,6 +121,9 @@ class Integrator {
         motor += r->friction[j] * std::tanh(dth[j] / std::hypot(FRICTION_VELOCITY, r->friction[j] * FRICTION_TIME * r->inv_b[j]));
       d[3 * n + j] = tm[j] - motor * r->inv_b[j];
     }
+    if (any_held)
+      for (int j = 0; j < n; ++j)
+        if (held[j]) d[3 * n + j] = 0.0;  // stuck: the static friction balances the rest
   }
 
   void bind(const Array &tm_b, const py::object &tau_ext, Array &ext_arr) {
@@ -242,6 +250,52 @@ class Integrator {
   }
 
   void forget() { cached = false; }
+
+  // the motors marked stay at rest from now on (their theta'' is 0); a new mask drops the cached stage
+  void set_held(const std::vector<char> &mask) {
+    if (mask == held) return;
+    held = mask;
+    any_held = std::find(held.begin(), held.end(), char(1)) != held.end();
+    cached = false;
+  }
+
+  void hold_py(const py::array_t<bool, py::array::c_style | py::array::forcecast> &mask) {
+    if (mask.ndim() != 1 || mask.shape(0) != m) throw std::invalid_argument("held needs one entry per motor");
+    std::vector<char> next(static_cast<std::size_t>(m));
+    for (int i = 0; i < m; ++i) next[static_cast<std::size_t>(i)] = mask.data()[i] ? 1 : 0;
+    set_held(next);
+  }
+
+  py::array_t<bool> held_py() const {
+    py::array_t<bool> out(m);
+    for (int i = 0; i < m; ++i) out.mutable_data()[i] = !held.empty() && held[static_cast<std::size_t>(i)];
+    return out;
+  }
+
+  // stick-slip at the start of a step of `dt` under the applied tau_m (Plant.stuck_motors): a motor with static
+  // friction F sticks when |theta'| <= F dt / B and |tau_m - dU/dtheta (+ its range stop)| <= F; a stuck motor's
+  // speed goes to 0 (into the friction) and the integrator holds it over the step
+  void stick(double dt, const Vec &tmv) {
+    const double *dth = x.data() + 2 * n + m, *th = x.data() + 2 * n;
+    const double *demand = motor_torque_at(x);
+    std::vector<char> next(static_cast<std::size_t>(m), 0);
+    bool zeroed = false;
+    for (int i = 0; i < m; ++i) {
+      const double f = r->hold[i];
+      if (!(f > 0.0)) continue;
+      double net = tmv[i] - demand[i];
+      if (r->many && r->ranges) net += r->range_stop(i, th[i], 0.0);
+      if (std::abs(x[2 * n + m + i]) <= f * dt * r->inv_b[i] && std::abs(net) <= f) {
+        next[static_cast<std::size_t>(i)] = 1;
+        if (dth[i] != 0.0) {
+          x[2 * n + m + i] = 0.0;
+          zeroed = true;
+        }
+      }
+    }
+    if (zeroed) cached = false;
+    set_held(next);
+  }
 
   // Up to `cycles` control periods of a controller's law (laws.hpp) on the plant, each: log the
   // state into X[row], compute u from what the controller reads (the plant's state, or its sensors
@@ -413,6 +467,7 @@ class Integrator {
       if (const double *qb = law.qbar()) std::copy(qb, qb + n, QB.mutable_data(row, 0));
       tm_b = tmv.cwiseProduct(r->inv_b);
       x_prev = x;
+      if (r->holds) stick(period, tmv);
       const double h_prev = h;
       int acc = 0, rej = 0;
       double left = 0.0;
@@ -466,6 +521,7 @@ PYBIND11_MODULE(_kernel, m) {
       .def("set_motors", &Robot::set_motors)
       .def("set_limits", &Robot::set_limits)
       .def("set_speed_limits", &Robot::set_speed_limits)
+      .def("set_holding", &Robot::set_holding)
       .def("set_end_stops", &Robot::set_end_stops)
       .def("set_layout", &Robot::set_layout, py::arg("kinds"), py::arg("k"), py::arg("a"), py::arg("tension"))
       .def("set_motor_stops", &Robot::set_motor_stops)
@@ -507,6 +563,8 @@ PYBIND11_MODULE(_kernel, m) {
       .def("fixed", &Integrator::fixed)
       .def("adaptive", &Integrator::adaptive)
       .def("forget", &Integrator::forget)
+      .def("hold", &Integrator::hold_py)
+      .def("held", &Integrator::held_py)
       .def("run_loop", &Integrator::run_loop, py::arg("law"), py::arg("x0"), py::arg("cycles"), py::arg("period"),
            py::arg("t0"), py::arg("tau_ext"), py::arg("ratio"), py::arg("adaptive"), py::arg("h"), py::arg("substeps"),
            py::arg("atol"), py::arg("rtol"), py::arg("budget"), py::arg("limit"), py::arg("over"), py::arg("x_log"),

@@ -23,6 +23,8 @@ class Robot {
   Vec tau_max, friction;          // |tau_m| limit [N m] (inf: none), motor Coulomb friction [N m] (m)
   Vec v_max;                      // the torque-speed line's zero-torque speed [rad/s] (inf: none) (m)
   bool speed_limited = false;     // some motor has a finite v_max
+  Vec hold;                       // static friction, holding_torque [N m] (0: none) (m)
+  bool holds = false;             // some motor has static friction: stick-slip at each step
   bool rubs = false;              // some motor has friction
   Vec m_lower, m_upper, m_stop_k, m_stop_d;  // the motors' ranges and their compliant stops (k = 0: none) (m)
   bool ranges = false;
@@ -158,6 +160,8 @@ class Robot {
     tau_max = Vec::Constant(m, INFINITY);
     v_max = Vec::Constant(m, INFINITY);
     speed_limited = false;
+    hold = Vec::Zero(m);
+    holds = false;
     friction = Vec::Zero(m);
     rubs = false;
     m_lower = Vec::Constant(m, -INFINITY);
@@ -308,6 +312,15 @@ class Robot {
   // the stiffness coordinates s (m - n): the stiffness motor's position, or the pair's half difference
   inline double stiffness_coordinate(const Strands &s, const double *th) const {
     return s.pair ? 0.5 * th[s.i1] - 0.5 * th[s.i1 + 1] : th[s.i1 + 1];
+  }
+
+  // each motor's static friction [N m] (Plant.stuck_motors: a motor at rest stays while the torque on it is at most this)
+  void set_holding(const Array &hold_) {
+    ++version;
+    hold = Eigen::Map<const Vec>(in(hold_, m, "holding_torque"), m).cwiseMax(0.0);
+    for (int i = 0; i < m; ++i)
+      if (inv_b[i] == 0.0) hold[i] = 0.0;  // no motor there
+    holds = (hold.array() > 0.0).any();
   }
 
   void set_speed_limits(const Array &v_max_) {

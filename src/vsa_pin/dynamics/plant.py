@@ -515,9 +515,8 @@ class Plant:
             x = x.copy()
             x[2 * self.n + self.m :][held] = 0.0
             self._integrator.forget()
-        if not np.array_equal(held, self._held):
-            self._held = held
-            self._integrator.hold(held)
+        self._held = held
+        self._integrator.hold(held)  # a mask it holds already changes nothing
         return x
 
     @property
@@ -595,11 +594,16 @@ class Plant:
         """Per joint, whether |θ − q| is past ``max_deflection`` now (as the last event check saw it)."""
         return self._over
 
-    def take_state(self, x: FloatArray, substep: float, accepted: int, rejected: int, periods: int) -> None:
+    def take_state(
+        self, x: FloatArray, substep: float, accepted: int, rejected: int, periods: int, held: Any = None
+    ) -> None:
         """Adopt the state x that a backend reached over ``periods`` steps of ``plant.dt`` on its own.
 
-        ``substep`` is the next sub-step size [s]; ``accepted``/``rejected`` count its sub-steps.
+        ``substep`` is the next sub-step size [s]; ``accepted``/``rejected`` count its sub-steps; ``held`` the motors
+        stuck over its last step (stick–slip).
         """
+        if held is not None:
+            self._held = np.asarray(held, dtype=bool).copy()
         x.flags.writeable = False
         self._x = x
         self._h = substep

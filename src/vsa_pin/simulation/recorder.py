@@ -136,7 +136,7 @@ class Recorder:
                 self.saturated += int(np.sum(np.any(np.abs(applied) >= self.limit * (1 - 1e-12), axis=1)))
             else:  # at a bound of the torque–speed line at the cycle's motor speed
                 lower, upper = drive_bounds(x[: len(applied), 2 * n + self.m :], self.limit, self.speed)
-                slack = 1e-12 * self.limit
+                slack = np.where(np.isfinite(self.limit), 1e-12 * self.limit, 0.0)  # no inf − inf where a drive has no limit
                 bound = (applied >= upper - slack) | (applied <= lower + slack)
                 self.saturated += int(np.sum(np.any(bound, axis=1)))
         if keep.all() and len(starts) == len(index):  # every cycle kept, one sample each: contiguous rows

@@ -6,8 +6,8 @@ Pinocchio, Eigen and Boost that the ``libpinocchio`` wheel and its dependencies 
 
 Its sources (``src/vsa_pin/cpp``) are one file per Pinocchio algorithm plus the bindings,
 compiled in parallel on every core (``VSA_PIN_BUILD_JOBS`` sets how many at once), each for
-the kernel's own small joint collection: about 45 s and under 1.5 GB per compiler on two
-cores (README, "Install").
+the kernel's own small joint collection, the light algorithms two to a compile (``cpp/units``):
+about 75 s and under 1.5 GB per compiler on this 2-core machine (docs/benchmarks.md).
 """
 
 from __future__ import annotations
@@ -34,7 +34,9 @@ ARCH = [] if os.environ.get("VSA_PIN_PORTABLE") else ["-march=native", "-ffp-con
 """The kernel is built for this machine's CPU (about 12 % faster on the closed loop); set
 VSA_PIN_PORTABLE=1 to build one that runs on any x86-64 (an image or wheel for other machines).
 No fused multiply-adds, so the kernel rounds its scalar arithmetic as NumPy does."""
-KERNEL_SOURCES = ("aba", "jerk", "gravity", "kernel", "frames", "energy", "model", "contact")  # the longest compiles first
+KERNEL_SOURCES = ("kernel", "aba", "units/model_jerk", "gravity", "units/energy_frames", "contact")  # the longest compiles first
+"""The translation units: the bindings, each heavy Pinocchio algorithm in a file of its own, and the light ones two to
+a compile (``cpp/units``: most of a compile is Pinocchio's headers, so a pair costs little more than one)."""
 OWN_ABI = ("contact.cpp",)
 """Sources that call into a shared library (coal, from the ``coal`` wheel) by its C++ types: built for
 the baseline CPU, as the library is, so that Eigen lays out the types it shares the same way."""
@@ -54,7 +56,7 @@ def _headers(path: Path, seen: set[Path] | None = None) -> set[Path]:
     seen = set() if seen is None else seen
     for line in path.read_text().splitlines():
         if line.startswith('#include "'):
-            header = Path(CPP) / line.split('"')[1]
+            header = (path.parent / line.split('"')[1]).resolve()  # as the compiler finds it: beside the includer
             if header.is_file() and header not in seen:
                 seen.add(header)
                 _headers(header, seen)

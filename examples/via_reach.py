@@ -12,7 +12,7 @@ Prints the final link and stiffness errors, the joint stiffness K = ∂²U/∂q�
 end, the largest motor torques and the real-time factor. Writes via_reach.png (next to this
 script unless --out is given): the links, the stiffness coordinates and K over time.
 
-Runs in pure Python: the compiled kernel does not run robots with motor pairs yet.
+About 2 s on the compiled kernel.
 
 Run:  python examples/via_reach.py [--duration 2.5] [--out docs/]
 """

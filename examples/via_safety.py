@@ -33,7 +33,7 @@ What the run shows:
 
 Writes via_safety.png (next to this script unless --out is given).
 
-Runs in pure Python: the compiled kernel does not run robots with stiffness motors yet.
+About 3 s on the compiled kernel.
 
 Run:  python examples/via_safety.py [--duration 0.5] [--out docs/]
 """

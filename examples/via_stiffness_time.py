@@ -14,7 +14,7 @@ input within the torque limit can do it from rest to rest (bang-bang, found by s
 72.5 N m could not hold σ = 0.25 rad at all: the controller refuses that target before the run
 (shown last). Writes via_stiffness_time.png (next to this script unless --out is given).
 
-Runs in pure Python: the compiled kernel does not run robots with stiffness motors yet.
+About 4 s on the compiled kernel.
 
 Run:  python examples/via_stiffness_time.py [--duration 0.1] [--out docs/]
 """

@@ -28,8 +28,8 @@ The stiffness motor (B_σ = 0.02 kg m², 100 N m, 30 rad/s) adds work of its own
 the loaded spring: that is how a variable stiffness actuator puts more energy into a throw, and
 the run prints how much.
 
-Writes via_throw.png (next to this script unless --out is given). Pure Python: the compiled kernel
-does not run robots with stiffness motors yet; about 90 s (`--quick`: about ten seconds).
+Writes via_throw.png (next to this script unless --out is given). About 8 s on the compiled kernel
+(90 s in pure Python; `--quick`: about a second).
 
 Run:  python examples/via_throw.py [--quick] [--out docs/]
 """

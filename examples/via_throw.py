@@ -194,7 +194,7 @@ def drive_bound(robot: vsa_pin.VSARobot, t: float) -> float:
 
 def options(ap: argparse.ArgumentParser) -> None:
     """This script's own option: --quick."""
-    ap.add_argument("--quick", action="store_true", help="a coarse grid and few optimiser evaluations (about ten seconds)")
+    ap.add_argument("--quick", action="store_true", help="a coarse grid and few optimiser evaluations (about a second)")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -223,7 +223,7 @@ def test_speed_limits_in_motor_blocks():
             "joints": {"shoulder": {"pair": {"max_motor_speed": [7.0, 8.0]}},
                        "elbow": {"pair": False, "stiffness_motor": {"motor_inertia": 0.01, "range": [0.0, 0.5], "max_motor_torque": 30.0,
                                                                       "max_motor_speed": 20.0}}}}
-    robot = vsa_pin.VSARobot.from_dict(spec, base_dir=ROBOTS, native=False)  # the kernel does not run m > n motors yet
+    robot = vsa_pin.VSARobot.from_dict(spec, base_dir=ROBOTS, native=False)
     assert robot.motor_names == ("shoulder_a", "shoulder_b", "elbow", "elbow_sigma")
     assert list(robot.max_motor_speed) == [7.0, 8.0, 4.0, 20.0]
     spec["joints"]["elbow"]["stiffness_motor"].pop("max_motor_torque")
@@ -248,3 +248,17 @@ def test_speed_limit_saturates_every_motor_of_a_stiffness_motor_joint():
     assert np.array_equal(log.tau_m[:-1], expected)
     assert np.all(np.abs(log.tau_m[-2]) < 0.99 * robot.max_motor_torque)  # both lines bind: below the stall torque
     assert log.meta["saturated_cycles"] == len(log.t) - 1
+
+
+def test_the_torque_speed_line_holds_over_a_cycle_of_several_plant_steps(backend):
+    """The drive's torque is fixed once per control cycle: with plant steps of a tenth of the cycle the run logs and reaches what one step per cycle does."""
+    robot = _flat_pendulum(max_motor_torque=2.0, max_motor_speed=5.0)
+    ends = []
+    for dt in (1e-3, 1e-4):
+        plant = vsa_pin.Plant(robot, dt, atol=1e-11, rtol=1e-11)
+        plant.reset([0.0])
+        log = vsa_pin.simulate(plant, _Constant(robot, [50.0]), 0.5, 1000.0, progress=False, log_rate=None)
+        ends.append((log.tau_m.copy(), plant.state.dtheta.copy()))
+    (tau_a, speed_a), (tau_b, speed_b) = ends
+    assert np.max(np.abs(tau_a - tau_b)) < 1e-8 and abs(speed_a[0] - speed_b[0]) < 1e-8
+    assert 0.5 < tau_a[-1, 0] < 2.0  # the line binds: less than the stall torque

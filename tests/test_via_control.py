@@ -157,6 +157,33 @@ def test_the_generalised_65_gain_bound_is_where_its_potential_stops_having_a_min
     assert _v_p1_hessian_min(fsj_panda, ctrl, 0.999 * bound) < 0.0 < _v_p1_hessian_min(fsj_panda, ctrl, 1.001 * bound)
 
 
+def test_the_generalised_65_gain_bound_holds_for_pairs_whose_coordinates_mix_the_motors():
+    """On pairs ((θ_a ± θ_b)/2 mix both motors), near upright, the bound is where V_P1's Hessian at x_d loses positive definiteness."""
+    robot = pair_arm()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", C.GainBelowBoundWarning)
+        ctrl = C.MotorPDController(robot, 1.0, 0.1, [2.0, -0.5], sigma_des=0.1, ks=0.2)
+    bound = ctrl.minimum_gain()
+    assert 0.0 < bound < np.inf
+    assert _v_p1_hessian_min(robot, ctrl, 0.999 * bound) < 0.0 < _v_p1_hessian_min(robot, ctrl, 1.001 * bound)
+
+
+def test_v1_of_the_generalised_65_is_zero_at_its_target_and_never_rises(backend):
+    """With m motors the log's V₁ (the generalised (65)'s Lyapunov function, named in meta) is finite, never rises after a push, and is 0 at rest at x_d."""
+    robot = pair_arm()  # on the backend of the test
+    ctrl = C.MotorPDController(robot, 300.0, 15.0, Q_PAIR, sigma_des=0.2, ks=100.0)
+    log = run(robot, ctrl, Q_PAIR + np.array([0.1, -0.1]), 1.0, events=[vsa_pin.Impulse(0.1, 0.15, [1.0, -1.0])])
+    assert log.meta["energy"] == "V1" and np.isfinite(log.V1).all()
+    after = log.t > 0.15
+    assert never_rises(log.V1[after]) < 1e-9
+    theta_d = robot.motors_for(Q_PAIR, [0.2, 0.2])
+    from vsa_pin.dynamics.energy import motor_pd_shaping_many, plant_energy
+
+    rest = vsa_pin.State(0.0, Q_PAIR[None], np.zeros((1, 2)), theta_d[None], np.zeros((1, 4)))
+    v1 = plant_energy(robot, rest) + motor_pd_shaping_many(robot, theta_d[None], 300.0 * np.eye(2)[None], Q_PAIR[None], [[0.2, 0.2]], [[100.0, 100.0]])
+    assert abs(float(v1[0])) < 1e-12
+
+
 def test_the_generalised_65_gain_bound_grows_as_the_stiffness_gain_falls(fsj_panda):
     """A softer K_S on the stiffness motors leaves more to K_P: the bound never falls as K_S does."""
     q_d = np.full(7, 0.4)

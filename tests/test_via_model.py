@@ -650,7 +650,7 @@ def test_a_sliding_motor_catches_and_the_energy_never_rises(sigma_motors, backen
 
 @pytest.mark.parametrize("kind", ["stiffness_motor", "ordinary"])
 def test_stick_slip_runs_alike_in_the_compiled_loop_and_in_python(kind):
-    """A run in which motors slide, catch and break away again (σ steps under (66), or (65) on one motor per joint) logs the same on both backends (1e-8)."""
+    """A run in which a motor catches and breaks away again (σ steps under (66), or (65) on one motor per joint) logs the same on both backends (1e-8)."""
     if "native" not in vsa_pin.backends.available_backends():
         pytest.skip("vsa_pin._kernel was not built")
     logs = []
@@ -682,5 +682,20 @@ def test_stick_slip_runs_alike_in_the_compiled_loop_and_in_python(kind):
     for name in ("q", "dq", "theta", "dtheta", "u", "tau_m"):
         assert np.allclose(getattr(python, name), getattr(native, name), rtol=0, atol=1e-8), name
     still = np.diff(python.theta, axis=0) == 0.0  # per step and motor: it did not move, it was stuck
-    assert still.any() and not still.all()  # motors stood still for a while, and moved at other times
+    changes = np.abs(np.diff(still.astype(int), axis=0)).sum(axis=0)  # per motor: how often it caught or broke away
+    assert changes.max() >= 2  # some motor stuck, broke away and caught again (or slid, caught and broke away)
     assert np.array_equal(python.meta["held_at_end"], native.meta["held_at_end"])
+
+
+def test_a_coasting_motor_without_kinetic_friction_is_not_caught(backend):
+    """Static friction acts at rest only: a slow motor coasting with no Coulomb friction, damping or load keeps its speed."""
+    spec = {"urdf": "pendulum.urdf", "gravity": [0.0, 0.0, 0.0],
+            "defaults": {"motor_inertia": 0.05, "holding_torque": 5.0, "spring": {"type": "linear", "stiffness": 1e-9}}}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PurePythonWarning)
+        robot = vsa_pin.VSARobot.from_dict(spec, base_dir=ROBOTS)
+    plant = vsa_pin.Plant(robot, 1e-3)
+    plant.reset([0.0], theta=[0.0], dtheta=[0.08])  # slower than F_s dt / B = 0.1 rad/s
+    for _ in range(10):
+        plant.step([0.0])
+    assert not plant.held.any() and plant.state.dtheta[0] == pytest.approx(0.08, rel=1e-6)

@@ -273,8 +273,9 @@ class Integrator {
   }
 
   // stick-slip at the start of a step of `dt` under the applied tau_m (Plant.stuck_motors): a motor with static
-  // friction F sticks when |theta'| <= F dt / B and |tau_m - dU/dtheta (+ its range stop)| <= F; a stuck motor's
-  // speed goes to 0 (into the friction) and the integrator holds it over the step
+  // friction F sticks when it would come to rest within the step, B |theta'| <= (F_c + D |theta'| - sign(theta') tau) dt,
+  // with tau = tau_m - dU/dtheta (+ its range stop) and |tau| <= F; a stuck motor's speed goes to 0 (into the friction)
+  // and the integrator holds it over the step
   void stick(double dt, const Vec &tmv) {
     const double *dth = x.data() + 2 * n + m, *th = x.data() + 2 * n;
     const double *demand = motor_torque_at(x);
@@ -285,7 +286,9 @@ class Integrator {
       if (!(f > 0.0)) continue;
       double net = tmv[i] - demand[i];
       if (r->many && r->ranges) net += r->range_stop(i, th[i], 0.0);
-      if (std::abs(x[2 * n + m + i]) <= f * dt * r->inv_b[i] && std::abs(net) <= f) {
+      const double v = dth[i], sign = (v > 0.0) - (v < 0.0);
+      const double slowing = r->friction[i] + r->d_th[i] * std::abs(v) - sign * net;
+      if (std::abs(v) <= slowing * dt * r->inv_b[i] && std::abs(net) <= f) {
         next[static_cast<std::size_t>(i)] = 1;
         if (dth[i] != 0.0) {
           x[2 * n + m + i] = 0.0;

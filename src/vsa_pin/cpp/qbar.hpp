@@ -170,6 +170,18 @@ class QbarSolver {
     return py::make_tuple(u, iterations, residual);
   }
 
+  // e = qbar - q_d and w = H^-1 K_P e [rad], H = dg/dq + d2U/dq2 the factored Jacobian of (61) at qbar (K_P row-major)
+  inline void pull(const double *qd, const double *kp) {
+    for (int j = 0; j < n; ++j) e[j] = q[j] - qd[j];
+    for (int i = 0; i < n; ++i) {  // w = K_P e, K_P row by row
+      const double *ki = kp + static_cast<std::ptrdiff_t>(i) * n;
+      double s = 0.0;
+      for (int j = 0; j < n; ++j) s += ki[j] * e[j];
+      w[i] = s;
+    }
+    llt.solve_in_place(w.data());
+  }
+
   // u = dU/dtheta(theta, qbar) - J_qbar^T K_P (qbar - q_d) - (ds/dtheta)^T K_S (s - s_d) - K_D dtheta into u (m);
   // -J_qbar^T K_P e = (d2U/dq dtheta)^T H^-1 K_P e, H = dg/dq + d2U/dq2 (LinkSideController, PythonQbarSolver)
   [[gnu::noinline]] bool link_side_many_core(const double *th, const double *dth, const double *qd, const double *kp, const double *kd,
@@ -186,14 +198,7 @@ class QbarSolver {
       uu.setConstant(NAN);
       return false;
     }
-    for (int j = 0; j < n; ++j) e[j] = q[j] - qd[j];
-    for (int i = 0; i < n; ++i) {  // w = K_P e, K_P row by row
-      const double *ki = kp + static_cast<std::ptrdiff_t>(i) * n;
-      double s = 0.0;
-      for (int j = 0; j < n; ++j) s += ki[j] * e[j];
-      w[i] = s;
-    }
-    llt.solve_in_place(w.data());  // H^-1 K_P e
+    pull(qd, kp);  // w = H^-1 K_P e
     // motor (dU/dtheta at qbar) was left by the solve's last evaluation, at qbar
     for (int i = 0; i < m; ++i) uu[i] = motor[i];
     for (int j : r->ordinary) uu[r->first[j]] += c1[j] * w[j];
@@ -233,14 +238,7 @@ class QbarSolver {
       uu.setConstant(NAN);
       return false;
     }
-    for (int j = 0; j < n; ++j) e[j] = q[j] - qd[j];
-    for (int i = 0; i < n; ++i) {  // w = K_P e, K_P row by row
-      const double *ki = kp + static_cast<std::ptrdiff_t>(i) * n;
-      double s = 0.0;
-      for (int j = 0; j < n; ++j) s += ki[j] * e[j];
-      w[i] = s;
-    }
-    llt.solve_in_place(w.data());  // J_qbar^T K_P e = K (dg/dq + K)^-1 K_P e (25)
+    pull(qd, kp);  // J_qbar^T K_P e = K w = K (dg/dq + K)^-1 K_P e (25)
     for (int i = 0; i < n; ++i) {
       const double *ki = kd + static_cast<std::ptrdiff_t>(i) * n;
       double s = 0.0;

@@ -31,6 +31,7 @@ __all__ = [
     "link_side_shaping",
     "motor_pd_energy",
     "motor_pd_shaping",
+    "motor_pd_shaping_many",
     "plant_energy",
     "potential_energy",
     "unique_rows",
@@ -125,6 +126,35 @@ def motor_pd_shaping(robot: VSARobot, theta: ArrayLike, kp: ArrayLike, q_des: Ar
         u_des = np.atleast_1d(potential_energy(robot, q_des, th_des))
     d_theta = theta - th_des
     return -u_des - np.einsum("ij,ij->i", g_des[which], d_theta) + _quadratic(kp, d_theta)
+
+
+def motor_pd_shaping_many(
+    robot: VSARobot, theta: ArrayLike, kp: ArrayLike, q_des: ArrayLike, s_des: ArrayLike, ks: ArrayLike
+) -> FloatArray:
+    """V_C1 [J] of the generalised motor PD (65) with m motors, per row: V₁ = H + V_C1 (11)–(12),
+
+        V_C1 = −U(x_d) − ∂U/∂θ(x_d)ᵀ θ̃ + ½ θ̃ᵀ (Pᵀ K_P P + Sᵀ K_S S) θ̃,  θ̃ = θ − θ_d,  θ_d = motors_for(q_d, s_d),
+
+    U the potential of H (gravity, springs, range stops), P and S the position and stiffness coordinates' maps. Its
+    Hessian at x_d is the one :meth:`~vsa_pin.controllers.MotorPDController.minimum_gain` bounds. Rows: θ (m), K_P
+    (n × n), q_d (n), s_d and K_S (m − n, K_S diagonal).
+    """
+    theta = _rows(theta)
+    q_des, s_des = np.broadcast_to(_rows(q_des), (len(theta), robot.nq)), _rows(s_des)
+    targets, which = unique_rows(np.hstack([q_des, np.broadcast_to(s_des, (len(theta), s_des.shape[1]))]))
+    n, m = robot.nq, robot.nm
+    u_des, g_des, th_des = np.empty(len(targets)), np.empty((len(targets), m)), np.empty((len(targets), m))
+    for k, row in enumerate(targets):
+        qd, sd = row[:n], row[n:]
+        th_des[k] = robot.motors_for(qd, sd)
+        u_des[k] = (robot.gravity_potential(qd) + float(robot.elastic_potential(th_des[k], qd))
+                    + float(np.sum(robot.motor_stop_potential(th_des[k]))))
+        g_des[k] = robot.elastic_motor_torque(th_des[k], qd)  # ∂U/∂θ at x_d; ∂U/∂q is 0 there (rest)
+    d = theta - th_des[which]
+    P = np.column_stack([np.asarray(robot.position_coordinates(e), dtype=float) for e in np.eye(m)])
+    p, sc = d @ P.T, d @ np.asarray(robot.stiffness_map, dtype=float).T
+    quad = _quadratic(kp, p) + 0.5 * np.einsum("ij,ij,ij->i", sc, np.broadcast_to(_rows(ks), sc.shape), sc)
+    return np.asarray(-u_des[which] - np.einsum("ij,ij->i", g_des[which], d) + quad)
 
 
 def link_side_energy(robot: VSARobot, state: Any, qbar: ArrayLike, kp: ArrayLike, q_des: ArrayLike, motor_inertia: ArrayLike | None = None) -> Any:

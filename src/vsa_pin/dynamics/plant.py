@@ -445,11 +445,15 @@ class Plant:
         tau_ext = None if tau_ext is None else np.asarray(tau_ext, dtype=float)
         return self._integrator.rhs(np.asarray(x, dtype=float), np.asarray(tau_m, dtype=float) * self._inv_b, tau_ext)
 
-    def step(self, tau_m: VectorLike, tau_ext: VectorLike | None = None, dt: float | None = None) -> None:
+    def step(
+        self, tau_m: VectorLike, tau_ext: VectorLike | None = None, dt: float | None = None, drive_speed: VectorLike | None = None
+    ) -> None:
         """Advance by ``dt`` [s] (default ``plant.dt``) with τ_m [N m] and external link torque τ_ext [N m] held.
 
         τ_m is what the drives apply: clipped to ``max_motor_torque`` and, where ``max_motor_speed`` is finite,
-        to the torque–speed line at the motor speed the step starts from (:func:`saturate_drive`).
+        to the torque–speed line at the motor speed ``drive_speed`` [rad/s] (default: the speed the step starts
+        from; ``simulate`` gives the control cycle's, so that the torque is held over a cycle of several steps)
+        (:func:`saturate_drive`).
         ``substeps`` counts the sub-steps taken since :meth:`reset`, ``rejected`` those redone.
         An adaptive step that needs more than :attr:`step_budget` of them raises
         :class:`StepBudgetError` and leaves the state where the step began.
@@ -463,8 +467,9 @@ class Plant:
             self._contact = r.contact_model()
             self._integrator.forget()
         tau_m = r.motor_vector(tau_m, "tau_m")
-        if self._speed_limited:  # the drives' torque–speed lines, at the motor speed the step starts from
-            tau_m = saturate_drive(tau_m, self._x[2 * self.n + self.m :], self._tau_max, self._v_max)
+        if self._speed_limited:  # the drives' torque–speed lines
+            speed = self._x[2 * self.n + self.m :] if drive_speed is None else r.motor_vector(drive_speed, "drive_speed")
+            tau_m = saturate_drive(tau_m, speed, self._tau_max, self._v_max)
         elif self._limited:  # the drives saturate at max_motor_torque
             tau_m = np.clip(tau_m, -self._tau_max, self._tau_max)
         tm_b = tau_m * self._inv_b
@@ -491,10 +496,12 @@ class Plant:
     def stuck_motors(self, tau_m: FloatArray, dt: float | None = None) -> NDArray[np.bool_]:
         """Which motors stick over the next step of ``dt`` [s] under the applied τ_m [N m] (stick–slip friction).
 
-        A motor with a ``holding_torque`` F_s [N m] sticks when it is slow enough for F_s to stop it within
-        the step, |θ̇| ≤ F_s dt / B, and the torque on it at rest, τ_m − ∂U/∂θ (+ its range stop), is at most
-        F_s. It then stays where it is over the step (θ̇ = 0, θ̈ = 0: the static friction balances that torque);
-        otherwise it slides, with its Coulomb ``motor_friction``. The same rule runs in the compiled loop.
+        A motor with a ``holding_torque`` F_s [N m] sticks when it would come to rest within the step under
+        what slows it while it slides, B |θ̇| ≤ (F_c + D_θ |θ̇| − sign(θ̇) τ) dt (its Coulomb ``motor_friction``
+        F_c, its damping, and the torque on it at rest τ = τ_m − ∂U/∂θ (+ its range stop) where it opposes the
+        motion; a motor at rest always qualifies), and that torque is at most F_s: |τ| ≤ F_s. It then stays
+        where it is over the step (θ̇ = 0, θ̈ = 0: the static friction balances τ); otherwise it slides. The
+        same rule runs in the compiled loop.
         """
         r, n, m, x = self.robot, self.n, self.m, self._x
         dt = self.dt if dt is None else float(dt)
@@ -504,7 +511,8 @@ class Plant:
         else:
             net = np.asarray(tau_m, dtype=float) - r.elastic_motor_torque(th, q) + r._layout.stop_torque(th, np.zeros(m))
         hold = self._hold
-        return np.asarray((hold > 0) & (np.abs(dth) <= hold * dt * self._inv_b) & (np.abs(net) <= hold))
+        slowing = np.asarray(r.motor_friction) + np.asarray(r.motor_damping) * np.abs(dth) - np.sign(dth) * net
+        return np.asarray((hold > 0) & (np.abs(dth) <= slowing * dt * self._inv_b) & (np.abs(net) <= hold))
 
     def _stick(self, tau_m: FloatArray, dt: float) -> FloatArray:
         """The state the step starts from with the stuck motors (:meth:`stuck_motors`) at rest; the integrator holds them."""

@@ -40,7 +40,7 @@ from .events import (
     sort_events,
 )
 from ..exceptions import ClosedLoopError, ConvergenceError, DeflectionLimitError, VsaPinError
-from ..dynamics.energy import plant_energy
+from ..dynamics.energy import motor_pd_shaping_many, plant_energy
 from .log import LOG_FORMAT, SimLog, expand_log, log_energies, position_map, sigma_groups
 from ..dynamics.plant import Plant, State, saturate_drive, spring_limits
 from .recorder import Recorder
@@ -372,23 +372,33 @@ class _Run:
     def _via_energies(
         self, log_t: FloatArray, log: dict[str, Any], log_kp: Any, b_true: FloatArray
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """m motors: H per sample on the true plant (σ a state); V = H + V_c of a controller with a stiffness target on
-        its own model (V_c per sample at the logged s_d, K_S); V₁ NaN (its gain bound is not computed there)."""
+        """m motors: H per sample on the true plant (σ a state); for a controller with a stiffness target, on its own
+        model at the logged q_d, K_P, s_d and K_S of each sample: V = H + its V_c, and V₁ = H + the generalised
+        (65)'s V_C1 (:func:`~vsa_pin.dynamics.energy.motor_pd_shaping_many`); NaN otherwise."""
         robot, model, inner = self.robot, self.model, self.inner
         s = State(0.0, np.asarray(log["q"]), np.asarray(log["dq"]), np.asarray(log["theta"]), np.asarray(log["dtheta"]))
         H = np.atleast_1d(np.asarray(plant_energy(robot, s, b_true), dtype=float))
         samples = len(log_t)
         V, V1 = np.full(samples, np.nan), np.full(samples, np.nan)
+        if self.stiffness_rows is None:
+            return H, V, V1
         shaping = getattr(inner, "shaping_energy", None)
-        if shaping is not None and self.stiffness_rows is not None:
-            H_model = H if model is robot else np.atleast_1d(np.asarray(plant_energy(model, s, b_true), dtype=float))
-            kept = self.kept
-            s_des, ks = self.stiffness_rows[0][kept], self.stiffness_rows[1][kept]
-            qbar = np.asarray(log["qbar"])
-            ok = ~(np.isnan(qbar).any(axis=1) | np.isnan(s_des).any(axis=1))
-            if ok.any():
-                kp = np.asarray(log_kp)[ok]
-                V[ok] = H_model[ok] + shaping(s.theta[ok], qbar[ok], kp, np.asarray(log["q_des"])[ok], s_des[ok], ks[ok])
+        H_model = H if model is robot else np.atleast_1d(np.asarray(plant_energy(model, s, b_true), dtype=float))
+        kept = self.kept
+        s_des, ks = self.stiffness_rows[0][kept], self.stiffness_rows[1][kept]
+        q_des, kp_rows = np.asarray(log["q_des"]), np.asarray(log_kp)
+        known = ~np.isnan(s_des).any(axis=1)
+        qbar = np.asarray(log["qbar"])
+        ok = known & ~np.isnan(qbar).any(axis=1)
+        if shaping is not None and ok.any():
+            V[ok] = H_model[ok] + shaping(s.theta[ok], qbar[ok], kp_rows[ok], q_des[ok], s_des[ok], ks[ok])
+        if known.any():
+            try:
+                V1[known] = H_model[known] + motor_pd_shaping_many(
+                    model, s.theta[known], kp_rows[known], q_des[known], s_des[known], ks[known]
+                )
+            except ConvergenceError:  # no motor pose holds a target (a passive joint): V₁ stays NaN
+                pass
         return H, V, V1
 
     def _meta(self, samples: int, settings: list[tuple[Any, ...]]) -> dict[str, Any]:
@@ -653,13 +663,14 @@ def _advance(
         plant.step(tau_m)
         plant.t = t_end
         return
+    speed = plant.state.dtheta.copy()  # the drives' torque–speed line stays at the cycle's start (τ_m is held)
     while t_end - t > 1e-12:
         h = min(dt, t_end - t)
         for c in cuts:
             if t + 1e-12 < c < t + h:
                 h = c - t
                 break
-        plant.step(tau_m, external_torque(ext_of, t), dt=None if h == dt else h)
+        plant.step(tau_m, external_torque(ext_of, t), dt=None if h == dt else h, drive_speed=speed)
         t += h
     plant.t = t_end  # keep the control grid free of rounding drift
 

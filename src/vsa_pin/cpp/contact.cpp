@@ -369,11 +369,24 @@ int contact_wrenches(const ContactSet &set, const std::vector<JointMotion> &join
       double depth = deepest;
       share.assign(count, 1.0);
       if (count > 1) {
+        // p = 32: x^32 by five squarings, x^31 = x^32 / x, total^(1/32) by five square roots (no pow: a third of the
+        // contact law's time), to round-off of the Python law's powers
+        static_assert(DEPTH_NORM == 32.0, "the squarings below are for p = 32");
+        auto pow32 = [](double x) {
+          x *= x;
+          x *= x;
+          x *= x;
+          x *= x;
+          return x * x;
+        };
         double total = 0.0;
-        for (std::size_t i = 0; i < count; ++i) total += std::pow(deep[i] / deepest, DEPTH_NORM);
-        depth = deepest * std::pow(total, 1.0 / DEPTH_NORM);
-        const double shrink = std::pow(total, -1.0 / DEPTH_NORM);
-        for (std::size_t i = 0; i < count; ++i) share[i] = std::pow(deep[i] / deepest * shrink, DEPTH_NORM - 1.0);
+        for (std::size_t i = 0; i < count; ++i) total += pow32(deep[i] / deepest);
+        const double root = std::sqrt(std::sqrt(std::sqrt(std::sqrt(std::sqrt(total)))));  // total^(1/32), total >= 1
+        depth = deepest * root;
+        for (std::size_t i = 0; i < count; ++i) {
+          const double r = deep[i] / deepest / root;  // in (0, 1]
+          share[i] = r > 0.0 ? pow32(r) / r : 0.0;     // r^31
+        }
       }
       double spring, damp;
       if (obj.exponent > 0.0) {  // Hunt-Crossley: k dhat^e, d dhat^e dhat'

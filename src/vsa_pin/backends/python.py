@@ -258,87 +258,63 @@ class PythonIntegrator(Integrator):
         bank, contact = self.robot.spring_bank(), self.robot.contact_model()
         if bank is not self._bank or contact is not self._contact or self._f is None:  # σ or the world changed
             self._bank, self._contact = bank, contact
-            many = getattr(self.robot, "has_stiffness_motors", False)
-            self._f = self._make_many_rhs(bank, contact) if many else self._make_rhs(bank, contact)
+            self._f = self._make_rhs(bank, contact)
             self._k1 = None
         return self._f
 
     def _make_rhs(self, bank: Any, contact: Any) -> Any:
-        """ẋ(x, τ_m B⁻¹, τ_ext) as a closure over locals: the hot loop of the simulator.
+        """ẋ(x, τ_m B⁻¹, τ_ext) as a closure over locals: the hot loop of the simulator, x = (q, q̇, θ, θ̇) of 2n + 2m:
 
-        ``contact`` (a :class:`~vsa_pin.contact.ContactModel`, or None) adds the environment's
-        forces on the links as external forces in ABA.
-        """
-        r = self.robot
-        n = r.nq
-        model, data, aba, cat = r.model, r.data, pin.aba, np.concatenate
-        config = r.configuration if r.has_continuous_joints else None
-        torque = bank.torque
-        d_q, d_th, inv_b = np.asarray(r.link_damping), np.asarray(r.motor_damping), r.inverse_motor_inertia
-        friction = np.asarray(r.motor_friction)
-        rubs = bool(np.any(friction))
-        slip = friction_velocity(friction, inv_b)
-        stops = bool(np.any(np.asarray(r.end_stop_stiffness)))
-        stop = r.end_stop_torque
-        n2, n3 = 2 * n, 3 * n
-        touches = contact.joint_forces if contact is not None and not contact.empty else None
-        integrator = self
+            M q̈ + C q̇ + g = τ_s + τ_ext − D_q q̇ (+ end stops, contact)
+            B θ̈ = τ_m − ∂U/∂θ − D_θ θ̇ − friction(θ̇) (+ range stops)
 
-        def rhs(x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None) -> FloatArray:
-            q, dq, th, dth = x[:n], x[n:n2], x[n2:n3], x[n3:]
-            tau = torque(th - q)
-            link = tau - d_q * dq if tau_ext is None else tau + tau_ext - d_q * dq
-            if stops:  # compliant end stops at the position limits
-                link = link + stop(q, dq)
-            qc = q if config is None else config(q)
-            fext = None if touches is None else touches(qc, dq)
-            ddq = aba(model, data, qc, dq, link) if fext is None else aba(model, data, qc, dq, link, fext)
-            motor = tau + d_th * dth
-            if rubs:  # Coulomb friction on the motor, regularised
-                motor = motor + friction * np.tanh(dth / slip)
-            out = cat((dq, ddq, dth, tm_b - motor * inv_b))
-            held = integrator.held
-            if held is not None:  # stuck: the static friction balances the rest
-                out[n3:][held] = 0.0
-            return out
-
-        return rhs
-
-    def _make_many_rhs(self, bank: Any, contact: Any) -> Any:
-        """ẋ(x, τ_m B⁻¹, τ_ext) with m > n motors (stiffness motors, pairs), x = (q, q̇, θ, θ̇) of 2n + 2m:
-
-            M q̈ + C q̇ + g = −∂U/∂q + τ_ext − D_q q̇ (+ end stops, contact)
-            B θ̈ = τ_m − ∂U/∂θ − D_θ θ̇ − friction(θ̇) + range stops
+        τ_s = ψ(θ − q) = ∂U/∂θ with one motor per joint; −∂U/∂q and ∂U/∂θ of the elastic model with m > n motors
+        (stiffness motors, pairs), which also have range stops. ``contact`` (a
+        :class:`~vsa_pin.contact.ContactModel`, or None) adds the environment's forces on the links as external
+        forces in ABA. Motors the stick–slip friction holds (:meth:`hold`) get θ̈ = 0.
         """
         r = self.robot
         n, m = r.nq, r.nm
         model, data, aba, cat = r.model, r.data, pin.aba, np.concatenate
         config = r.configuration if r.has_continuous_joints else None
-        elastic = r._elastic.evaluate
-        layout = r._layout
+        if getattr(r, "has_stiffness_motors", False):
+            elastic = r._elastic.evaluate
+
+            def springs(th: FloatArray, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+                return elastic(th, q, bank)
+
+            layout = r._layout
+            ranges = bool(np.any(layout.motor_stop_stiffness))
+            range_stop = layout.stop_torque
+        else:
+            torque = bank.torque
+
+            def springs(th: FloatArray, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+                tau = torque(th - q)
+                return tau, tau
+
+            ranges, range_stop = False, None
         d_q, d_th, inv_b = np.asarray(r.link_damping), np.asarray(r.motor_damping), r.inverse_motor_inertia
         friction = np.asarray(r.motor_friction)
         rubs = bool(np.any(friction))
         slip = friction_velocity(friction, inv_b)
         stops = bool(np.any(np.asarray(r.end_stop_stiffness)))
         stop = r.end_stop_torque
-        ranges = bool(np.any(layout.motor_stop_stiffness))
-        range_stop = layout.stop_torque
         n2, n3 = 2 * n, 2 * n + m
         touches = contact.joint_forces if contact is not None and not contact.empty else None
         integrator = self
 
         def rhs(x: FloatArray, tm_b: FloatArray, tau_ext: FloatArray | None) -> FloatArray:
             q, dq, th, dth = x[:n], x[n:n2], x[n2:n3], x[n3:]
-            tau, demand = elastic(th, q, bank)
+            tau, demand = springs(th, q)
             link = tau - d_q * dq if tau_ext is None else tau + tau_ext - d_q * dq
-            if stops:
+            if stops:  # compliant end stops at the position limits
                 link = link + stop(q, dq)
             qc = q if config is None else config(q)
             fext = None if touches is None else touches(qc, dq)
             ddq = aba(model, data, qc, dq, link) if fext is None else aba(model, data, qc, dq, link, fext)
             motor = demand + d_th * dth
-            if rubs:
+            if rubs:  # Coulomb friction on the motor, regularised
                 motor = motor + friction * np.tanh(dth / slip)
             if ranges:  # compliant stops at the motors' ranges
                 motor = motor - range_stop(th, dth)

@@ -77,7 +77,7 @@ class Integrator {
     finish(s, d, ddq, dth);
   }
 
-  // xdot with m > n motors (PythonIntegrator._make_many_rhs): x = (q, dq, theta, dtheta) of 2 n + 2 m,
+  // xdot with m > n motors (PythonIntegrator._make_rhs): x = (q, dq, theta, dtheta) of 2 n + 2 m,
   // M q'' + C q' + g = -dU/dq + tau_ext - D_q q' (+ end stops, contact), B theta'' = tau_m - dU/dtheta - D_theta theta'
   // - friction + range stops
   [[gnu::noinline]] void rhs_many(const Vec &s, Vec &d) {

@@ -63,49 +63,29 @@ class Gain:
     """
 
     def __init__(self, robot: VSARobot, value: ArrayLike | Mapping[str, float], name: str, motors: bool = False) -> None:
-        if motors and robot.nm != robot.nq:
-            self._init_motors(robot, value, name)
-            return
-        n = robot.nq
+        if motors and robot.nm != robot.nq:  # on the m motors
+            size, vector = robot.nm, lambda v: motor_vector(robot, v, name)
+            values, numbers, key = "values (one per motor)", f"numbers (one per motor: {', '.join(robot.motor_names)})", "motor"
+        else:
+            size, vector = robot.nq, lambda v: robot.vector(v, name)
+            values, numbers, key = "values", "numbers (one per joint)", "joint"
         try:
             if isinstance(value, Mapping) or np.ndim(value) <= 1:
-                diag = robot.vector(value, name).copy()  # the caller's array may change later
+                diag = vector(value).copy()  # the caller's array may change later
                 self.matrix = np.diag(diag)
                 self.diagonal: FloatArray | None = diag
             else:
-                m = np.asarray(value, dtype=float)
-                if m.shape != (n, n):
-                    raise VsaPinError(f"{name} must be a scalar, {n} values or a {n}x{n} matrix (got shape {m.shape})")
-                self.matrix = m
-                self.diagonal = np.diagonal(m).copy() if np.count_nonzero(m - np.diag(np.diagonal(m))) == 0 else None
-        except VsaPinError:
-            raise
-        except (TypeError, ValueError):  # not numbers, or ragged
-            raise VsaPinError(
-                f"{name} must be a number, {n} numbers (one per joint), a {{joint: number}} mapping or a {n}x{n} matrix "
-                f"(got {value!r})"
-            ) from None
-        self._check(name)
-
-    def _init_motors(self, robot: VSARobot, value: ArrayLike | Mapping[str, float], name: str) -> None:
-        m = robot.nm
-        try:
-            if isinstance(value, Mapping) or np.ndim(value) <= 1:
-                diag = motor_vector(robot, value, name).copy()
-                self.matrix = np.diag(diag)
-                self.diagonal = diag
-            else:
                 mat = np.asarray(value, dtype=float)
-                if mat.shape != (m, m):
-                    raise VsaPinError(f"{name} must be a scalar, {m} values (one per motor) or a {m}x{m} matrix (got shape {mat.shape})")
+                if mat.shape != (size, size):
+                    raise VsaPinError(f"{name} must be a scalar, {size} {values} or a {size}x{size} matrix (got shape {mat.shape})")
                 self.matrix = mat
                 self.diagonal = np.diagonal(mat).copy() if np.count_nonzero(mat - np.diag(np.diagonal(mat))) == 0 else None
         except VsaPinError:
             raise
         except (TypeError, ValueError):  # not numbers, or ragged
             raise VsaPinError(
-                f"{name} must be a number, {m} numbers (one per motor: {', '.join(robot.motor_names)}), a {{motor: number}} "
-                f"mapping or a {m}x{m} matrix (got {value!r})"
+                f"{name} must be a number, {size} {numbers}, a {{{key}: number}} mapping or a {size}x{size} matrix "
+                f"(got {value!r})"
             ) from None
         self._check(name)
 

@@ -170,15 +170,18 @@ class QbarSolver {
     return py::make_tuple(u, iterations, residual);
   }
 
+  // row i of a row-major size x size matrix times v, summed in order
+  static inline double row_dot(const double *a, int i, int size, const double *v) {
+    const double *ai = a + static_cast<std::ptrdiff_t>(i) * size;
+    double s = 0.0;
+    for (int j = 0; j < size; ++j) s += ai[j] * v[j];
+    return s;
+  }
+
   // e = qbar - q_d and w = H^-1 K_P e [rad], H = dg/dq + d2U/dq2 the factored Jacobian of (61) at qbar (K_P row-major)
   inline void pull(const double *qd, const double *kp) {
     for (int j = 0; j < n; ++j) e[j] = q[j] - qd[j];
-    for (int i = 0; i < n; ++i) {  // w = K_P e, K_P row by row
-      const double *ki = kp + static_cast<std::ptrdiff_t>(i) * n;
-      double s = 0.0;
-      for (int j = 0; j < n; ++j) s += ki[j] * e[j];
-      w[i] = s;
-    }
+    for (int i = 0; i < n; ++i) w[i] = row_dot(kp, i, n, e.data());  // w = K_P e
     llt.solve_in_place(w.data());
   }
 
@@ -207,12 +210,7 @@ class QbarSolver {
       uu[s.i1] += c1[s.joint] * w[s.joint];
       uu[s.i1 + 1] += c2[s.joint] * w[s.joint];
     }
-    for (int i = 0; i < m; ++i) {
-      const double *ki = kd + static_cast<std::ptrdiff_t>(i) * m;
-      double s = 0.0;
-      for (int j = 0; j < m; ++j) s += ki[j] * dth[j];
-      uu[i] -= s;
-    }
+    for (int i = 0; i < m; ++i) uu[i] -= row_dot(kd, i, m, dth);  // K_D dtheta
     for (std::size_t c = 0; c < r->via.size(); ++c) {  // the stiffness spring (ds/dtheta)^T K_S (s - s_d)
       const Strands &s = r->via[c];
       const double f = ks[c] * (r->stiffness_coordinate(s, th) - sd[c]);
@@ -239,12 +237,7 @@ class QbarSolver {
       return false;
     }
     pull(qd, kp);  // J_qbar^T K_P e = K w = K (dg/dq + K)^-1 K_P e (25)
-    for (int i = 0; i < n; ++i) {
-      const double *ki = kd + static_cast<std::ptrdiff_t>(i) * n;
-      double s = 0.0;
-      for (int j = 0; j < n; ++j) s += ki[j] * dth[j];
-      uu[i] = g[i] - k[i] * w[i] - s;
-    }
+    for (int i = 0; i < n; ++i) uu[i] = g[i] - k[i] * w[i] - row_dot(kd, i, n, dth);
     return true;
   }
 

@@ -43,7 +43,7 @@ def test_link_side_controller_holds_a_pose(name, backend):
     ctrl = C.LinkSideController(robot, kp=20.0, kd=kd, q_des=q_des)
     plant = vsa_pin.Plant(robot, 1e-3, on_deflection="record")
     plant.reset(q_des + 0.02)
-    seconds = 5.0 if name in MANY_MOTORS else 15.0  # those are within 1e-3 rad by 5 s
+    seconds = 5.0 if name in MANY_MOTORS else 12.0  # those are within 1e-3 rad by 4 s; the slowest, ur10, by 10.7 s
     log = vsa_pin.simulate(plant, ctrl, seconds, 1000.0, progress=False)
     assert np.max(np.abs(log.q[-1] - q_des)) <= 1e-3
     assert not log.meta["plant_events"]

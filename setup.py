@@ -34,9 +34,12 @@ ARCH = [] if os.environ.get("VSA_PIN_PORTABLE") else ["-march=native", "-ffp-con
 """The kernel is built for this machine's CPU (about 12 % faster on the closed loop); set
 VSA_PIN_PORTABLE=1 to build one that runs on any x86-64 (an image or wheel for other machines).
 No fused multiply-adds, so the kernel rounds its scalar arithmetic as NumPy does."""
-KERNEL_SOURCES = ("kernel", "aba", "units/model_jerk", "gravity", "units/energy_frames", "contact")  # the longest compiles first
+KERNEL_SOURCES = ("kernel", "aba", "gravity", "units/model_jerk", "units/energy_frames", "contact")
 """The translation units: the bindings, each heavy Pinocchio algorithm in a file of its own, and the light ones two to
-a compile (``cpp/units``: most of a compile is Pinocchio's headers, so a pair costs little more than one)."""
+a compile (``cpp/units``: most of a compile is Pinocchio's headers, so a pair costs little more than one). They are
+compiled in this order (setuptools sorts them by name; :class:`BuildKernel` restores it): on two cores the longest,
+the bindings, runs beside aba and gravity, and contact, the shortest, last (by name, the bindings started third and
+the build took 10 s longer)."""
 OWN_ABI = ("contact.cpp",)
 """Sources that call into a shared library (coal, from the ``coal`` wheel) by its C++ types: built for
 the baseline CPU, as the library is, so that Eigen lays out the types it shares the same way."""
@@ -104,6 +107,15 @@ class BuildKernel(build_ext):
             return compile_one(obj, src, ext, cc_args, extra_postargs, pp_opts)
 
         self.compiler._compile = _compile
+        compile_all = self.compiler.compile
+        rank = {os.path.normpath(f"{CPP}/{name}.cpp"): i for i, name in enumerate(KERNEL_SOURCES)}
+
+        def compile_in_order(sources, *args, **kwargs):  # type: ignore[no-untyped-def]
+            order = sorted(sources, key=lambda src: rank.get(os.path.normpath(src), len(rank)))
+            objects = dict(zip(order, compile_all(order, *args, **kwargs)))
+            return [objects[src] for src in sources]  # linked in setuptools' (sorted) order: the same library
+
+        self.compiler.compile = compile_in_order
         super().build_extensions()
 
 

@@ -243,6 +243,35 @@ def test_backends_agree_on_a_pressing_panda():
     assert np.allclose(py.contact_peak, nat.contact_peak, atol=1e-6, rtol=1e-8)
 
 
+@pytest.mark.parametrize("integrator", ["adaptive", "fixed"])
+def test_the_compiled_loop_logs_the_contact_of_its_logged_states(integrator, monkeypatch):
+    """Every cycle's contact row the compiled loop fills (from the plant's own evaluation) is contact_rows of the logged state, bit for bit, across buffer moves, a push and a moved base."""
+    from vsa_pin.simulation import recorder
+
+    monkeypatch.setattr(recorder, "CHUNK", 150)  # several buffer moves in the run
+    robot = vsa_pin.VSARobot.from_dict({
+        "urdf": "pendulum.urdf", "base": {"xyz": [0.1, 0.2, 0.6], "rpy": [0.0, 0.0, 1.0]},
+        "defaults": {"motor_inertia": 0.05, "spring": {"type": "linear", "stiffness": 20.0}},
+        "environment": [  # the bob 3 cm into the floor hanging down, and a block beside it
+            {"name": "floor", "shape": "plane", "normal": [0, 0, 1], "offset": 0.08, "stiffness": 5e3, "damping": 20.0, "friction": 0.4},
+            {"name": "block", "shape": "box", "size": [0.2, 0.2, 0.2], "xyz": [0.1, 0.2, 0.0], "rpy": [0.0, 0.0, 1.0],
+             "stiffness": 5e3, "damping": 20.0},
+        ],
+    }, base_dir=ROBOTS)
+    plant = vsa_pin.Plant(robot, 1e-3, integrator=integrator)
+    plant.reset([0.6])
+    ctrl = vsa_pin.controllers.LinkSideController(robot, kp=30.0, kd=1.0, q_des=[0.0])
+    push = vsa_pin.Impulse(0.35, 0.4, [3.0])  # off the floor, for a while
+    log = vsa_pin.simulate(plant, ctrl, 0.7, 1000.0, events=[push], log_rate=1000.0, progress=False)  # every cycle
+    x = np.hstack([log.q, log.dq, log.theta, log.dtheta])
+    force, point, depth, _ = robot.engine.contact_rows(robot.contact_model(), x)
+    touching = np.linalg.norm(force, axis=2) > 0
+    assert np.all((touching.sum(axis=0) > 20) & (touching.sum(axis=0) < len(log.t) - 20))  # it touches each, and leaves
+    assert np.array_equal(log.contact_force, force) and np.array_equal(log.contact_depth, depth)
+    assert np.array_equal(log.contact_point, point, equal_nan=True)
+    assert np.array_equal(log.contact_peak, np.linalg.norm(force, axis=2))  # a sample per cycle: its own force
+
+
 def _contact_torque(robot, q):  # type: ignore[no-untyped-def]
     """τ_c [N m]: the joint torques of the contact forces at q, at rest (RNEA with and without them)."""
     import pinocchio as pin

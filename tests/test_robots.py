@@ -34,17 +34,28 @@ def test_spec_loads_and_checks(name, backend):
     assert rep.ok is (name not in FAILING), str(rep)
 
 
-@pytest.mark.parametrize("name", [s for s in SPECS if s not in FAILING])
-def test_link_side_controller_holds_a_pose(name, backend):
-    """(66) at K_P = 20 N m/rad brings the arm from 0.02 rad away to the pose and holds it (≤ 1e-3 rad)."""
-    robot = vsa_pin.load_robot(ROBOTS / f"{name}.yaml")
+def _hold(name: str, seconds: float, native: bool | None = None) -> tuple[vsa_pin.SimLog, np.ndarray]:
+    """(66) at K_P = 20 N m/rad from 0.02 rad off a pose, for ``seconds``: the log and the pose."""
+    robot = vsa_pin.load_robot(ROBOTS / f"{name}.yaml", native=native)
     q_des = np.clip(pose(robot), *robot.sampling_range())
     kd = 2.0 * np.sqrt(np.asarray(robot.motor_inertia) * 20.0) + 0.5 * np.asarray(robot.motor_inertia)
     ctrl = C.LinkSideController(robot, kp=20.0, kd=kd, q_des=q_des)
     plant = vsa_pin.Plant(robot, 1e-3, on_deflection="record")
     plant.reset(q_des + 0.02)
+    return vsa_pin.simulate(plant, ctrl, seconds, 1000.0, progress=False), q_des
+
+
+@pytest.mark.parametrize("name", [s for s in SPECS if s not in FAILING])
+def test_link_side_controller_holds_a_pose(name, backend):
+    """(66) at K_P = 20 N m/rad brings the arm from 0.02 rad away to the pose and holds it (≤ 1e-3 rad); where the kernel is built, the pure-Python run is its first second, equal to the compiled run's to 1e-8."""
     seconds = 5.0 if name in MANY_MOTORS else 12.0  # those are within 1e-3 rad by 4 s; the slowest, ur10, by 10.7 s
-    log = vsa_pin.simulate(plant, ctrl, seconds, 1000.0, progress=False)
+    if backend == "python" and "native" in vsa_pin.backends.available_backends():  # the compiled run holds it (its own case)
+        log, _ = _hold(name, 1.0)
+        reference, _ = _hold(name, 1.0, native=True)
+        assert reference.meta["backend"] == "native" and log.meta["backend"] == "python"
+        assert np.allclose(log.q, reference.q, atol=1e-8, rtol=0) and np.allclose(log.theta, reference.theta, atol=1e-8, rtol=0)
+        return
+    log, q_des = _hold(name, seconds)
     assert np.max(np.abs(log.q[-1] - q_des)) <= 1e-3
     assert not log.meta["plant_events"]
 

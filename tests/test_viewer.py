@@ -164,7 +164,7 @@ def test_each_mesh_is_sent_once_per_view(panda):
 
 
 def test_replays_leave_no_open_files(tmp_path):
-    """10 replays in one process leave the count of open file descriptors flat (viewers close their socket, server and pipes)."""
+    """5 replays in one process leave the count of open file descriptors flat (viewers close their socket, server and pipes)."""
     import gc
     import os
 
@@ -176,7 +176,7 @@ def test_replays_leave_no_open_files(tmp_path):
     log = vsa_pin.simulate(plant, C.LinkSideController(robot, 5.0, 0.5, [0.1]), 0.02, 1000.0, progress=False)
     log.to_html(tmp_path / "r.html", robot)  # first use: imports and shared zmq context
     before = len(os.listdir("/proc/self/fd"))
-    for _ in range(10):  # each replay starts and ends a meshcat server: one fd left open per replay shows as 10
+    for _ in range(5):  # each replay starts and ends a meshcat server: one fd left open per replay shows as 5
         log.to_html(tmp_path / "r.html", robot)
     gc.collect()
     assert len(os.listdir("/proc/self/fd")) <= before

@@ -208,10 +208,14 @@ class Backend(ABC):
 
     def run_loop(
         self, plant: Any, law: Any, cycles: int, t0: float, tau_ext: FloatArray | None, ratio: FloatArray | None,
-        logs: tuple[FloatArray, ...], row: int, sensors: Any = None,
+        logs: tuple[FloatArray, ...], row: int, sensors: Any = None, contact: Any = None,
     ) -> tuple[int, LoopStatus]:
         """Run up to ``cycles`` control periods of ``plant.dt`` of a controller's law on ``plant`` in one call
         (only where :attr:`fuses_loop`), the first at time t0 [s].
+
+        ``contact`` (or None) is (the plant's :class:`~vsa_pin.contact.ContactModel`, the recorder's
+        (force, point, depth, energy, filled) rows): the loop writes each stepped cycle's
+        :meth:`contact_rows` at its start x there, from the plant's own evaluation, and marks it filled.
 
         ``law`` is :meth:`make_law`'s (on the controller's model), ``ratio`` B B_θ⁻¹ of a torque
         loop (56) around it (or None), ``logs`` the (x, u, τ_m, q̄) arrays written from ``row`` on

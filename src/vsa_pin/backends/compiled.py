@@ -144,17 +144,26 @@ class CompiledBackend(Backend):
 
     def run_loop(
         self, plant: Any, law: Any, cycles: int, t0: float, tau_ext: FloatArray | None, ratio: FloatArray | None,
-        logs: tuple[FloatArray, ...], row: int, sensors: Any = None,
+        logs: tuple[FloatArray, ...], row: int, sensors: Any = None, contact: Any = None,
     ) -> tuple[int, LoopStatus]:
         x_log, u_log, tm_log, qb_log = logs
         raw: Any = plant.stepper.raw
+        rows = None
+        if contact is not None and not contact[0].empty:
+            rows = contact[1]
+            rows[4][row : row + cycles] = False
         done, x, h, accepted, rejected, code = raw.run_loop(
             law=law, x0=plant.x, cycles=cycles, period=plant.dt, t0=t0, tau_ext=tau_ext, ratio=ratio,
             adaptive=plant.integrator == "adaptive", h=plant.substep, substeps=plant.fixed_substeps, atol=plant.atol,
             rtol=plant.rtol, budget=plant.step_budget, limit=plant.deflection_limits, over=plant.past_limit, x_log=x_log,
             u_log=u_log, tau_m_log=tm_log, qbar_log=qb_log, row=row,
-            sensors=None if sensors is None else sensors.kernel_setting(row, cycles),
+            sensors=None if sensors is None else sensors.kernel_setting(row, cycles), contact_log=rows,
         )
+        if rows is not None:  # the rows it filled, base frame → world (as contact_rows)
+            at = np.flatnonzero(rows[4][row : row + done]) + row
+            rot, trans = np.asarray(contact[0].base.rotation), np.asarray(contact[0].base.translation)
+            rows[0][at] = rows[0][at] @ rot.T
+            rows[1][at] = rows[1][at] @ rot.T + trans
         status = LoopStatus(code)
         stepped = done - 1 if status in (LoopStatus.NON_FINITE, LoopStatus.DEFLECTION_LIMIT, LoopStatus.STEP_BUDGET) else done
         plant.take_state(x, h, accepted, rejected, stepped, raw.held())

@@ -1,6 +1,7 @@
 // Gravity g(q) and dg/dq for the kernel's joint collection (pinocchio_bridge.hpp).
+#include <stdexcept>
+
 #include <pinocchio/algorithm/jacobian.hpp>
-#include <pinocchio/algorithm/rnea-derivatives.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 
 #include "joints.hpp"
@@ -22,11 +23,8 @@ const Vec &gravity(const PinModel &model, PinData &data, const Vec &qc) {
 const Vec &gravity_and_derivative(const PinModel &model, PinData &data, const Vec &qc, Mat &G) {
   const auto &m = model.m;
   auto &d = data.d;
-  if (m.nv != m.njoints - 1) {  // not one degree of freedom per joint (never built by vsa_pin.native)
-    G.setZero();
-    pin::computeGeneralizedGravityDerivatives(m, d, qc, G);
-    return d.g;
-  }
+  if (m.nv != m.njoints - 1)  // every joint of the kernel's collection has one degree of freedom (joints.hpp)
+    throw std::logic_error("gravity_and_derivative needs one degree of freedom per joint");
   pin::computeJointJacobians(m, d, qc);  // oMi, and in J each joint's twist in the base frame
   const int nj = m.njoints;
   for (int i = 1; i < nj; ++i) {

@@ -51,6 +51,51 @@ class Integrator {
   std::vector<char> held;  // per motor: stuck over the step (stick-slip), its theta'' held at 0
   bool any_held = false;
 
+  // The contact at a state, per object (contact_rows' columns): what run_loop logs at each cycle's start. It is taken
+  // from the plant's own evaluation there (the sub-step's first stage, or the last accepted stage of the cycle
+  // before), not evaluated again.
+  struct Totals {
+    std::vector<double> force, point, depth;
+    double energy = 0.0;
+    void reset(std::size_t k) {
+      force.assign(3 * k, 0.0);
+      point.assign(3 * k, NAN);
+      depth.assign(k, 0.0);
+      energy = 0.0;
+    }
+  };
+  bool capture = false;       // run_loop logs the contact: the stages at x and at each step's end record theirs
+  Totals at_x, at_next, start;  // at x (when at_x_known), at the stage being tried, at the cycle's start x
+  bool at_x_known = false;
+  vsa::ObjectTotals *into = nullptr;  // where rhs adds the contact's totals (none: not recorded)
+
+  // rhs at s, its contact recorded in t
+  void rhs_into(const Vec &s, Vec &d, Totals &t) {
+    t.reset(static_cast<std::size_t>(vsa::object_count(*r->contacts)));
+    vsa::ObjectTotals o;
+    o.force = t.force.data();
+    o.point = t.point.data();
+    o.depth = t.depth.data();
+    into = &o;
+    rhs(s, d);
+    into = nullptr;
+    t.energy = o.energy;
+  }
+
+  // the contact at s alone, into t (no stage: x's own stage is one the plant reuses)
+  void contact_at(const Vec &s, Totals &t) {
+    t.reset(static_cast<std::size_t>(vsa::object_count(*r->contacts)));
+    vsa::ObjectTotals o;
+    o.force = t.force.data();
+    o.point = t.point.data();
+    o.depth = t.depth.data();
+    r->configuration(s.data(), qc);
+    v = s.segment(n, n);
+    vsa::kinematics(*r->model, *data, qc, v, motion);
+    vsa::contact_wrenches(*r->contacts, motion, true, nullptr, &o, scratch);
+    t.energy = o.energy;
+  }
+
   // xdot at s: the plant's right-hand side (53)-(55)
   void rhs(const Vec &s, Vec &d) {
     if (r->many) {
@@ -68,7 +113,7 @@ class Integrator {
     if (r->touches) {  // the environment pushes on the links: wrenches on their joints
       vsa::kinematics(*r->model, *data, qc, v, motion);
       wrench.assign(motion.size(), vsa::Wrench::Zero());
-      vsa::contact_wrenches(*r->contacts, motion, true, &wrench, nullptr, scratch);
+      vsa::contact_wrenches(*r->contacts, motion, true, &wrench, into, scratch);
       const Vec &ddq = vsa::aba_with_wrenches(*r->model, *data, qc, v, link, wrench);  // on the kinematics just done
       finish(s, d, ddq, dth);
       return;
@@ -91,7 +136,7 @@ class Integrator {
     if (r->touches) {
       vsa::kinematics(*r->model, *data, qc, v, motion);
       wrench.assign(motion.size(), vsa::Wrench::Zero());
-      vsa::contact_wrenches(*r->contacts, motion, true, &wrench, nullptr, scratch);
+      vsa::contact_wrenches(*r->contacts, motion, true, &wrench, into, scratch);
       d.segment(n, n) = vsa::aba_with_wrenches(*r->model, *data, qc, v, link, wrench);
     } else {
       d.segment(n, n) = vsa::aba(*r->model, *data, qc, v, link);
@@ -156,7 +201,8 @@ class Integrator {
   void fixed_core(double h, int substeps) {
     const double h2 = 0.5 * h, h6 = h / 6.0;
     for (int i = 0; i < substeps; ++i) {
-      rhs(x, k1);
+      if (capture && i == 0) rhs_into(x, k1, start);
+      else rhs(x, k1);
       xs = x + h2 * k1;
       rhs(xs, k2);
       xs = x + h2 * k2;
@@ -190,9 +236,16 @@ class Integrator {
     const bool reuse = cached && cached_version == r->version && (ext != nullptr) == cached_has_ext &&
                        (ext == nullptr || Eigen::Map<const Vec>(ext, n) == cached_ext);
     if (!reuse) {
-      rhs(x, k1);
+      if (capture) rhs_into(x, k1, at_x);
+      else rhs(x, k1);
+      at_x_known = capture;
     } else if (!(tmv == cached_tm)) {  // the last stage at this x: tau_m / B enters the motor rows alone, and linearly
       for (int j = 0; j < m; ++j) k1[2 * n + m + j] += tm[j] - cached_tm[j];
+    }
+    if (capture) {
+      if (!at_x_known) contact_at(x, at_x);  // a stage reused from a step that recorded none
+      at_x_known = true;
+      start = at_x;
     }
     double left = dt;
     bool finite = true;
@@ -212,7 +265,8 @@ class Integrator {
       xs = x + h * k3;
       rhs(xs, k4);
       xn = x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4);
-      rhs(xn, k5);
+      if (capture) rhs_into(xn, k5, at_next);
+      else rhs(xn, k5);
       double err = 0.0;
       for (int i = 0; i < nx; ++i) {
         const double v = std::abs(k4[i] - k5[i]) / (atol + rtol * std::abs(xn[i]));
@@ -232,6 +286,8 @@ class Integrator {
       if (err <= 1.0) {
         x.swap(xn);
         k1.swap(k5);
+        if (capture) std::swap(at_x, at_next);
+        at_x_known = capture;
         left -= h;
         ++accepted;
         if (m == 1.0) break;
@@ -407,10 +463,55 @@ class Integrator {
     }
   }
 
+  // run_loop's contact log (Recorder's chunk rows): per row and object, the force on the arm [N], its point [m] and the
+  // deepest penetration [m], the contact energy [J], and whether the row is filled (the rows of cycles it stepped)
+  struct ContactLog {
+    double *force = nullptr, *point = nullptr, *depth = nullptr, *energy = nullptr;
+    bool *filled = nullptr;
+    std::size_t k = 0;
+    py::object keep;
+
+    void put(py::ssize_t row, const Totals &t) {
+      std::copy(t.force.begin(), t.force.end(), force + row * 3 * k);
+      std::copy(t.point.begin(), t.point.end(), point + row * 3 * k);
+      std::copy(t.depth.begin(), t.depth.end(), depth + row * k);
+      energy[row] = t.energy;
+      filled[row] = true;
+    }
+  };
+
+  ContactLog contact_log_of(const py::object &log, py::ssize_t rows) {
+    ContactLog c;
+    if (log.is_none() || !r->touches) return c;
+    const py::tuple t = log.cast<py::tuple>();
+    if (t.size() != 5) throw std::invalid_argument("contact_log needs (force, point, depth, energy, filled)");
+    c.k = static_cast<std::size_t>(vsa::object_count(*r->contacts));
+    const auto k = static_cast<py::ssize_t>(c.k);
+    auto f = t[0].cast<py::array_t<double>>(), p = t[1].cast<py::array_t<double>>(), d = t[2].cast<py::array_t<double>>(),
+         e = t[3].cast<py::array_t<double>>();
+    auto filled = t[4].cast<py::array_t<bool>>();
+    for (int i = 0; i < 5; ++i)  // written in place: a cast that copied (another dtype) would lose the rows
+      if ((i < 4 ? py::handle(i == 0 ? f : i == 1 ? p : i == 2 ? d : e) : py::handle(filled)).ptr() != py::handle(t[i]).ptr())
+        throw std::invalid_argument("contact log arrays must be C-ordered float64 (and bool for filled)");
+    auto rows_of = [&](const py::array &a, py::ssize_t width) {
+      return (a.flags() & py::array::c_style) && a.shape(0) >= rows && a.size() == a.shape(0) * width;
+    };
+    if (!rows_of(f, 3 * k) || !rows_of(p, 3 * k) || !rows_of(d, k) || !rows_of(e, 1) || !rows_of(filled, 1) || e.ndim() != 1 ||
+        filled.ndim() != 1)
+      throw std::invalid_argument("contact log arrays need " + std::to_string(rows) + " rows of " + std::to_string(k) + " objects");
+    c.force = f.mutable_data();
+    c.point = p.mutable_data();
+    c.depth = d.mutable_data();
+    c.energy = e.mutable_data();
+    c.filled = filled.mutable_data();
+    c.keep = t;
+    return c;
+  }
+
   py::tuple run_loop(Law &law, const Array &x0, int cycles, double period, double t0, py::object tau_ext, py::object ratio_,
                      bool adaptive_, double h, int substeps, double atol, double rtol, int budget, const Array &limit_,
                      py::array_t<bool> over_, py::array_t<double> X, py::array_t<double> U, py::array_t<double> TM,
-                     py::array_t<double> QB, py::ssize_t row0, py::object sensors) {
+                     py::array_t<double> QB, py::ssize_t row0, py::object sensors, py::object contact_log) {
     // the controller's robot is its model (nominal), this one the plant (true): the same joints
     if (law.n != n || law.m != m) throw std::invalid_argument("the controller and the plant must have the same joints and motors");
     if (law.rows() != 1 && law.rows() < cycles)
@@ -424,12 +525,18 @@ class Integrator {
       if (a->ndim() != 2 || !(a->flags() & py::array::c_style) || a->shape(0) < row0 + cycles)
         throw std::invalid_argument("log arrays too short");
     Reading reading = reading_of(sensors, cycles, row0 + cycles);
+    ContactLog contact = contact_log_of(contact_log, row0 + cycles);
     if (reading.tau_log) reading.period = period;
     x = Eigen::Map<const Vec>(in(x0, nx, "x"), nx);
     Vec u(m), tmv(m), tm_b(m), x_prev(nx), pos(n);
     const int w = m;  // the readings' row width, max(n, m)
     tm = tm_b.data();
     int accepted = 0, rejected = 0, status = DONE, done = 0;
+    capture = contact.filled != nullptr;
+    struct Off {
+      bool &flag;
+      ~Off() { flag = false; }
+    } capture_off{capture};  // however the loop ends
     {
     // the loop touches no Python object (the arrays' data only): other threads run meanwhile,
     // such as a Dask worker's event loop, or a user's own threads
@@ -498,6 +605,7 @@ class Integrator {
       }
       accepted += adaptive_ ? acc : substeps;
       rejected += rej;
+      if (capture) contact.put(row, start);
     }
     }
     return py::make_tuple(done, x_out(), h, accepted, rejected, status);
@@ -571,7 +679,8 @@ PYBIND11_MODULE(_kernel, m) {
       .def("run_loop", &Integrator::run_loop, py::arg("law"), py::arg("x0"), py::arg("cycles"), py::arg("period"),
            py::arg("t0"), py::arg("tau_ext"), py::arg("ratio"), py::arg("adaptive"), py::arg("h"), py::arg("substeps"),
            py::arg("atol"), py::arg("rtol"), py::arg("budget"), py::arg("limit"), py::arg("over"), py::arg("x_log"),
-           py::arg("u_log"), py::arg("tau_m_log"), py::arg("qbar_log"), py::arg("row"), py::arg("sensors") = py::none());
+           py::arg("u_log"), py::arg("tau_m_log"), py::arg("qbar_log"), py::arg("row"), py::arg("sensors") = py::none(),
+           py::arg("contact_log") = py::none());
   py::class_<Law, std::shared_ptr<Law>>(m, "Law").def_property_readonly("rows", &Law::rows);
   py::class_<LinkSideLaw, Law, std::shared_ptr<LinkSideLaw>>(m, "LinkSideLaw")
       .def(py::init<QbarSolver &, const Array &, const Array &, const Array &, double, double, int, const py::object &,

@@ -46,7 +46,9 @@ class Recorder:
         limit: The drives' torque limits [N m] (counted as saturated at them), or None.
         contact: ``(objects, rows)``: the environment's object count and a function of state rows giving
             per object the contact force, point and depth, and the contact energy
-            (:meth:`~vsa_pin.backends.Backend.contact_rows`); None without an environment.
+            (:meth:`~vsa_pin.backends.Backend.contact_rows`); None without an environment. The backend's loop
+            may fill a cycle's contact itself (:attr:`contact_rows`, from the plant's own evaluation at the
+            cycle's start); the recorder evaluates the function only for the cycles it left unfilled.
         m: Motors (default n): the state rows are x = (q, q̇, θ, θ̇), 2n + 2m wide, and u, τ_m m wide.
         positions: With m > n, the (n, m) map from θ to the joints' position coordinates, for the deflection
             peaks |p(θ) − q|.
@@ -82,6 +84,10 @@ class Recorder:
         self._contact_rows: Any
         self.objects, self._contact_rows = (0, None) if contact is None else contact
         k = self.objects
+        self.contact_rows: tuple[Any, ...] | None = None  # per buffer row: force, point, depth, energy, and whether filled
+        if self._contact_rows is not None:
+            self.contact_rows = (np.zeros((cap, k, 3)), np.full((cap, k, 3), np.nan), np.zeros((cap, k)), np.zeros(cap),
+                                 np.zeros(cap, dtype=bool))
         self.contact: dict[str, FloatArray] = {
             "contact_force": np.zeros((out, k, 3)), "contact_point": np.full((out, k, 3), np.nan),
             "contact_depth": np.zeros((out, k)), "contact_peak": np.zeros((out, k)), "contact_energy": np.zeros(out),
@@ -95,6 +101,8 @@ class Recorder:
             bufs.append(self.tau_m)
         if self.reading is not None:
             bufs += [self.reading.tau, self.reading.rows]
+        if self.contact_rows is not None:
+            bufs += list(self.contact_rows)
         return bufs
 
     def _take(self, lo: int, hi: int, last: bool = False) -> None:
@@ -123,8 +131,13 @@ class Recorder:
         else:
             self.peak[at] = np.maximum(self.peak[at], np.maximum.reduceat(deflection, starts))
         keep = (cycles % stride == 0) | (last & (cycles == hi - 1))
-        if self._contact_rows is not None:  # every cycle's contact, for the peaks between kept samples
-            force, point, depth, energy = self._contact_rows(x)
+        if self._contact_rows is not None and self.contact_rows is not None:  # every cycle's, for the peaks between samples
+            rows_of = self.contact_rows
+            todo = np.flatnonzero(~rows_of[4][r0:r1])  # the cycles the loop did not fill
+            if len(todo):
+                for buf, value in zip(rows_of, self._contact_rows(x[todo])):
+                    buf[r0 + todo] = value
+            force, point, depth, energy = (buf[r0:r1] for buf in rows_of[:4])
             peak = self.contact["contact_peak"]
             peak[at] = np.maximum(peak[at], np.maximum.reduceat(np.linalg.norm(force, axis=2), starts))
             at = index[keep]
@@ -163,6 +176,8 @@ class Recorder:
             buf[: i - start] = buf[shift : i - self.base]
         self.base = start
         self.qbar[i - start :] = np.nan  # rows to be written: q̄ is only logged where it is known
+        if self.contact_rows is not None:
+            self.contact_rows[4][i - start :] = False
         if self.reading is not None:
             self.reading.base = start
 

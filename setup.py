@@ -7,7 +7,7 @@ Pinocchio, Eigen and Boost that the ``libpinocchio`` wheel and its dependencies 
 Its sources (``src/vsa_pin/cpp``) are one file per Pinocchio algorithm plus the bindings,
 compiled in parallel on every core (``VSA_PIN_BUILD_JOBS`` sets how many at once), each for
 the kernel's own small joint collection, the light algorithms two to a compile (``cpp/units``):
-about 75 s and under 1.5 GB per compiler on this 2-core machine (docs/benchmarks.md).
+about 1.5 to 2 minutes and under 1.5 GB per compiler on a 2-core machine (docs/benchmarks.md).
 """
 
 from __future__ import annotations

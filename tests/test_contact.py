@@ -245,7 +245,7 @@ def test_backends_agree_on_a_pressing_panda():
 
 @pytest.mark.parametrize("integrator", ["adaptive", "fixed"])
 def test_the_compiled_loop_logs_the_contact_of_its_logged_states(integrator, monkeypatch):
-    """Every cycle's contact row the compiled loop fills (from the plant's own evaluation) is contact_rows of the logged state, bit for bit, across buffer moves, a push and a moved base."""
+    """The log's contact of every cycle (force, point, depth, and the energy in H) is contact_rows of the logged state, bit for bit, across buffer moves, a push and a moved base; the compiled loop fills it itself (the recorder evaluates only the cycles run in Python)."""
     from vsa_pin.simulation import recorder
 
     monkeypatch.setattr(recorder, "CHUNK", 150)  # several buffer moves in the run
@@ -262,9 +262,24 @@ def test_the_compiled_loop_logs_the_contact_of_its_logged_states(integrator, mon
     plant.reset([0.6])
     ctrl = vsa_pin.controllers.LinkSideController(robot, kp=30.0, kd=1.0, q_des=[0.0])
     push = vsa_pin.Impulse(0.35, 0.4, [3.0])  # off the floor, for a while
+    evaluated = []  # the rows the recorder evaluates itself
+    rows_of = robot.engine.contact_rows
+    monkeypatch.setattr(robot.engine, "contact_rows", lambda model, x: evaluated.append(len(x)) or rows_of(model, x))
     log = vsa_pin.simulate(plant, ctrl, 0.7, 1000.0, events=[push], log_rate=1000.0, progress=False)  # every cycle
+    if robot.backend == "python":
+        assert sum(evaluated) == len(log.t)
+    else:  # only the cycles that ran in Python: those at the push's two edges, and the last sample
+        assert 0 < sum(evaluated) <= 5
     x = np.hstack([log.q, log.dq, log.theta, log.dtheta])
-    force, point, depth, _ = robot.engine.contact_rows(robot.contact_model(), x)
+    force, point, depth, energy = rows_of(robot.contact_model(), x)
+    assert energy.max() > 1e-4
+    robot.environment = vsa_pin.Environment([])  # H less the contact springs' energy: the plant's energy with nothing to touch
+    free = vsa_pin.Plant(robot, 1e-3)
+    rest = []
+    for row in x:
+        free.reset(row[:1], row[1:2], row[2:3], row[3:4])
+        rest.append(free.energy())
+    assert np.allclose(log.H - energy, rest, atol=1e-12, rtol=0)
     touching = np.linalg.norm(force, axis=2) > 0
     assert np.all((touching.sum(axis=0) > 20) & (touching.sum(axis=0) < len(log.t) - 20))  # it touches each, and leaves
     assert np.array_equal(log.contact_force, force) and np.array_equal(log.contact_depth, depth)

@@ -76,9 +76,12 @@ class Integrator {
     o.force = t.force.data();
     o.point = t.point.data();
     o.depth = t.depth.data();
+    struct Off {
+      vsa::ObjectTotals *&into;
+      ~Off() { into = nullptr; }
+    } off{into};  // however rhs ends
     into = &o;
     rhs(s, d);
-    into = nullptr;
     t.energy = o.energy;
   }
 

@@ -243,7 +243,7 @@ class _Run:
         done, status = self.robot.engine.run_loop(
             self.plant, self.model.engine.make_law(law), count, float(self.log_t[i]), external_torque(self.ext_of, self.log_t[i]),
             self.ratio, (rec.x, rec.u, rec.tau_m, rec.qbar), r, self.reading,
-            None if rec.contact_rows is None else (self.contact, rec.contact_rows),
+            contact=None if rec.contact_rows is None else (self.contact, rec.contact_rows),
         )
         inner.track(self.log_t[i + max(done, 1) - 1] - self.t0)  # the controller aims where its last cycle did
         return done, status

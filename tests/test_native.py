@@ -208,7 +208,7 @@ def test_simulate_compiled_loop_equals_python(integrator: str, feedback: bool, m
     from vsa_pin.backends.compiled import CompiledBackend
 
     compiled = CompiledBackend.run_loop
-    monkeypatch.setattr(CompiledBackend, "run_loop", lambda self, *a: runs.append(a[2]) or compiled(self, *a))
+    monkeypatch.setattr(CompiledBackend, "run_loop", lambda self, *a, **k: runs.append(a[2]) or compiled(self, *a, **k))
     a = _closed_loop(robot, integrator, feedback)
     assert sum(runs) > 0.9 * 0.2 * 3330  # most cycles ran in the compiled loop
     b = _closed_loop(pure, integrator, feedback)
@@ -224,7 +224,7 @@ def test_compiled_loop_with_model_error_and_sensors_equals_python(monkeypatch: p
     from vsa_pin.backends.compiled import CompiledBackend
 
     compiled = CompiledBackend.run_loop
-    monkeypatch.setattr(CompiledBackend, "run_loop", lambda self, *a: runs.append(a[2]) or compiled(self, *a))
+    monkeypatch.setattr(CompiledBackend, "run_loop", lambda self, *a, **k: runs.append(a[2]) or compiled(self, *a, **k))
     sens = vsa_pin.Sensors(noise={"q": 1e-4, "theta": 1e-4, "dtheta": 1e-3, "tau": 0.05}, bias={"tau": 0.2}, delay=1, seed=5)
     logs = []
     for native in (True, False):
@@ -370,7 +370,7 @@ def test_every_controller_runs_in_the_compiled_loop_as_in_python(name: str, monk
 
     runs = []
     compiled = CompiledBackend.run_loop
-    monkeypatch.setattr(CompiledBackend, "run_loop", lambda self, *a: runs.append(a[2]) or compiled(self, *a))
+    monkeypatch.setattr(CompiledBackend, "run_loop", lambda self, *a, **k: runs.append(a[2]) or compiled(self, *a, **k))
     logs = []
     events = [
         vsa_pin.Impulse(0.0301, 0.0702, np.full(7, 4.0)),
@@ -460,7 +460,7 @@ def _counting(monkeypatch: pytest.MonkeyPatch) -> list[int]:
 
     runs: list[int] = []
     compiled = CompiledBackend.run_loop
-    monkeypatch.setattr(CompiledBackend, "run_loop", lambda self, *a: runs.append(a[2]) or compiled(self, *a))
+    monkeypatch.setattr(CompiledBackend, "run_loop", lambda self, *a, **k: runs.append(a[2]) or compiled(self, *a, **k))
     return runs
 
 

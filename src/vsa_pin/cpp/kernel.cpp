@@ -57,11 +57,16 @@ class Integrator {
   struct Totals {
     std::vector<double> force, point, depth;
     double energy = 0.0;
-    void reset(std::size_t k) {
+    // cleared for k objects (no force, no point, no depth), and the view contact_wrenches adds to
+    vsa::ObjectTotals open(std::size_t k) {
       force.assign(3 * k, 0.0);
       point.assign(3 * k, NAN);
       depth.assign(k, 0.0);
-      energy = 0.0;
+      vsa::ObjectTotals o;
+      o.force = force.data();
+      o.point = point.data();
+      o.depth = depth.data();
+      return o;
     }
   };
   bool capture = false;       // run_loop logs the contact: the stages at x and at each step's end record theirs
@@ -71,11 +76,7 @@ class Integrator {
 
   // rhs at s, its contact recorded in t
   void rhs_into(const Vec &s, Vec &d, Totals &t) {
-    t.reset(static_cast<std::size_t>(vsa::object_count(*r->contacts)));
-    vsa::ObjectTotals o;
-    o.force = t.force.data();
-    o.point = t.point.data();
-    o.depth = t.depth.data();
+    vsa::ObjectTotals o = t.open(static_cast<std::size_t>(vsa::object_count(*r->contacts)));
     struct Off {
       vsa::ObjectTotals *&into;
       ~Off() { into = nullptr; }
@@ -87,11 +88,7 @@ class Integrator {
 
   // the contact at s alone, into t (no stage: x's own stage is one the plant reuses)
   void contact_at(const Vec &s, Totals &t) {
-    t.reset(static_cast<std::size_t>(vsa::object_count(*r->contacts)));
-    vsa::ObjectTotals o;
-    o.force = t.force.data();
-    o.point = t.point.data();
-    o.depth = t.depth.data();
+    vsa::ObjectTotals o = t.open(static_cast<std::size_t>(vsa::object_count(*r->contacts)));
     r->configuration(s.data(), qc);
     v = s.segment(n, n);
     vsa::kinematics(*r->model, *data, qc, v, motion);
@@ -493,9 +490,9 @@ class Integrator {
     auto f = t[0].cast<py::array_t<double>>(), p = t[1].cast<py::array_t<double>>(), d = t[2].cast<py::array_t<double>>(),
          e = t[3].cast<py::array_t<double>>();
     auto filled = t[4].cast<py::array_t<bool>>();
-    for (int i = 0; i < 5; ++i)  // written in place: a cast that copied (another dtype) would lose the rows
-      if ((i < 4 ? py::handle(i == 0 ? f : i == 1 ? p : i == 2 ? d : e) : py::handle(filled)).ptr() != py::handle(t[i]).ptr())
-        throw std::invalid_argument("contact log arrays must be C-ordered float64 (and bool for filled)");
+    auto same = [&](const py::handle &a, int i) { return a.ptr() == py::handle(t[i]).ptr(); };
+    if (!same(f, 0) || !same(p, 1) || !same(d, 2) || !same(e, 3) || !same(filled, 4))  // a cast that copied would lose the rows
+      throw std::invalid_argument("contact log arrays must be C-ordered float64 (and bool for filled)");
     auto rows_of = [&](const py::array &a, py::ssize_t width) {
       return (a.flags() & py::array::c_style) && a.shape(0) >= rows && a.size() == a.shape(0) * width;
     };

@@ -131,7 +131,7 @@ class Recorder:
         else:
             self.peak[at] = np.maximum(self.peak[at], np.maximum.reduceat(deflection, starts))
         keep = (cycles % stride == 0) | (last & (cycles == hi - 1))
-        if self._contact_rows is not None and self.contact_rows is not None:  # every cycle's, for the peaks between samples
+        if self.contact_rows is not None:  # every cycle's contact, for the peaks between kept samples
             rows_of = self.contact_rows
             todo = np.flatnonzero(~rows_of[4][r0:r1])  # the cycles the loop did not fill
             if len(todo):

@@ -108,11 +108,16 @@ def save(fig, path: Path) -> None:  # type: ignore[no-untyped-def]
     print(f"plot in {path}")
 
 
+def label(ax, ylabel: str) -> None:  # type: ignore[no-untyped-def]
+    """Label one axes' y axis, grid and legend it (a panel above the one :func:`finish` labels)."""
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+
+
 def finish(ax, xlabel: str, ylabel: str, title: str, path: Path) -> None:  # type: ignore[no-untyped-def]
     """Label one axes, grid and legend it, and save its figure."""
     ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=10)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    label(ax, ylabel)
     save(ax.figure, path)

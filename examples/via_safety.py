@@ -185,9 +185,7 @@ def main(argv: list[str] | None = None) -> int:
     ax[0].axvline(t_soft * 1e3, color="grey", lw=0.8, label=f"softening starts ({MARGIN:g} T_min before contact)")
     for a in ax:
         a.axvline(t_contact * 1e3, color="grey", ls=":", lw=0.8)
-    ax[0].set_ylabel("sigma [rad]")
-    ax[0].legend(fontsize=8)
-    ax[0].grid(alpha=0.3)
+    _cli.label(ax[0], "sigma [rad]")
     _cli.finish(ax[1], "t [ms]", "pad force on the arm [N]", f"A swing into a padded wall at {SPEED:g} rad/s: stiff, and softened before the impact",
                 args.out / "via_safety.png")
     return 0

@@ -228,9 +228,7 @@ def main(argv: list[str] | None = None) -> int:
         ax[0].plot(t, log.dtheta[:, 0], "--", color=f"C{c}", lw=0.8, label=f"{label}: position motor")
         ax[1].plot(t, log.theta[:, 1], color=f"C{c}", label=label)
     ax[0].axhline(V_MAX, color="grey", ls=":", lw=0.8, label="v_max")
-    ax[0].set_ylabel("speed [rad/s]")
-    ax[0].legend(fontsize=8)
-    ax[0].grid(alpha=0.3)
+    _cli.label(ax[0], "speed [rad/s]")
     _cli.finish(ax[1], "t [s]", "sigma [rad]", f"A throw: peak link speed, soft then stiff over the best constant stiffness: {result.ratio:.2f}",
                 args.out / "via_throw.png")
     return 0

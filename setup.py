@@ -1,13 +1,14 @@
 """Builds vsa_pin's compiled kernel ``vsa_pin._kernel`` (everything else is in pyproject.toml).
 
 The kernel is optional: with no C++17 compiler, or with ``VSA_PIN_PURE_PYTHON=1`` set,
-vsa_pin installs without it and runs in pure Python. It compiles against the header-only
-Pinocchio, Eigen and Boost that the ``libpinocchio`` wheel and its dependencies ship.
+vsa_pin installs without it and runs in pure Python. It compiles against the Eigen
+headers and Pinocchio's spatial headers that the ``libpinocchio`` wheel and its dependencies ship, and
+links coal's library (the contact).
 
-Its sources (``src/vsa_pin/cpp``) are one file per Pinocchio algorithm plus the bindings,
-compiled in parallel on every core (``VSA_PIN_BUILD_JOBS`` sets how many at once), each for
-the kernel's own small joint collection, the light algorithms two to a compile (``cpp/units``):
-about 1.5 to 2 minutes and under 1.5 GB per compiler on a 2-core machine (docs/benchmarks.md).
+Its sources (``src/vsa_pin/cpp``) are the bindings, the contact, and one file per rigid-body
+algorithm, written for the kernel's own tree of one-degree-of-freedom joints (no Pinocchio
+template is instantiated), compiled in parallel on every core (``VSA_PIN_BUILD_JOBS`` sets how
+many at once): under a minute and under 1.5 GB per compiler on a 2-core machine (docs/benchmarks.md).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from pathlib import Path
 from setuptools import Extension, setup
 from setuptools.command.build_ext import build_ext
 
-# as Pinocchio's own CMake targets define them (its headers declare a variant of 25 joint types)
+# as Pinocchio's own CMake targets define them (frames.cpp reads its spatial headers)
 DEFINES = [
     ("BOOST_MPL_LIMIT_LIST_SIZE", "30"),
     ("BOOST_MPL_LIMIT_VECTOR_SIZE", "30"),
@@ -34,12 +35,10 @@ ARCH = [] if os.environ.get("VSA_PIN_PORTABLE") else ["-march=native", "-ffp-con
 """The kernel is built for this machine's CPU (about 12 % faster on the closed loop); set
 VSA_PIN_PORTABLE=1 to build one that runs on any x86-64 (an image or wheel for other machines).
 No fused multiply-adds, so the kernel rounds its scalar arithmetic as NumPy does."""
-KERNEL_SOURCES = ("kernel", "aba", "gravity", "units/model_jerk", "units/energy_frames", "contact")
-"""The translation units: the bindings, each heavy Pinocchio algorithm in a file of its own, and the light ones two to
-a compile (``cpp/units``: most of a compile is Pinocchio's headers, so a pair costs little more than one). They are
-compiled in this order (setuptools sorts them by name; :class:`BuildKernel` restores it): on two cores the longest,
-the bindings, runs beside aba and gravity, and contact, the shortest, last (by name, the bindings started third and
-the build took 10 s longer)."""
+KERNEL_SOURCES = ("kernel", "contact", "aba", "jerk", "gravity", "frames", "energy", "model")
+"""The translation units: the bindings, the contact on coal, and one file per rigid-body algorithm on the kernel's own
+tree (plain Eigen, a few seconds each). They are compiled in this order (setuptools sorts them by name;
+:class:`BuildKernel` restores it): on two cores the longest, the bindings, runs beside all the others."""
 OWN_ABI = ("contact.cpp",)
 """Sources that call into a shared library (coal, from the ``coal`` wheel) by its C++ types: built for
 the baseline CPU, as the library is, so that Eigen lays out the types it shares the same way."""

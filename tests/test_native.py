@@ -62,6 +62,68 @@ def test_rebuilt_model_matches_pinocchio(name: str, rng: np.random.Generator) ->
         assert v == pytest.approx(robot.gravity_potential(q), rel=1e-12, abs=1e-12)
 
 
+EVERY_JOINT = {"urdf": "every_joint.urdf", "defaults": {"motor_inertia": 0.2, "link_damping": 0.1,
+                                                       "spring": {"type": "linear", "stiffness": 400.0}}}
+"""A branching tree of every joint kind the kernel builds (tests/data/every_joint.urdf)."""
+
+
+def _close(got: Any, ref: Any, tol: float = 1e-12) -> bool:
+    """got equals ref to tol, relative to ref's largest entry (and absolute below 1)."""
+    ref = np.asarray(ref)
+    return bool(np.allclose(got, ref, rtol=0, atol=tol * (1.0 + np.max(np.abs(ref)))))
+
+
+def test_rigid_body_algorithms_match_pinocchio_on_every_joint_kind(rng: np.random.Generator) -> None:
+    """On a branching tree of every joint kind (revolute, continuous, prismatic; x, y, z and skew axes) with armature, the kernel's kinematics, ABA (with joint wrenches too), g, ∂g/∂q, energies and frame Jacobian equal Pinocchio's to 1e-12, q⃛ to 1e-10."""
+    from vsa_pin.native import build_kernel
+
+    robot = vsa_pin.VSARobot.from_dict(EVERY_JOINT, base_dir=DATA, native=True)
+    assert set(robot.joint_kinds) == {"revolute", "continuous", "prismatic"} and len(set(robot.model.parents)) < robot.nq
+    model = robot.model
+    model.armature = np.linspace(0.01, 0.08, robot.nq)  # rotor inertia on the joints' diagonal of M
+    k, data, n = build_kernel(robot), model.createData(), robot.nq
+    probe = pin.SE3(pin.rpy.rpyToMatrix(0.3, -0.5, 0.9), np.array([0.05, -0.02, 0.1]))
+    joint = model.getJointId("spin_skew")
+    frame = k.add_frame("probe", joint, probe.homogeneous)
+    twin = pin.Model(model)  # the Python model with the same frame
+    twin_frame = twin.addFrame(pin.Frame("probe", joint, probe, pin.FrameType.OP_FRAME))
+    twin_data = twin.createData()
+    for q in robot.sample_configurations(5, rng):
+        qc, dq = robot.configuration(q), rng.normal(size=n)
+        tau, tau_dot = 10.0 * rng.normal(size=n), 100.0 * rng.normal(size=n)
+        pin.forwardKinematics(model, data, qc, dq)
+        R, p, v, w = k.kinematics(q, dq)
+        for i in range(model.njoints):
+            twist = data.oMi[i].act(data.v[i])  # in the base frame, at its origin
+            assert _close(R[i], data.oMi[i].rotation) and _close(p[i], data.oMi[i].translation), i
+            assert _close(v[i], twist.linear) and _close(w[i], twist.angular), i
+        assert _close(k.aba(q, dq, tau), pin.aba(model, data, qc, dq, tau))
+        wrench = rng.normal(size=(model.njoints, 6))
+        wrench[0] = 0.0
+        pin.forwardKinematics(model, data, qc, dq)
+        fext = [pin.Force.Zero()] + [data.oMi[i].actInv(pin.Force(wrench[i, :3], wrench[i, 3:])) for i in range(1, model.njoints)]
+        assert _close(k.aba_with_wrenches(q, dq, tau, wrench), pin.aba(model, data, qc, dq, tau, fext))
+        g, G = k.gravity_derivative(q)
+        g_ref = pin.computeGeneralizedGravity(model, data, qc)
+        assert _close(g, g_ref) and _close(k.gravity(q), g_ref)
+        assert _close(G, pin.computeGeneralizedGravityDerivatives(model, data, qc))
+        (kinetic,), (potential,) = k.link_energies(q[None], dq[None])
+        mass = pin.crba(model, data, qc)  # pin.computeKineticEnergy leaves out a skew revolute joint's armature (pin 4.1)
+        assert _close(kinetic, 0.5 * dq @ (np.triu(mass) + np.triu(mass, 1).T) @ dq)
+        assert _close(potential, pin.computePotentialEnergy(model, data, qc))
+        ddq, dddq = k.link_jerk(q, dq, tau, tau_dot)
+        pin.computeABADerivatives(model, data, qc, dq, tau)
+        minv = np.triu(data.Minv) + np.triu(data.Minv, 1).T
+        assert _close(ddq, data.ddq) and _close(dddq, data.ddq_dq @ dq + data.ddq_dv @ data.ddq + minv @ tau_dot, 1e-10)
+        H, J = k.frame_jacobian(frame, q)
+        pin.computeJointJacobians(twin, twin_data, qc)
+        pin.framesForwardKinematics(twin, twin_data, qc)
+        assert _close(H, twin_data.oMf[twin_frame].homogeneous)
+        assert _close(J, pin.getFrameJacobian(twin, twin_data, twin_frame, pin.ReferenceFrame.LOCAL))
+    with pytest.raises(IndexError, match="no frame 9"):
+        k.frame_jacobian(9, q)
+
+
 @pytest.mark.parametrize("name", ["panda_mixed", "vsa_arm2", "acrobot", "kinova"])
 def test_kernel_springs_match_python(name: str, rng: np.random.Generator) -> None:
     """ψ and ∂ψ/∂φ of every spring type (linear, progressive, antagonistic, table, passive) agree to rounding."""

@@ -16,7 +16,7 @@
 #include <pybind11/pybind11.h>
 
 #include "contact.hpp"
-#include "pinocchio_bridge.hpp"
+#include "rigid_body.hpp"
 
 namespace py = pybind11;
 

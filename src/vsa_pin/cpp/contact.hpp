@@ -9,7 +9,7 @@
 
 #include <Eigen/Core>
 
-#include "pinocchio_bridge.hpp"
+#include "rigid_body.hpp"
 
 namespace vsa {
 

@@ -1,20 +1,47 @@
-// Link kinetic and gravity potential energy for the kernel's joint collection (pinocchio_bridge.hpp).
-#include <pinocchio/algorithm/energy.hpp>
-
-#include "joints.hpp"
+// Link kinetic and gravity potential energy on the kernel's tree (rigid_body.hpp, tree.hpp).
+#include "tree.hpp"
 
 namespace vsa {
 
-double kinetic_energy(const PinModel &model, PinData &data, const Vec &qc, const Vec &v) {
-  return pin::computeKineticEnergy(model.m, data.d, qc, v);
+namespace {
+
+double potential(const TreeModel &model, const TreeData &data) {
+  // -sum m gamma . c over the bodies, their centres of mass c in the base frame (pin.computePotentialEnergy)
+  double V = 0.0;
+  for (int i = 1; i < model.njoints(); ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    const Joint &j = model.joints[k];
+    const Vec3 c = data.oMi[k].p + data.oMi[k].R * j.lever;
+    V -= j.mass * c.dot(model.gravity);
+  }
+  return V;
 }
 
-double potential_energy(const PinModel &model, PinData &data, const Vec &qc) {
-  return pin::computePotentialEnergy(model.m, data.d, qc);
+}  // namespace
+
+double kinetic_energy(const TreeModel &model, TreeData &data, const Vec &qc, const Vec &v) {
+  // 1/2 sum (v_i^T I_i v_i + armature q'_i^2) over the bodies (pin.computeKineticEnergy)
+  place_joints(model, data, qc, true);
+  double T = 0.0;
+  data.v[0].setZero();
+  for (int i = 1; i < model.njoints(); ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    const Joint &j = model.joints[k];
+    const Vec6 vj = j.S * v[j.iv];
+    data.v[k] = j.parent > 0 ? Vec6(motion_act_inv(data.liMi[k], data.v[static_cast<std::size_t>(j.parent)]) + vj) : vj;
+    T += data.v[k].dot(j.inertia * data.v[k]);
+    T += j.armature * v[j.iv] * v[j.iv];
+  }
+  return 0.5 * T;
 }
 
-double potential_energy_after_kinetic(const PinModel &model, PinData &data) {
-  return pin::computePotentialEnergy(model.m, data.d);  // on the placements kinetic_energy's forward kinematics left
+double potential_energy(const TreeModel &model, TreeData &data, const Vec &qc) {
+  place_joints(model, data, qc, true);
+  return potential(model, data);
+}
+
+double potential_energy_after_kinetic(const TreeModel &model, TreeData &data) {
+  return potential(model, data);  // on the placements kinetic_energy left
 }
 
 }  // namespace vsa

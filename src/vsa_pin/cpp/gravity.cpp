@@ -1,15 +1,26 @@
-// Gravity g(q) and dg/dq for the kernel's joint collection (pinocchio_bridge.hpp).
-#include <stdexcept>
-
-#include <pinocchio/algorithm/jacobian.hpp>
-#include <pinocchio/algorithm/rnea.hpp>
-
-#include "joints.hpp"
+// Gravity g(q) and dg/dq on the kernel's tree (rigid_body.hpp, tree.hpp).
+#include "tree.hpp"
 
 namespace vsa {
 
-const Vec &gravity(const PinModel &model, PinData &data, const Vec &qc) {
-  return pin::computeGeneralizedGravity(model.m, data.d, qc);
+const Vec &gravity(const TreeModel &model, TreeData &data, const Vec &qc) {
+  // Newton-Euler at rest (pin.computeGeneralizedGravity): the base accelerates at -g, each body's force I a goes in
+  // to the base, and g_i = S_i^T f_i
+  place_joints(model, data, qc, false);
+  const Vec6 base = stack(-model.gravity, Vec3::Zero());
+  for (int i = 1; i < model.njoints(); ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    const Joint &j = model.joints[k];
+    data.a[k] = motion_act_inv(data.liMi[k], j.parent > 0 ? data.a[static_cast<std::size_t>(j.parent)] : base);
+    data.f[k].noalias() = j.inertia * data.a[k];
+  }
+  for (int i = model.njoints() - 1; i > 0; --i) {
+    const auto k = static_cast<std::size_t>(i);
+    const Joint &j = model.joints[k];
+    data.g[j.iv] = j.S.dot(data.f[k]);
+    if (j.parent > 0) data.f[static_cast<std::size_t>(j.parent)] += force_act(data.liMi[k], data.f[k]);
+  }
+  return data.g;
 }
 
 // g = dV/dq and dg/dq = d2V/dq2 of the gravity potential V = -sum_k m_k gamma . c_k from the bodies' masses
@@ -20,41 +31,40 @@ const Vec &gravity(const PinModel &model, PinData &data, const Vec &qc) {
 // since turning about joint j turns f_i with it (and a slide along it leaves f_i as it is); dg/dq is
 // symmetric, and zero between joints on different branches. The same g and dg/dq as Pinocchio's
 // computeGeneralizedGravityDerivatives, to round-off, without its spatial inertias.
-const Vec &gravity_and_derivative(const PinModel &model, PinData &data, const Vec &qc, Mat &G) {
-  const auto &m = model.m;
-  auto &d = data.d;
-  if (m.nv != m.njoints - 1)  // every joint of the kernel's collection has one degree of freedom (joints.hpp)
-    throw std::logic_error("gravity_and_derivative needs one degree of freedom per joint");
-  pin::computeJointJacobians(m, d, qc);  // oMi, and in J each joint's twist in the base frame
-  const int nj = m.njoints;
+const Vec &gravity_and_derivative(const TreeModel &model, TreeData &data, const Vec &qc, Mat &G) {
+  place_joints(model, data, qc, true);
+  const int nj = model.njoints();
   for (int i = 1; i < nj; ++i) {
-    const auto &Y = m.inertias[i];
-    data.subtree_mass[i] = Y.mass();
-    data.first_moment[i] = Y.mass() * d.oMi[i].act(Y.lever());
+    const auto k = static_cast<std::size_t>(i);
+    const Joint &j = model.joints[k];
+    data.J.col(j.iv) = motion_act(data.oMi[k], j.S);  // the joint's twist in the base frame
+    data.subtree_mass[k] = j.mass;
+    data.first_moment[k] = j.mass * (data.oMi[k].R * j.lever + data.oMi[k].p);
   }
   for (int i = nj - 1; i > 1; --i) {
-    const auto p = m.parents[i];
+    const auto p = static_cast<std::size_t>(model.joints[static_cast<std::size_t>(i)].parent);
     if (p > 0) {
-      data.subtree_mass[p] += data.subtree_mass[i];
-      data.first_moment[p] += data.first_moment[i];
+      data.subtree_mass[p] += data.subtree_mass[static_cast<std::size_t>(i)];
+      data.first_moment[p] += data.first_moment[static_cast<std::size_t>(i)];
     }
   }
-  const Eigen::Vector3d gamma = m.gravity.linear();
+  const Vec3 gamma = model.gravity;
   G.setZero();
   for (int i = 1; i < nj; ++i) {
-    const int vi = m.idx_vs[i];
-    const Eigen::Vector3d v = d.J.col(vi).head<3>(), w = d.J.col(vi).tail<3>();
-    const Eigen::Vector3d f = data.subtree_mass[i] * v + w.cross(data.first_moment[i]);
-    d.g[vi] = -gamma.dot(f);
-    data.turned_gravity[i] = gamma.cross(w);
-    for (auto j = static_cast<pin::JointIndex>(i); j > 0; j = m.parents[j]) {
-      const int vj = m.idx_vs[j];
-      const double h = -data.turned_gravity[j].dot(f);
+    const auto k = static_cast<std::size_t>(i);
+    const int vi = model.joints[k].iv;
+    const Vec3 v = data.J.col(vi).head<3>(), w = data.J.col(vi).tail<3>();
+    const Vec3 f = data.subtree_mass[k] * v + w.cross(data.first_moment[k]);
+    data.g[vi] = -gamma.dot(f);
+    data.turned_gravity[k] = gamma.cross(w);
+    for (int j = i; j > 0; j = model.joints[static_cast<std::size_t>(j)].parent) {
+      const int vj = model.joints[static_cast<std::size_t>(j)].iv;
+      const double h = -data.turned_gravity[static_cast<std::size_t>(j)].dot(f);
       G(vi, vj) = h;
       G(vj, vi) = h;
     }
   }
-  return d.g;
+  return data.g;
 }
 
 }  // namespace vsa

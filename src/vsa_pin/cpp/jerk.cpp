@@ -1,5 +1,5 @@
-// The link jerk q''' of M q'' + C q' + g = tau along a motion (q, q', q''), for the kernel's joint
-// collection (pinocchio_bridge.hpp): two O(n) recursions, no Pinocchio derivative algorithm.
+// The link jerk q''' of M q'' + C q' + g = tau along a motion (q, q', q''), on the kernel's tree
+// (rigid_body.hpp, tree.hpp): two O(n) recursions, no derivative matrix.
 //
 // Differentiating M(q) q'' + c(q, q') = tau in time gives M q''' = tau' - w with
 // w = dRNEA/dq q' + dRNEA/dq' q'' (the rate of the RNEA torque at fixed q''). w is the time
@@ -16,39 +16,22 @@
 //   backward: w_i = S^T df_i, then f_p += X f_i and df_p += X (df_i + S q'_i x* f_i).
 // Then q''' = M^-1 (tau' - w) by the articulated-body recursion at zero velocity and gravity
 // (armature included, as in Pinocchio's ABA).
-#include <stdexcept>
-
-#include <pinocchio/algorithm/kinematics.hpp>
-
-#include "joints.hpp"
+#include "tree.hpp"
 
 namespace vsa {
 
 namespace {
 
-using Matrix6 = Eigen::Matrix<double, 6, 6>;
-using Vector6 = Eigen::Matrix<double, 6, 1>;
-
 // the work space of one link_jerk call, kept per thread between calls of the same size
 struct JerkScratch {
-  PINOCCHIO_ALIGNED_STD_VECTOR(pin::Motion) s, v, a, ag, dag;
-  PINOCCHIO_ALIGNED_STD_VECTOR(pin::Force) f, df, pa;
-  std::vector<Matrix6, Eigen::aligned_allocator<Matrix6>> ia;
-  std::vector<Vector6, Eigen::aligned_allocator<Vector6>> u6;
+  std::vector<Vec6> v, a, ag, dag, f, df, pa, u6;
+  std::vector<Mat6> ia;
   std::vector<double> d, u;
 
   void resize(std::size_t nj) {
-    if (s.size() == nj) return;
-    s.resize(nj);
-    v.resize(nj);
-    a.resize(nj);
-    ag.resize(nj);
-    dag.resize(nj);
-    f.resize(nj);
-    df.resize(nj);
-    pa.resize(nj);
+    if (v.size() == nj) return;
+    for (auto *x : {&v, &a, &ag, &dag, &f, &df, &pa, &u6}) x->resize(nj);
     ia.resize(nj);
-    u6.resize(nj);
     d.resize(nj);
     u.resize(nj);
   }
@@ -56,75 +39,70 @@ struct JerkScratch {
 
 }  // namespace
 
-void link_jerk(const PinModel &model, PinData &data, const Vec &qc, const Vec &v, const Vec &a, const Vec &tau_dot,
+void link_jerk(const TreeModel &model, TreeData &data, const Vec &qc, const Vec &v, const Vec &a, const Vec &tau_dot,
                Vec &jerk) {
-  const auto &m = model.m;
-  auto &d = data.d;
-  const auto nj = static_cast<std::size_t>(m.njoints);
+  const auto nj = static_cast<std::size_t>(model.njoints());
   thread_local JerkScratch w;
   w.resize(nj);
-  pin::forwardKinematics(m, d, qc);  // the joint transforms parent_M_child at qc (d.liMi), and each joint's S
+  place_joints(model, data, qc, false);  // the joint transforms parent_M_child at qc (data.liMi)
 
   w.v[0].setZero();
   w.a[0].setZero();
-  w.ag[0] = -m.gravity;
+  w.ag[0] = stack(-model.gravity, Vec3::Zero());
   w.dag[0].setZero();
   for (std::size_t i = 1; i < nj; ++i) {
-    if (m.joints[i].nv() != 1) throw std::invalid_argument("link_jerk handles joints of one degree of freedom");
-    const auto p = m.parents[i];
-    const auto &X = d.liMi[i];
-    const int iv = m.joints[i].idx_v();
-    w.s[i] = pin::Motion(Vector6(d.joints[i].S().matrix().col(0)));
-    const pin::Motion sv = w.s[i] * v[iv], sa = w.s[i] * a[iv];
-    w.v[i] = X.actInv(w.v[p]) + sv;
-    const pin::Motion vxs = w.v[i].cross(sv);
-    w.a[i] = X.actInv(w.a[p]) + sa + vxs;
-    const pin::Motion ag_p = X.actInv(w.ag[p]);
+    const Joint &j = model.joints[i];
+    const auto p = static_cast<std::size_t>(j.parent);
+    const auto &X = data.liMi[i];
+    const Vec6 sv = j.S * v[j.iv], sa = j.S * a[j.iv];
+    w.v[i] = motion_act_inv(X, w.v[p]) + sv;
+    const Vec6 vxs = cross_motion(w.v[i], sv);
+    w.a[i] = motion_act_inv(X, w.a[p]) + sa + vxs;
+    const Vec6 ag_p = motion_act_inv(X, w.ag[p]);
     w.ag[i] = ag_p + sa + vxs;
-    w.dag[i] = X.actInv(w.dag[p]) - sv.cross(ag_p) + w.a[i].cross(sv) + w.v[i].cross(sa);
-    const auto &I = m.inertias[i];
-    const pin::Force h = I * w.v[i], dh = I * w.a[i];
-    w.f[i] = I * w.ag[i] + w.v[i].cross(h);
-    w.df[i] = I * w.dag[i] + w.a[i].cross(h) + w.v[i].cross(dh);
+    w.dag[i] = motion_act_inv(X, w.dag[p]) - cross_motion(sv, ag_p) + cross_motion(w.a[i], sv) + cross_motion(w.v[i], sa);
+    const Mat6 &I = j.inertia;
+    const Vec6 h = I * w.v[i], dh = I * w.a[i];
+    w.f[i] = I * w.ag[i] + cross_force(w.v[i], h);
+    w.df[i] = I * w.dag[i] + cross_force(w.a[i], h) + cross_force(w.v[i], dh);
   }
   jerk = tau_dot;
   for (std::size_t i = nj - 1; i > 0; --i) {  // w, taken off tau' as it comes
-    const auto p = m.parents[i];
-    const auto &X = d.liMi[i];
-    const int iv = m.joints[i].idx_v();
-    jerk[iv] -= w.s[i].toVector().dot(w.df[i].toVector());
-    if (p > 0) {
-      const pin::Motion sv = w.s[i] * v[iv];
-      w.df[p] += X.act(w.df[i] + sv.cross(w.f[i]));
-      w.f[p] += X.act(w.f[i]);
+    const Joint &j = model.joints[i];
+    const auto &X = data.liMi[i];
+    jerk[j.iv] -= j.S.dot(w.df[i]);
+    if (j.parent > 0) {
+      const auto p = static_cast<std::size_t>(j.parent);
+      const Vec6 sv = j.S * v[j.iv];
+      w.df[p] += force_act(X, w.df[i] + cross_force(sv, w.f[i]));
+      w.f[p] += force_act(X, w.f[i]);
     }
   }
 
   // q''' = M^-1 (tau' - w): articulated inertias and forces at zero velocity, then the accelerations
   for (std::size_t i = 1; i < nj; ++i) {
-    w.ia[i] = m.inertias[i].matrix();
+    w.ia[i] = model.joints[i].inertia;
     w.pa[i].setZero();
   }
   for (std::size_t i = nj - 1; i > 0; --i) {
-    const auto p = m.parents[i];
-    const int iv = m.joints[i].idx_v();
-    const Vector6 s = w.s[i].toVector();
-    w.u6[i].noalias() = w.ia[i] * s;
-    w.d[i] = s.dot(w.u6[i]) + m.armature[iv];
-    w.u[i] = jerk[iv] - s.dot(w.pa[i].toVector());
-    if (p > 0) {
-      const Matrix6 X = d.liMi[i].toActionMatrixInverse();  // parent motion -> this joint's frame
-      const Matrix6 ia = w.ia[i] - w.u6[i] * (w.u6[i].transpose() / w.d[i]);
-      w.ia[p].noalias() += X.transpose() * ia * X;
-      w.pa[p] += d.liMi[i].act(pin::Force(Vector6(w.pa[i].toVector() + w.u6[i] * (w.u[i] / w.d[i]))));
+    const Joint &j = model.joints[i];
+    w.u6[i].noalias() = w.ia[i] * j.S;
+    w.d[i] = j.S.dot(w.u6[i]) + j.armature;
+    w.u[i] = jerk[j.iv] - j.S.dot(w.pa[i]);
+    if (j.parent > 0) {
+      const auto p = static_cast<std::size_t>(j.parent);
+      Mat6 ia = w.ia[i];
+      ia.noalias() -= w.u6[i] * (w.u6[i].transpose() / w.d[i]);
+      w.ia[p] += inertia_act(data.liMi[i], ia);
+      w.pa[p] += force_act(data.liMi[i], w.pa[i] + w.u6[i] * (w.u[i] / w.d[i]));
     }
   }
   w.a[0].setZero();
   for (std::size_t i = 1; i < nj; ++i) {
-    const int iv = m.joints[i].idx_v();
-    const pin::Motion ap = d.liMi[i].actInv(w.a[m.parents[i]]);
-    jerk[iv] = (w.u[i] - w.u6[i].dot(ap.toVector())) / w.d[i];
-    w.a[i] = ap + w.s[i] * jerk[iv];
+    const Joint &j = model.joints[i];
+    const Vec6 ap = motion_act_inv(data.liMi[i], w.a[static_cast<std::size_t>(j.parent)]);
+    jerk[j.iv] = (w.u[i] - w.u6[i].dot(ap)) / w.d[i];
+    w.a[i] = ap + j.S * jerk[j.iv];
   }
 }
 

@@ -16,10 +16,12 @@
 // Each mirrors, operation for operation, the Python code it replaces (src/vsa_pin/equilibrium.py,
 // src/vsa_pin/plant.py, src/vsa_pin/springs/), and the tests compare the two.
 //
-// The Pinocchio model is rebuilt here from the joint data of the Python model (types, axes,
-// placements, inertias, armature, gravity): only header-only Pinocchio is used, so this
-// module does not link against the Pinocchio library of the Python package. Pinocchio's
-// algorithms sit behind pinocchio_bridge.hpp, each compiled in a file of its own.
+// The arm is rebuilt here from the joint data of the Python model (types, axes, placements,
+// inertias, armature, gravity) as a tree of its own (tree.hpp), and the rigid-body algorithms
+// Pinocchio runs for it (kinematics, ABA, gravity, energies, frame Jacobians, the link jerk) are
+// written out for that tree behind rigid_body.hpp, one file each: no Pinocchio template is
+// instantiated and the module does not link against the Pinocchio library of the Python
+// package (only frames.cpp reads Pinocchio's spatial headers, for log6 and Jlog6).
 
 #include "common.hpp"
 #include "cartesian.hpp"
@@ -644,6 +646,10 @@ PYBIND11_MODULE(_kernel, m) {
       .def("curvature", &Robot::curvature_py)
       .def("link_jerk", &Robot::link_jerk_py, py::arg("q"), py::arg("dq"), py::arg("tau"), py::arg("tau_dot"))
       .def("link_energies", &Robot::link_energies)
+      .def("gravity_derivative", &Robot::gravity_derivative_py)
+      .def("kinematics", &Robot::kinematics_py, py::arg("q"), py::arg("dq"))
+      .def("aba_with_wrenches", &Robot::aba_with_wrenches_py, py::arg("q"), py::arg("dq"), py::arg("tau"), py::arg("wrenches"))
+      .def("frame_jacobian", &Robot::frame_jacobian_py, py::arg("frame"), py::arg("q"))
       .def("set_contacts", &Robot::set_contacts)
       .def("contact_rows", &Robot::contact_rows)
       .def("add_frame", &Robot::add_frame, py::arg("name"), py::arg("joint"), py::arg("placement"))

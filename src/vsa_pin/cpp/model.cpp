@@ -1,79 +1,92 @@
-// Building the kernel's Pinocchio model (see pinocchio_bridge.hpp).
+// Building the kernel's kinematic tree (rigid_body.hpp, tree.hpp).
 #include <stdexcept>
 
-#include "joints.hpp"
+#include "tree.hpp"
 
 namespace vsa {
 
-void PinModelDeleter::operator()(PinModel *m) const { delete m; }
-void PinDataDeleter::operator()(PinData *d) const { delete d; }
+void TreeModelDeleter::operator()(TreeModel *m) const { delete m; }
+void TreeDataDeleter::operator()(TreeData *d) const { delete d; }
 
-ModelPtr new_model() {
-  ModelPtr model(new PinModel);
-  model->m.gravity.setZero();
-  return model;
-}
+ModelPtr new_model() { return ModelPtr(new TreeModel); }
 
-DataPtr new_data(const PinModel &model) { return DataPtr(new PinData(model)); }
+DataPtr new_data(const TreeModel &model) { return DataPtr(new TreeData(model)); }
 
 namespace {
 
-// a joint of Pinocchio's type for an axis along x, y or z, else its unaligned type
-template <template <typename, int, int> class Aligned, class Unaligned>
-pin::JointIndex add(PinModel &model, pin::JointIndex parent, const Eigen::Vector3d &axis, const pin::SE3 &M,
-                    const std::string &name) {
-  auto &m = model.m;
-  if (axis == Eigen::Vector3d::UnitX()) return m.addJoint(parent, Aligned<double, 0, 0>(), M, name);
-  if (axis == Eigen::Vector3d::UnitY()) return m.addJoint(parent, Aligned<double, 0, 1>(), M, name);
-  if (axis == Eigen::Vector3d::UnitZ()) return m.addJoint(parent, Aligned<double, 0, 2>(), M, name);
-  return m.addJoint(parent, Unaligned(axis), M, name);
+Placement placement_of(const Eigen::Matrix4d &H) {
+  Placement M;
+  M.R = H.topLeftCorner<3, 3>();
+  M.p = H.topRightCorner<3, 1>();
+  return M;
+}
+
+// a body's spatial inertia about its joint's origin (Pinocchio's Inertia::matrix): mass, centre of mass c and the
+// rotational inertia I about c give [m 1, -m [c]; m [c], I - m [c]^2]
+Mat6 spatial_inertia(double mass, const Vec3 &c, const Mat3 &I) {
+  const Mat3 C = skew(c);
+  Mat6 Y;
+  Y.topLeftCorner<3, 3>() = mass * Mat3::Identity();
+  Y.topRightCorner<3, 3>() = -mass * C;
+  Y.bottomLeftCorner<3, 3>() = mass * C;
+  Y.bottomRightCorner<3, 3>() = I - mass * C * C;
+  return Y;
 }
 
 }  // namespace
 
-int add_joint(PinModel &model, int kind, const Eigen::Vector3d &axis, int parent, const Eigen::Matrix4d &placement,
+int add_joint(TreeModel &model, int kind, const Eigen::Vector3d &axis, int parent, const Eigen::Matrix4d &placement,
               double mass, const Eigen::Vector3d &lever, const Eigen::Matrix3d &inertia, double armature,
               const std::string &name) {
-  if (parent < 0 || parent >= model.m.njoints) throw std::invalid_argument("no parent joint " + std::to_string(parent));
-  const pin::SE3 M(Eigen::Matrix3d(placement.topLeftCorner<3, 3>()), Eigen::Vector3d(placement.topRightCorner<3, 1>()));
-  const auto p = static_cast<pin::JointIndex>(parent);
-  pin::JointIndex id = 0;
-  switch (kind) {
-    case 0: id = add<pin::JointModelRevoluteTpl, pin::JointModelRevoluteUnalignedTpl<double, 0>>(model, p, axis, M, name); break;
-    case 1: id = add<pin::JointModelRevoluteUnboundedTpl, pin::JointModelRevoluteUnboundedUnalignedTpl<double, 0>>(model, p, axis, M, name); break;
-    case 2: id = add<pin::JointModelPrismaticTpl, pin::JointModelPrismaticUnalignedTpl<double, 0>>(model, p, axis, M, name); break;
-    default: throw std::invalid_argument("joint kind must be 0 (revolute), 1 (continuous) or 2 (prismatic)");
-  }
-  auto &m = model.m;
-  m.appendBodyToJoint(id, pin::Inertia(mass, lever, inertia), pin::SE3::Identity());
-  m.armature[m.nv - 1] = armature;
-  return m.joints[id].idx_q();
+  if (parent < 0 || parent >= model.njoints()) throw std::invalid_argument("no parent joint " + std::to_string(parent));
+  if (kind < 0 || kind > 2) throw std::invalid_argument("joint kind must be 0 (revolute), 1 (continuous) or 2 (prismatic)");
+  Joint j;
+  j.kind = kind;
+  j.parent = parent;
+  j.axis = axis;
+  for (int k = 0; k < 3; ++k)
+    if (axis == Vec3::Unit(k)) j.aligned = k;
+  j.placement = placement_of(placement);
+  if (kind == 2)
+    j.S.head<3>() = j.axis;
+  else
+    j.S.tail<3>() = j.axis;
+  j.mass = mass;
+  j.lever = lever;
+  j.inertia = spatial_inertia(mass, lever, inertia);
+  j.armature = armature;
+  j.name = name;
+  j.iq = model.nq;
+  j.iv = model.nv;
+  model.nq += kind == 1 ? 2 : 1;
+  model.nv += 1;
+  model.joints.push_back(j);
+  return j.iq;
 }
 
-void set_gravity(PinModel &model, const Eigen::Vector3d &g) { model.m.gravity.linear() = g; }
+void set_gravity(TreeModel &model, const Eigen::Vector3d &g) { model.gravity = g; }
 
-int config_size(const PinModel &model) { return model.m.nq; }
+int config_size(const TreeModel &model) { return model.nq; }
 
-int add_frame(PinModel &model, const std::string &name, int joint, const Eigen::Matrix4d &placement) {
-  auto &m = model.m;
-  if (joint < 0 || joint >= m.njoints)
+int add_frame(TreeModel &model, const std::string &name, int joint, const Eigen::Matrix4d &placement) {
+  if (joint < 0 || joint >= model.njoints())
     throw std::invalid_argument("frame '" + name + "': no joint " + std::to_string(joint) + " (joints are 0 to " +
-                                std::to_string(m.njoints - 1) + ", 0 the base)");
-  const pin::SE3 M(Eigen::Matrix3d(placement.topLeftCorner<3, 3>()), Eigen::Vector3d(placement.topRightCorner<3, 1>()));
-  const auto parent = static_cast<pin::JointIndex>(joint);
-  if (m.existFrame(name, pin::OP_FRAME)) {  // asked again (another controller, or the same one later)
-    const auto id = m.getFrameId(name, pin::OP_FRAME);
-    const auto &f = m.frames[id];
-    if (f.parentJoint != parent || f.placement.rotation() != M.rotation() || f.placement.translation() != M.translation())
-      throw std::invalid_argument("frame '" + name + "' is already on joint " + std::to_string(f.parentJoint) +
+                                std::to_string(model.njoints() - 1) + ", 0 the base)");
+  const Placement M = placement_of(placement);
+  for (std::size_t id = 1; id < model.frames.size(); ++id) {  // asked again (another controller, or the same one later)
+    const auto &f = model.frames[id];
+    if (f.name != name) continue;
+    if (f.joint != joint || f.placement.R != M.R || f.placement.p != M.p)
+      throw std::invalid_argument("frame '" + name + "' is already on joint " + std::to_string(f.joint) +
                                   " at another placement");
     return static_cast<int>(id);
   }
-  return static_cast<int>(m.addFrame(pin::Frame(name, parent, M, pin::OP_FRAME), false));
+  model.frames.push_back(TreeFrame{name, joint, M});
+  return static_cast<int>(model.frames.size()) - 1;
 }
 
-int frame_count(const PinModel &model) { return model.m.nframes; }
+int frame_count(const TreeModel &model) { return static_cast<int>(model.frames.size()); }
 
-const char *pinocchio_version() { return PINOCCHIO_VERSION; }
+int joint_count(const TreeModel &model) { return model.njoints(); }
 
 }  // namespace vsa

@@ -451,6 +451,74 @@ class Robot {
     return copy_of(vsa::gravity(*model, *data, qc));
   }
 
+  // --- for the tests: the rigid-body algorithms (rigid_body.hpp) one by one, against Pinocchio's
+
+  // (g [N m], dg/dq [N m/rad]) at q (vsa::gravity_and_derivative, the q-bar solver's)
+  py::tuple gravity_derivative_py(const Array &q) const {
+    auto data = vsa::new_data(*model);
+    Vec qc(nq);
+    configuration(in(q, n, "q"), qc);
+    Mat G(n, n);
+    const Vec g = vsa::gravity_and_derivative(*model, *data, qc, G);
+    py::array_t<double> out_G({static_cast<py::ssize_t>(n), static_cast<py::ssize_t>(n)});
+    Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(out_G.mutable_data(), n, n) = G;
+    return py::make_tuple(copy_of(g), out_G);
+  }
+
+  // every joint's (R, p, v, w) at (q, dq) (vsa::kinematics): njoints x 3 x 3, and njoints x 3 thrice
+  py::tuple kinematics_py(const Array &q, const Array &dq) const {
+    auto data = vsa::new_data(*model);
+    Vec qc(nq);
+    configuration(in(q, n, "q"), qc);
+    const Vec v = Eigen::Map<const Vec>(in(dq, n, "dq"), n);
+    std::vector<vsa::JointMotion> motion;
+    vsa::kinematics(*model, *data, qc, v, motion);
+    const auto nj = static_cast<py::ssize_t>(motion.size());
+    py::array_t<double> R({nj, py::ssize_t(3), py::ssize_t(3)}), p({nj, py::ssize_t(3)}), lin({nj, py::ssize_t(3)}),
+        ang({nj, py::ssize_t(3)});
+    for (py::ssize_t i = 0; i < nj; ++i) {
+      const auto &M = motion[static_cast<std::size_t>(i)];
+      Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(R.mutable_data() + 9 * i) = M.R;
+      Eigen::Map<Eigen::Vector3d>(p.mutable_data() + 3 * i) = M.p;
+      Eigen::Map<Eigen::Vector3d>(lin.mutable_data() + 3 * i) = M.v;
+      Eigen::Map<Eigen::Vector3d>(ang.mutable_data() + 3 * i) = M.w;
+    }
+    return py::make_tuple(R, p, lin, ang);
+  }
+
+  // q'' with a wrench (force, moment about the base origin, in the base frame) on each joint: njoints x 6
+  // (vsa::aba_with_wrenches after vsa::kinematics, as the plant's right-hand side in contact)
+  Array aba_with_wrenches_py(const Array &q, const Array &dq, const Array &tau, const Array &wrenches) const {
+    auto data = vsa::new_data(*model);
+    Vec qc(nq);
+    configuration(in(q, n, "q"), qc);
+    const Vec v = Eigen::Map<const Vec>(in(dq, n, "dq"), n), t = Eigen::Map<const Vec>(in(tau, n, "tau"), n);
+    const int nj = vsa::joint_count(*model);
+    if (wrenches.ndim() != 2 || wrenches.shape(0) != nj || wrenches.shape(1) != 6)
+      throw std::invalid_argument("wrenches need " + std::to_string(nj) + " rows of 6 values");
+    std::vector<vsa::Wrench> w(static_cast<std::size_t>(nj));
+    for (int i = 0; i < nj; ++i) w[static_cast<std::size_t>(i)] = Eigen::Map<const vsa::Wrench>(wrenches.data() + 6 * i);
+    std::vector<vsa::JointMotion> motion;
+    vsa::kinematics(*model, *data, qc, v, motion);
+    return copy_of(vsa::aba_with_wrenches(*model, *data, qc, v, t, w));
+  }
+
+  // (the 4x4 pose in the base frame, the 6 x n Jacobian in the frame's own axes) of frame `frame` at q
+  py::tuple frame_jacobian_py(int frame, const Array &q) const {
+    auto data = vsa::new_data(*model);
+    Vec qc(nq);
+    configuration(in(q, n, "q"), qc);
+    Mat J(6, n);
+    const vsa::Placement x = vsa::frame_jacobian(*model, *data, qc, frame, J);
+    py::array_t<double> H({py::ssize_t(4), py::ssize_t(4)}), out_J({py::ssize_t(6), static_cast<py::ssize_t>(n)});
+    Eigen::Map<Eigen::Matrix<double, 4, 4, Eigen::RowMajor>> h(H.mutable_data());
+    h.setIdentity();
+    h.topLeftCorner<3, 3>() = x.R;
+    h.topRightCorner<3, 1>() = x.p;
+    Eigen::Map<Eigen::Matrix<double, 6, Eigen::Dynamic, Eigen::RowMajor>>(out_J.mutable_data(), 6, n) = J;
+    return py::make_tuple(H, out_J);
+  }
+
   // link kinetic energy 1/2 dq^T M(q) dq and gravity potential V_g(q) [J] per row of Q, DQ (one forward kinematics a row)
   py::tuple link_energies(const Array &Q, const Array &DQ) const {
     if (Q.ndim() != 2 || Q.shape(1) != n || DQ.ndim() != 2 || DQ.shape(0) != Q.shape(0) || DQ.shape(1) != n)

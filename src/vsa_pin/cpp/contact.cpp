@@ -41,9 +41,6 @@ constexpr std::size_t CLUSTER_SIZE = 12;  // corners per cluster, at most
 
 }  // namespace
 
-struct Object;
-double gap(const Object &o, const Eigen::Vector3d &c);
-
 // A group of a shape's corners and a sphere around them, in the shape's frame: a cluster whose sphere
 // misses an object has no corner inside it, so only the corners of the clusters that reach it are
 // looked at (touching_corners).
@@ -63,6 +60,7 @@ struct LinkShape {
   std::vector<Cluster> clusters;         // the corners, in groups of at most CLUSTER_SIZE
   std::vector<std::size_t> order;        // the corners' indices, cluster by cluster
   double reach = 0.0;                    // the farthest corner from the shape's origin, at most [m]
+  Eigen::Vector3d box_center = Eigen::Vector3d::Zero(), box_half = Eigen::Vector3d::Zero();  // the corners' bounding box
 };
 
 struct Object {
@@ -145,6 +143,13 @@ void add_link_shape(ContactSet &set, int joint, const Eigen::Matrix4d &placement
     for (std::size_t i = 0; i < s.order.size(); ++i) s.order[i] = i;
     group(s.corners, s.order, 0, s.order.size(), s.clusters);
     for (const Cluster &c : s.clusters) s.reach = std::max(s.reach, c.center.norm() + c.radius);
+    Eigen::Vector3d lo = s.corners[0], hi = lo;
+    for (const auto &c : s.corners) {
+      lo = lo.cwiseMin(c);
+      hi = hi.cwiseMax(c);
+    }
+    s.box_center = 0.5 * (lo + hi);
+    s.box_half = 0.5 * (hi - lo);
   }
   set.links.push_back(std::move(s));
 }
@@ -175,16 +180,19 @@ void add_object(ContactSet &set, int kind, const std::vector<double> &params, co
   set.objects.push_back(std::move(o));
 }
 
-// distance [m] from c to the object (<= 0 inside; a mesh: to its bounding sphere), as contact._gaps
-double gap(const Object &o, const Eigen::Vector3d &c) {
-  if (o.halfspace) return c.dot(o.normal) - o.offset;
+// whether a sphere of radius r about c misses the object (a mesh: its bounding sphere), as contact._gaps > r: the
+// distance from c to the object beyond r, compared squared (no square root)
+bool misses(const Object &o, const Eigen::Vector3d &c, double r) {
+  if (o.halfspace) return c.dot(o.normal) - o.offset > r;
   if (o.kind == BOX || o.kind == CAPSULE || o.kind == CYLINDER) {
     const Eigen::Vector3d local = o.R.transpose() * (c - o.t);
-    if (o.kind == BOX) return (local - local.cwiseMax(-o.half).cwiseMin(o.half)).norm();
+    if (o.kind == BOX) return (local - local.cwiseMax(-o.half).cwiseMin(o.half)).squaredNorm() > r * r;
     const Eigen::Vector3d axis(0.0, 0.0, std::min(std::max(local[2], -o.half[1]), o.half[1]));
-    return (local - axis).norm() - o.half[0];
+    const double reach = r + o.half[0];
+    return (local - axis).squaredNorm() > reach * reach;
   }
-  return (c - o.center).norm() - o.radius;
+  const double reach = r + o.radius;
+  return (c - o.center).squaredNorm() > reach * reach;
 }
 
 // one corner's penetration into a box (<= 0 outside: the depth below its nearest face, contact._corner_depths),
@@ -230,14 +238,10 @@ bool corner_depths(const Object &o, const std::vector<Eigen::Vector3d> &world, s
 // The corners of link shape s (at R, t in the base frame) inside a half-space or a box, in the order of
 // s.corners, into scratch.at / along / deep; returns, when none is inside a box, whether an axis of the box
 // separates the shape from it. The same points, depths and normals as corner_depths over every corner:
-// a shape with clusters looks only at those whose sphere reaches the object (the others' corners are all
-// outside it), and proves the separation by the clusters' spheres where they can.
-// The corners of link shape s (at R, t in the base frame) inside a half-space or a box, in the order of
-// s.corners, into scratch.at / along / deep; returns, when none is inside a box, whether an axis of the box
-// separates the shape from it. The same points, depths and normals as corner_depths over every corner:
 // a cheaper estimate of each depth in the object's own frame (one transform, no world point) rules out
-// the clusters whose sphere misses the object, then the corners clearly outside it, each by more than
-// the estimate's round-off; the rest are computed exactly as corner_depths does. The separation is
+// the whole shape by the box around its corners (wholly above the plane, or beyond one face of the box),
+// then the clusters whose sphere misses the object, then the corners clearly outside it, each by more
+// than the estimate's round-off; the rest are computed exactly as corner_depths does. The separation is
 // proved from the same estimates where they leave no doubt, else decided by corner_depths itself.
 bool touching_corners(const Object &o, const LinkShape &s, const Eigen::Matrix3d &R, const Eigen::Vector3d &t,
                       ContactScratch &scratch) {
@@ -258,6 +262,14 @@ bool touching_corners(const Object &o, const LinkShape &s, const Eigen::Matrix3d
                                (o.halfspace ? std::abs(o.offset) : o.t.cwiseAbs().maxCoeff() + o.half.maxCoeff()));
   const Eigen::Vector3d n_local = o.halfspace ? Eigen::Vector3d(R.transpose() * o.normal) : Eigen::Vector3d::Zero();
   const double top = o.halfspace ? o.offset - t.dot(o.normal) : 0.0;  // a half-space: x's depth is top - n_local . x
+  // the whole shape first, by the box around its corners: wholly above the plane, or beyond a face of the box
+  if (o.halfspace) {
+    if (top - n_local.dot(s.box_center) + n_local.cwiseAbs().dot(s.box_half) + spare < 0.0) return false;
+  } else {
+    const Eigen::Vector3d lc = A * s.box_center + b, e = A.cwiseAbs() * s.box_half;
+    for (int a = 0; a < 3; ++a)
+      if (o.half[a] - (lc[a] - e[a]) + spare < 0.0 || o.half[a] + (lc[a] + e[a]) + spare < 0.0) return true;
+  }
   double most[6];  // a box: per face, at least the most any corner is below its plane (+x +y +z -x -y -z)
   std::fill(most, most + 6, -INFINITY);
   for (const Cluster &cl : s.clusters) {
@@ -338,7 +350,7 @@ int contact_wrenches(const ContactSet &set, const std::vector<JointMotion> &join
       const LinkShape &s = set.links[g];
       const JointMotion &J = joints[static_cast<std::size_t>(s.joint)];
       const Eigen::Vector3d c = J.R * s.center + J.p;  // broad phase: bounding spheres
-      if (gap(obj, c) > s.radius) continue;
+      if (misses(obj, c, s.radius)) continue;
       const Eigen::Matrix3d R = J.R * s.R;
       const Eigen::Vector3d t = J.R * s.t + J.p;
       std::vector<Eigen::Vector3d> &at = scratch.at, &along = scratch.along;

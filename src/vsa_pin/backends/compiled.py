@@ -1,4 +1,4 @@
-"""The compiled backend: the hot loops in ``vsa_pin._kernel`` (C++ on header-only Pinocchio).
+"""The compiled backend: the hot loops in ``vsa_pin._kernel`` (C++ on Eigen, its own rigid-body recursions).
 
 Each class here forwards to its kernel twin, which repeats the Python backend
 (:mod:`vsa_pin.backends.python`) operation for operation; the kernel is built for the

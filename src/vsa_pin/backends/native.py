@@ -1,10 +1,11 @@
 """The compiled kernel ``vsa_pin._kernel``: the q̄ solve (61), the controller (66) and RK4 plant steps in C++.
 
-``pip install .`` compiles it when a C++17 compiler is there (against the header-only
-Pinocchio that the ``libpinocchio`` wheel ships); without one vsa_pin installs and runs in
-pure Python, only slower. :func:`build_kernel` rebuilds the robot's Pinocchio model inside
-the kernel from the joint data of the Python model (joint types, axes, placements,
-inertias, armature, gravity) and loads the springs prepared at the current σ; every spring
+``pip install .`` compiles it when a C++17 compiler is there (against the Eigen and coal
+that the ``libpinocchio`` wheel's dependencies ship); without one vsa_pin installs and runs in
+pure Python, only slower. :func:`build_kernel` rebuilds the robot's links inside the kernel,
+as a tree of its own with Pinocchio's numbering, from the joint data of the Python model
+(joint types, axes, placements, inertias, armature, gravity), checks its g and ABA against
+Pinocchio's, and loads the springs prepared at the current σ; every spring
 type of vsa_pin has its law there too. A spring type the kernel does not know (a user's own
 :class:`~vsa_pin.springs.Spring`) keeps the robot in pure Python.
 

@@ -9,17 +9,7 @@ namespace vsa {
 
 namespace {
 
-// the first pass after the joint placements: velocities (and the bias terms a = v x S q', f = v x* I v)
-void velocities(const TreeModel &model, TreeData &data, const Vec &v) {
-  data.v[0].setZero();
-  for (int i = 1; i < model.njoints(); ++i) {
-    const auto k = static_cast<std::size_t>(i);
-    const Joint &j = model.joints[k];
-    const Vec6 vj = j.S * v[j.iv];
-    data.v[k] = j.parent > 0 ? Vec6(motion_act_inv(data.liMi[k], data.v[static_cast<std::size_t>(j.parent)]) + vj) : vj;
-  }
-}
-
+// the rest of the first pass, after the placements and velocities: the bias terms a = v x S q', f = v x* I v
 void bias(const TreeModel &model, TreeData &data, const Vec &v) {
   for (int i = 1; i < model.njoints(); ++i) {
     const auto k = static_cast<std::size_t>(i);
@@ -67,14 +57,14 @@ const Vec &solve(const TreeModel &model, TreeData &data, const Vec &tau) {
 
 const Vec &aba(const TreeModel &model, TreeData &data, const Vec &qc, const Vec &v, const Vec &tau) {
   place_joints(model, data, qc, false);
-  velocities(model, data, v);
+  joint_velocities(model, data, v);
   bias(model, data, v);
   return solve(model, data, tau);
 }
 
 void kinematics(const TreeModel &model, TreeData &data, const Vec &qc, const Vec &v, std::vector<JointMotion> &out) {
   place_joints(model, data, qc, true);
-  velocities(model, data, v);
+  joint_velocities(model, data, v);
   const auto nj = static_cast<std::size_t>(model.njoints());
   out.resize(nj);
   out[0] = JointMotion();

@@ -22,13 +22,11 @@ double potential(const TreeModel &model, const TreeData &data) {
 double kinetic_energy(const TreeModel &model, TreeData &data, const Vec &qc, const Vec &v) {
   // 1/2 sum (v_i^T I_i v_i + armature q'_i^2) over the bodies (pin.computeKineticEnergy)
   place_joints(model, data, qc, true);
+  joint_velocities(model, data, v);
   double T = 0.0;
-  data.v[0].setZero();
   for (int i = 1; i < model.njoints(); ++i) {
     const auto k = static_cast<std::size_t>(i);
     const Joint &j = model.joints[k];
-    const Vec6 vj = j.S * v[j.iv];
-    data.v[k] = j.parent > 0 ? Vec6(motion_act_inv(data.liMi[k], data.v[static_cast<std::size_t>(j.parent)]) + vj) : vj;
     T += data.v[k].dot(j.inertia * data.v[k]);
     T += j.armature * v[j.iv] * v[j.iv];
   }

@@ -186,4 +186,15 @@ inline void place_joints(const TreeModel &model, TreeData &data, const Vec &qc, 
   }
 }
 
+// every body's velocity at v, in its joint's frame (after place_joints: v_i = liMi^-1 v_parent + S q'_i)
+inline void joint_velocities(const TreeModel &model, TreeData &data, const Vec &v) {
+  data.v[0].setZero();
+  for (int i = 1; i < model.njoints(); ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    const Joint &j = model.joints[k];
+    const Vec6 vj = j.S * v[j.iv];
+    data.v[k] = j.parent > 0 ? Vec6(motion_act_inv(data.liMi[k], data.v[static_cast<std::size_t>(j.parent)]) + vj) : vj;
+  }
+}
+
 }  // namespace vsa

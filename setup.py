@@ -7,7 +7,7 @@ links coal's library (the contact).
 
 Its sources (``src/vsa_pin/cpp``) are the bindings, the contact, and one file per rigid-body
 algorithm, written for the kernel's own tree of one-degree-of-freedom joints (no Pinocchio
-template is instantiated), compiled in parallel on every core (``VSA_PIN_BUILD_JOBS`` sets how
+joint type or algorithm is instantiated), compiled in parallel on every core (``VSA_PIN_BUILD_JOBS`` sets how
 many at once): under a minute and under 1.5 GB per compiler on a 2-core machine (docs/benchmarks.md).
 """
 
@@ -20,14 +20,7 @@ from pathlib import Path
 from setuptools import Extension, setup
 from setuptools.command.build_ext import build_ext
 
-# as Pinocchio's own CMake targets define them (frames.cpp reads its spatial headers)
-DEFINES = [
-    ("BOOST_MPL_LIMIT_LIST_SIZE", "30"),
-    ("BOOST_MPL_LIMIT_VECTOR_SIZE", "30"),
-    ("BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", None),
-    ("BOOST_FUSION_INVOKE_MAX_ARITY", "12"),
-    ("NDEBUG", None),
-]
+DEFINES = [("NDEBUG", None)]
 
 
 CPP = "src/vsa_pin/cpp"
@@ -48,7 +41,7 @@ def pinocchio_include() -> Path:
     """The include folder of the cmeel prefix that holds Pinocchio's headers."""
     for entry in sys.path:
         inc = Path(entry) / "cmeel.prefix" / "include"
-        if (inc / "pinocchio" / "multibody.hpp").is_file() and (inc / "eigen3").is_dir():
+        if (inc / "pinocchio" / "spatial.hpp").is_file() and (inc / "eigen3").is_dir():
             return inc
     raise RuntimeError("Pinocchio's headers were not found (pip install libpinocchio cmeel-eigen)")
 

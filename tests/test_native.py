@@ -74,19 +74,19 @@ def _close(got: Any, ref: Any, tol: float = 1e-12) -> bool:
 
 
 def test_rigid_body_algorithms_match_pinocchio_on_every_joint_kind(rng: np.random.Generator) -> None:
-    """On a branching tree of every joint kind (revolute, continuous, prismatic; x, y, z and skew axes) with armature, the kernel's kinematics, ABA (with joint wrenches too), g, ∂g/∂q, energies and frame Jacobian equal Pinocchio's to 1e-12, q⃛ to 1e-10."""
+    """On a branching tree of every joint kind (revolute, continuous, prismatic; x, y, z, negative and skew axes; two chains from the base) with armature, the kernel's kinematics, ABA (with joint wrenches too), g, ∂g/∂q, energies and frame Jacobian equal Pinocchio's to 1e-12, q⃛ to 1e-10."""
     from vsa_pin.native import build_kernel
 
     robot = vsa_pin.VSARobot.from_dict(EVERY_JOINT, base_dir=DATA, native=True)
-    assert set(robot.joint_kinds) == {"revolute", "continuous", "prismatic"} and len(set(robot.model.parents)) < robot.nq
+    assert set(robot.joint_kinds) == {"revolute", "continuous", "prismatic"} and list(robot.model.parents).count(0) == 3
     model = robot.model
     model.armature = np.linspace(0.01, 0.08, robot.nq)  # rotor inertia on the joints' diagonal of M
     k, data, n = build_kernel(robot), model.createData(), robot.nq
     probe = pin.SE3(pin.rpy.rpyToMatrix(0.3, -0.5, 0.9), np.array([0.05, -0.02, 0.1]))
     joint = model.getJointId("spin_skew")
-    frame = k.add_frame("probe", joint, probe.homogeneous)
-    twin = pin.Model(model)  # the Python model with the same frame
-    twin_frame = twin.addFrame(pin.Frame("probe", joint, probe, pin.FrameType.OP_FRAME))
+    twin = pin.Model(model)  # the Python model with the same frames: one on a skew continuous joint, one on the base
+    frames = [(k.add_frame(name, j, probe.homogeneous), twin.addFrame(pin.Frame(name, j, probe, pin.FrameType.OP_FRAME)))
+              for name, j in (("probe", joint), ("ground", 0))]
     twin_data = twin.createData()
     for q in robot.sample_configurations(5, rng):
         qc, dq = robot.configuration(q), rng.normal(size=n)
@@ -115,11 +115,12 @@ def test_rigid_body_algorithms_match_pinocchio_on_every_joint_kind(rng: np.rando
         pin.computeABADerivatives(model, data, qc, dq, tau)
         minv = np.triu(data.Minv) + np.triu(data.Minv, 1).T
         assert _close(ddq, data.ddq) and _close(dddq, data.ddq_dq @ dq + data.ddq_dv @ data.ddq + minv @ tau_dot, 1e-10)
-        H, J = k.frame_jacobian(frame, q)
         pin.computeJointJacobians(twin, twin_data, qc)
         pin.framesForwardKinematics(twin, twin_data, qc)
-        assert _close(H, twin_data.oMf[twin_frame].homogeneous)
-        assert _close(J, pin.getFrameJacobian(twin, twin_data, twin_frame, pin.ReferenceFrame.LOCAL))
+        for frame, twin_frame in frames:
+            H, J = k.frame_jacobian(frame, q)
+            assert _close(H, twin_data.oMf[twin_frame].homogeneous)
+            assert _close(J, pin.getFrameJacobian(twin, twin_data, twin_frame, pin.ReferenceFrame.LOCAL))
     with pytest.raises(IndexError, match="no frame 9"):
         k.frame_jacobian(9, q)
 

@@ -1,7 +1,8 @@
 <?xml version="1.0"?>
-<!-- A branching tree of every joint kind the compiled kernel builds: revolute about z, x, a skew axis and y,
-     continuous about y and a skew axis, prismatic along x and a skew axis; bodies with offset, turned
-     centres of mass and full rotational inertias. Link 1 carries two branches. -->
+<!-- A branching tree of every joint kind the compiled kernel builds: revolute about z, x, a skew axis, y, -x
+     and -z, continuous about y and two skew axes, prismatic along x, a skew axis and z; bodies with offset,
+     turned centres of mass and full rotational inertias. Link 1 carries two branches, and the base two
+     chains (one of them on a prismatic joint). -->
 <robot name="every_joint">
   <link name="base"/>
   <link name="l1"><inertial><origin xyz="0.02 -0.01 0.1" rpy="0.1 0.2 -0.3"/><mass value="2.0"/>
@@ -36,4 +37,20 @@
     <axis xyz="0.8 0 0.6"/><limit lower="-0.2" upper="0.2" effort="100" velocity="1"/></joint>
   <joint name="turn_y" type="revolute"><parent link="l7"/><child link="l8"/><origin xyz="0 0.1 0"/>
     <axis xyz="0 1 0"/><limit lower="-1.5" upper="1.5" effort="10" velocity="2"/></joint>
+  <link name="l9"><inertial><origin xyz="0.1 0 0.05"/><mass value="0.3"/>
+    <inertia ixx="0.0003" ixy="0" ixz="0" iyy="0.001" iyz="0.0001" izz="0.001"/></inertial></link>
+  <link name="r1"><inertial><origin xyz="0 0.05 0.1" rpy="0.2 0.1 0"/><mass value="1.1"/>
+    <inertia ixx="0.004" ixy="0.0002" ixz="0" iyy="0.005" iyz="0" izz="0.003"/></inertial></link>
+  <link name="r2"><inertial><origin xyz="0.08 0 -0.02"/><mass value="0.7"/>
+    <inertia ixx="0.002" ixy="0" ixz="-0.0002" iyy="0.0015" iyz="0" izz="0.002"/></inertial></link>
+  <link name="r3"><inertial><origin xyz="0 -0.04 0.06" rpy="0 0 0.3"/><mass value="0.4"/>
+    <inertia ixx="0.0008" ixy="0.0001" ixz="0" iyy="0.0009" iyz="0" izz="0.0006"/></inertial></link>
+  <joint name="turn_minus_x" type="revolute"><parent link="l8"/><child link="l9"/><origin xyz="0.3 0 0" rpy="0 0 0.2"/>
+    <axis xyz="-1 0 0"/><limit lower="-1.5" upper="1.5" effort="10" velocity="2"/></joint>
+  <joint name="lift" type="prismatic"><parent link="base"/><child link="r1"/><origin xyz="-0.3 0.2 0.1" rpy="0.1 0 0"/>
+    <axis xyz="0 0 1"/><limit lower="-0.2" upper="0.2" effort="100" velocity="1"/></joint>
+  <joint name="spin_skew_low" type="continuous"><parent link="r1"/><child link="r2"/><origin xyz="0 0 0.2"/>
+    <axis xyz="0.6 0 0.8"/></joint>
+  <joint name="turn_minus_z" type="revolute"><parent link="r2"/><child link="r3"/><origin xyz="0.15 0 0" rpy="0.3 0 0"/>
+    <axis xyz="0 0 -1"/><limit lower="-2" upper="2" effort="10" velocity="2"/></joint>
 </robot>

@@ -1,7 +1,7 @@
 """The compiled kernel ``vsa_pin._kernel``: the q̄ solve (61), the controller (66) and RK4 plant steps in C++.
 
-``pip install .`` compiles it when a C++17 compiler is there (against the Eigen and coal
-that the ``libpinocchio`` wheel's dependencies ship); without one vsa_pin installs and runs in
+``pip install .`` compiles it when a C++17 compiler is there (against the Eigen, coal and
+Pinocchio spatial headers that the ``libpinocchio`` wheel and its dependencies ship); without one vsa_pin installs and runs in
 pure Python, only slower. :func:`build_kernel` rebuilds the robot's links inside the kernel,
 as a tree of its own with Pinocchio's numbering, from the joint data of the Python model
 (joint types, axes, placements, inertias, armature, gravity), checks its g and ABA against

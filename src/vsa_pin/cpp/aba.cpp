@@ -81,6 +81,7 @@ void kinematics(const TreeModel &model, TreeData &data, const Vec &qc, const Vec
 const Vec &aba_with_wrenches(const TreeModel &model, TreeData &data, const Vec &qc, const Vec &v, const Vec &tau,
                              const std::vector<Eigen::Matrix<double, 6, 1>> &wrench) {
   (void)qc;  // the placements and velocities are the kinematics call's at (qc, v)
+  if (wrench.size() != model.joints.size()) throw std::invalid_argument("aba_with_wrenches needs a wrench per joint");
   bias(model, data, v);
   for (int i = 1; i < model.njoints(); ++i) {
     const auto k = static_cast<std::size_t>(i);

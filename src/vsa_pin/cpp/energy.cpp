@@ -20,7 +20,8 @@ double potential(const TreeModel &model, const TreeData &data) {
 }  // namespace
 
 double kinetic_energy(const TreeModel &model, TreeData &data, const Vec &qc, const Vec &v) {
-  // 1/2 sum (v_i^T I_i v_i + armature q'_i^2) over the bodies (pin.computeKineticEnergy)
+  // 1/2 sum (v_i^T I_i v_i + armature q'_i^2) over the bodies: 1/2 q'^T M q' (as pin.computeKineticEnergy, which in
+  // pin 4.1 leaves a skew revolute joint's armature out; vsa_pin's models carry no armature)
   place_joints(model, data, qc, true);
   joint_velocities(model, data, v);
   double T = 0.0;

@@ -19,9 +19,9 @@
 // The arm is rebuilt here from the joint data of the Python model (types, axes, placements,
 // inertias, armature, gravity) as a tree of its own (tree.hpp), and the rigid-body algorithms
 // Pinocchio runs for it (kinematics, ABA, gravity, energies, frame Jacobians, the link jerk) are
-// written out for that tree behind rigid_body.hpp, one file each: no Pinocchio template is
-// instantiated and the module does not link against the Pinocchio library of the Python
-// package (only frames.cpp reads Pinocchio's spatial headers, for log6 and Jlog6).
+// written out for that tree behind rigid_body.hpp, one file each: no Pinocchio joint type or
+// algorithm is instantiated and the module does not link against the Pinocchio library of the
+// Python package (only frames.cpp reads Pinocchio's spatial headers, for log6 and Jlog6).
 
 #include "common.hpp"
 #include "cartesian.hpp"
@@ -615,7 +615,7 @@ class Integrator {
 };
 
 PYBIND11_MODULE(_kernel, m) {
-  m.doc() = "vsa_pin's compiled inner loops (q-bar Newton solve, (66), RK4 plant steps) on Pinocchio";
+  m.doc() = "vsa_pin's compiled inner loops (q-bar Newton solve, every controller's closed loop, RK4 plant steps)";
   m.attr("PINOCCHIO_VERSION") = vsa::pinocchio_version();
   m.attr("COAL_VERSION") = vsa::coal_version();
   py::dict status;

@@ -1,9 +1,9 @@
-// vsa_pin._kernel: the robot, its links (Pinocchio), springs, motors, limits and contacts.
+// vsa_pin._kernel: the robot, its links (the kernel's tree, rigid_body.hpp), springs, motors, limits and contacts.
 #pragma once
 #include "common.hpp"
 #include "springs.hpp"
 
-// The robot: links (Pinocchio), springs at the current sigma, motor inertia and damping.
+// The robot: links (the kernel's tree), springs at the current sigma, motor inertia and damping.
 class Robot {
  public:
   vsa::ModelPtr model = vsa::new_model();

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cmath>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -170,8 +171,11 @@ inline Placement joint_transform(const Joint &j, const Vec &qc) {
   return M;
 }
 
-// liMi of every joint at qc (and oMi when `base` is set)
+// liMi of every joint at qc (and oMi when `base` is set); the first step of every algorithm, which checks
+// that the data was made for the tree as it is
 inline void place_joints(const TreeModel &model, TreeData &data, const Vec &qc, bool base) {
+  if (data.liMi.size() != model.joints.size() || data.u.size() != model.nv)
+    throw std::logic_error("the tree's data was made before its last joints were added");
   for (int i = 1; i < model.njoints(); ++i) {
     const Joint &j = model.joints[static_cast<std::size_t>(i)];
     const auto k = static_cast<std::size_t>(i);

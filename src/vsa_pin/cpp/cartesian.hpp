@@ -9,7 +9,7 @@
 // J_tool the tool frame's Jacobian in its own frame (LOCAL), and P = Z Z^T K_n Z Z^T + K_q the posture
 // matrix. The tool frame is one of the robot's model (Robot::add_frame); x(q) is in the base frame, as
 // the Python model's. The same steps as CartesianImpedanceController.potential and .gradient; it keeps
-// its own Pinocchio data and work space, so an evaluation allocates nothing.
+// its own tree data and work space, so an evaluation allocates nothing.
 class CartesianTask {
  public:
   CartesianTask(std::shared_ptr<Robot> robot, int frame, const Eigen::Matrix4d &x_des, const Mat &k_e, const Mat &posture,

@@ -1,6 +1,6 @@
 // Compliant contact between the arm's collision shapes and the environment, on coal (src/vsa_pin/contact.py).
 //
-// Kept apart from Pinocchio: this file and contact.cpp see only Eigen and coal, and the
+// Kept apart from the rigid-body algorithms: this file and contact.cpp see only Eigen and coal, and the
 // kinematics they need arrives as plain joint placements and velocities (JointMotion).
 #pragma once
 

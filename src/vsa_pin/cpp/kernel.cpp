@@ -1,4 +1,4 @@
-// vsa_pin._kernel: the compiled inner loops of vsa_pin, around Pinocchio's C++ algorithms.
+// vsa_pin._kernel: the compiled inner loops of vsa_pin, on the kernel's own rigid-body algorithms (rigid_body.hpp).
 //
 // The Python package is complete without it; with it, four hot paths run here, each in one
 // call from Python, for one motor per joint and for m > n motors (stiffness motors and motor

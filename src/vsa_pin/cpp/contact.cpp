@@ -180,6 +180,8 @@ void add_object(ContactSet &set, int kind, const std::vector<double> &params, co
   set.objects.push_back(std::move(o));
 }
 
+namespace {
+
 // whether a sphere of radius r about c misses the object (a mesh: its bounding sphere), as contact._gaps > r: the
 // distance from c to the object beyond r, compared squared (no square root)
 bool misses(const Object &o, const Eigen::Vector3d &c, double r) {
@@ -332,6 +334,8 @@ bool touching_corners(const Object &o, const LinkShape &s, const Eigen::Matrix3d
   for (std::size_t i = 0; i < world.size(); ++i) world[i] = R * s.corners[i] + t;
   return corner_depths(o, world, depths, normals);
 }
+
+}  // namespace
 
 const char *coal_version() { return COAL_VERSION; }
 

@@ -106,13 +106,7 @@ class CartesianTask {
   // the tool pose x(q) as a 4x4 homogeneous matrix [m], in the base frame
   Array pose_py(const Array &q) {
     r->configuration(in(q, n, "q"), qc);
-    const vsa::Placement x = vsa::frame_placement(*r->model, *data, qc, frame);
-    Array a({py::ssize_t(4), py::ssize_t(4)});
-    Eigen::Map<Eigen::Matrix<double, 4, 4, Eigen::RowMajor>> H(a.mutable_data());
-    H.setIdentity();
-    H.topLeftCorner<3, 3>() = x.R;
-    H.topRightCorner<3, 1>() = x.p;
-    return a;
+    return homogeneous(vsa::frame_placement(*r->model, *data, qc, frame));
   }
 
   // J_e (6 x n) at q

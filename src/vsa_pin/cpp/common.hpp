@@ -56,4 +56,14 @@ inline Array copy_of(const Vec &v) {
   return a;
 }
 
+// a new 4x4 NumPy array holding the homogeneous matrix of M
+inline Array homogeneous(const vsa::Placement &M) {
+  Array a({py::ssize_t(4), py::ssize_t(4)});
+  Eigen::Map<Eigen::Matrix<double, 4, 4, Eigen::RowMajor>> H(a.mutable_data());
+  H.setIdentity();
+  H.topLeftCorner<3, 3>() = M.R;
+  H.topRightCorner<3, 1>() = M.p;
+  return a;
+}
+
 }  // namespace

@@ -444,10 +444,16 @@ class Robot {
     return py::make_tuple(link, motor, kq, C, via_potential(th, qq));
   }
 
-  Array gravity_py(const Array &q) const {
-    auto data = vsa::new_data(*model);
+  // Pinocchio's configuration of the joint angles q (n values, checked), for the test bindings below
+  Vec configuration_of(const Array &q) const {
     Vec qc(nq);
     configuration(in(q, n, "q"), qc);
+    return qc;
+  }
+
+  Array gravity_py(const Array &q) const {
+    auto data = vsa::new_data(*model);
+    const Vec qc = configuration_of(q);
     return copy_of(vsa::gravity(*model, *data, qc));
   }
 
@@ -456,8 +462,7 @@ class Robot {
   // (g [N m], dg/dq [N m/rad]) at q (vsa::gravity_and_derivative, the q-bar solver's)
   py::tuple gravity_derivative_py(const Array &q) const {
     auto data = vsa::new_data(*model);
-    Vec qc(nq);
-    configuration(in(q, n, "q"), qc);
+    const Vec qc = configuration_of(q);
     Mat G(n, n);
     const Vec g = vsa::gravity_and_derivative(*model, *data, qc, G);
     py::array_t<double> out_G({static_cast<py::ssize_t>(n), static_cast<py::ssize_t>(n)});
@@ -468,8 +473,7 @@ class Robot {
   // every joint's (R, p, v, w) at (q, dq) (vsa::kinematics): njoints x 3 x 3, and njoints x 3 thrice
   py::tuple kinematics_py(const Array &q, const Array &dq) const {
     auto data = vsa::new_data(*model);
-    Vec qc(nq);
-    configuration(in(q, n, "q"), qc);
+    const Vec qc = configuration_of(q);
     const Vec v = Eigen::Map<const Vec>(in(dq, n, "dq"), n);
     std::vector<vsa::JointMotion> motion;
     vsa::kinematics(*model, *data, qc, v, motion);
@@ -490,8 +494,7 @@ class Robot {
   // (vsa::aba_with_wrenches after vsa::kinematics, as the plant's right-hand side in contact)
   Array aba_with_wrenches_py(const Array &q, const Array &dq, const Array &tau, const Array &wrenches) const {
     auto data = vsa::new_data(*model);
-    Vec qc(nq);
-    configuration(in(q, n, "q"), qc);
+    const Vec qc = configuration_of(q);
     const Vec v = Eigen::Map<const Vec>(in(dq, n, "dq"), n), t = Eigen::Map<const Vec>(in(tau, n, "tau"), n);
     const int nj = vsa::joint_count(*model);
     if (wrenches.ndim() != 2 || wrenches.shape(0) != nj || wrenches.shape(1) != 6)
@@ -506,17 +509,12 @@ class Robot {
   // (the 4x4 pose in the base frame, the 6 x n Jacobian in the frame's own axes) of frame `frame` at q
   py::tuple frame_jacobian_py(int frame, const Array &q) const {
     auto data = vsa::new_data(*model);
-    Vec qc(nq);
-    configuration(in(q, n, "q"), qc);
+    const Vec qc = configuration_of(q);
     Mat J(6, n);
     const vsa::Placement x = vsa::frame_jacobian(*model, *data, qc, frame, J);
-    py::array_t<double> H({py::ssize_t(4), py::ssize_t(4)}), out_J({py::ssize_t(6), static_cast<py::ssize_t>(n)});
-    Eigen::Map<Eigen::Matrix<double, 4, 4, Eigen::RowMajor>> h(H.mutable_data());
-    h.setIdentity();
-    h.topLeftCorner<3, 3>() = x.R;
-    h.topRightCorner<3, 1>() = x.p;
+    py::array_t<double> out_J({py::ssize_t(6), static_cast<py::ssize_t>(n)});
     Eigen::Map<Eigen::Matrix<double, 6, Eigen::Dynamic, Eigen::RowMajor>>(out_J.mutable_data(), 6, n) = J;
-    return py::make_tuple(H, out_J);
+    return py::make_tuple(homogeneous(x), out_J);
   }
 
   // link kinetic energy 1/2 dq^T M(q) dq and gravity potential V_g(q) [J] per row of Q, DQ (one forward kinematics a row)
@@ -539,8 +537,7 @@ class Robot {
 
   Array aba_py(const Array &q, const Array &dq, const Array &tau) const {
     auto data = vsa::new_data(*model);
-    Vec qc(nq);
-    configuration(in(q, n, "q"), qc);
+    const Vec qc = configuration_of(q);
     const Vec v = Eigen::Map<const Vec>(in(dq, n, "dq"), n), t = Eigen::Map<const Vec>(in(tau, n, "tau"), n);
     return copy_of(vsa::aba(*model, *data, qc, v, t));
   }
